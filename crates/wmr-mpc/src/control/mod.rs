@@ -1,0 +1,49 @@
+//! The controller interface every tracking controller of the bench implements.
+//!
+//! Its shape follows what navigation stacks use: reset, compute the command
+//! for a measured state and the reference, report status. Every controller
+//! outputs wheel torques to the same dynamic plant.
+
+use nalgebra::Vector2;
+
+use crate::model::RobotState;
+use crate::qp::QpStatus;
+use crate::reference::Reference;
+
+/// What the QP solves of one control step report (both axes together).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct QpReport {
+    /// The worst status of the step's QPs (`Solved` when all solved).
+    pub status: QpStatus,
+    /// Iterations, summed over the step's QPs.
+    pub iterations: u32,
+    /// Active rows at the solutions, summed.
+    pub active_rows: u32,
+    /// Wall-clock time of the step's QP solves (microseconds).
+    pub solve_us: f64,
+}
+
+/// The command of one control step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Command {
+    /// Wheel torques `(tau_r, tau_l)` (N m).
+    pub tau: Vector2<f64>,
+    /// Commanded output acceleration `v` (m/s^2); NaN for controllers that
+    /// have none.
+    pub v: Vector2<f64>,
+    /// QP statistics, for controllers that solve QPs.
+    pub qp: Option<QpReport>,
+}
+
+/// A tracking controller.
+pub trait Controller: Send {
+    /// Short name as used on the command line (`fl-mpc`, ...).
+    fn name(&self) -> &'static str;
+
+    /// Forgets all internal state (warm starts, integrators).
+    fn reset(&mut self);
+
+    /// Wheel torques for the measured `state` at time `t` (s), tracking
+    /// `reference` with the output point.
+    fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command;
+}

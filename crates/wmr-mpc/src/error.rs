@@ -1,0 +1,99 @@
+//! The crate's one error type: misuse and bad input. Outcomes of a run
+//! (a QP at its iteration cap, a diverging robot) are status values, not errors.
+
+use crate::qp::QpError;
+
+/// Everything that can be wrong with the inputs of the library.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A setting has a value outside its range (negative mass, NaN, `N = 0`, ...).
+    #[error("{field} = {value}: {reason}")]
+    InvalidValue {
+        /// Dotted path of the setting, as in the scenario file (`robot.m_c`).
+        field: String,
+        /// The value as given.
+        value: String,
+        /// What the value must satisfy.
+        reason: String,
+    },
+    /// The output point lies on (or too near) the wheel axle, where the
+    /// decoupling matrix is singular.
+    #[error(
+        "output point x_r = {x_r} with d = {d} puts the point {offset} m from the wheel axle: \
+         the decoupling matrix is singular (|d + x_r| must be at least {min} m)"
+    )]
+    SingularOutputPoint {
+        /// Body-frame forward offset of the output point from the centre of mass.
+        x_r: f64,
+        /// Distance of the centre of mass ahead of the axle.
+        d: f64,
+        /// `d + x_r`.
+        offset: f64,
+        /// The smallest accepted `|d + x_r|`.
+        min: f64,
+    },
+    /// Settings that are each valid but do not fit together.
+    #[error("{fields}: {reason}")]
+    Inconsistent {
+        /// The settings involved.
+        fields: String,
+        /// Why they do not fit together.
+        reason: String,
+    },
+    /// The scenario text could not be parsed.
+    #[error("{0}")]
+    Parse(String),
+    /// A QP backend refused its set-up data.
+    #[error("QP set-up failed: {0}")]
+    Qp(#[from] QpError),
+}
+
+/// Result with the crate's [`Error`].
+pub type Result<T, E = Error> = std::result::Result<T, E>;
+
+impl Error {
+    /// Shorthand for [`Error::InvalidValue`].
+    pub fn invalid(
+        field: impl Into<String>,
+        value: impl ToString,
+        reason: impl Into<String>,
+    ) -> Self {
+        Error::InvalidValue {
+            field: field.into(),
+            value: value.to_string(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// Checks that `value` is finite and strictly positive.
+pub(crate) fn positive(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(field, value, "must be positive and finite"))
+    }
+}
+
+/// Checks that `value` is finite and not negative.
+pub(crate) fn non_negative(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            field,
+            value,
+            "must be non-negative and finite",
+        ))
+    }
+}
+
+/// Checks that `value` is finite.
+pub(crate) fn finite(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::invalid(field, value, "must be finite"))
+    }
+}

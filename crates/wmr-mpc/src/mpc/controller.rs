@@ -1,0 +1,124 @@
+//! The paper's controller: feedback linearization plus one MPC per axis.
+
+use std::time::Instant;
+
+use nalgebra::Vector2;
+
+use super::axis::{AxisQp, AxisRef};
+use super::settings::MpcSettings;
+use crate::control::{Command, Controller, QpReport};
+use crate::error::Result;
+use crate::feedback::{FeedbackLinearization, OutputPoint};
+use crate::model::{RobotModel, RobotState};
+use crate::reference::{RefSample, Reference};
+
+/// Feedback-linearization MPC (`fl-mpc`): set up once, then [`Controller::compute`]
+/// every period `h` without allocating.
+pub struct FlMpc {
+    law: FeedbackLinearization,
+    settings: MpcSettings,
+    axes: [AxisQp; 2],
+    samples: Vec<RefSample>,
+    refs: Vec<AxisRef>,
+}
+
+impl FlMpc {
+    /// Builds the controller for the robot `model` (the controller's own
+    /// parameter set), output point `point` and `settings`.
+    pub fn new(model: RobotModel, point: OutputPoint, settings: MpcSettings) -> Result<Self> {
+        settings.validate("controller.mpc")?;
+        let law = FeedbackLinearization::new(model, point)?;
+        let n = settings.horizon;
+        Ok(FlMpc {
+            law,
+            axes: [AxisQp::new(&settings, 0)?, AxisQp::new(&settings, 1)?],
+            settings,
+            samples: vec![
+                RefSample {
+                    position: Vector2::zeros(),
+                    velocity: Vector2::zeros(),
+                    acceleration: Vector2::zeros(),
+                };
+                n + 1
+            ],
+            refs: vec![AxisRef::default(); n + 1],
+        })
+    }
+
+    /// The linearizing law.
+    pub fn law(&self) -> &FeedbackLinearization {
+        &self.law
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &MpcSettings {
+        &self.settings
+    }
+
+    /// The QP of axis `i` (0 = x, 1 = y), as last updated.
+    pub fn axis(&self, i: usize) -> &AxisQp {
+        &self.axes[i]
+    }
+
+    /// Commanded output acceleration `v` for `state` at `t` and the QP report.
+    pub fn output_acceleration(
+        &mut self,
+        t: f64,
+        state: &RobotState,
+        reference: &dyn Reference,
+    ) -> (Vector2<f64>, QpReport) {
+        let h = self.settings.dt;
+        for (j, s) in self.samples.iter_mut().enumerate() {
+            *s = reference.sample(t + j as f64 * h);
+        }
+        let y = self.law.output(state);
+        let y_dot = self.law.output_velocity(state);
+        let mut v = Vector2::zeros();
+        let mut report = QpReport {
+            status: crate::qp::QpStatus::Solved,
+            iterations: 0,
+            active_rows: 0,
+            solve_us: 0.0,
+        };
+        for (i, axis) in self.axes.iter_mut().enumerate() {
+            for (r, s) in self.refs.iter_mut().zip(&self.samples) {
+                *r = AxisRef {
+                    p: s.position[i],
+                    v: s.velocity[i],
+                    a: s.acceleration[i],
+                };
+            }
+            axis.update(Vector2::new(y[i], y_dot[i]), &self.refs);
+            let start = Instant::now();
+            let (vi, info) = axis.solve(&self.refs);
+            report.solve_us += start.elapsed().as_secs_f64() * 1e6;
+            v[i] = vi;
+            report.status = report.status.max(info.status);
+            report.iterations += info.iterations;
+            report.active_rows += info.active_rows;
+        }
+        (v, report)
+    }
+}
+
+impl Controller for FlMpc {
+    fn name(&self) -> &'static str {
+        "fl-mpc"
+    }
+
+    fn reset(&mut self) {
+        // Rebuilding the backends would allocate; a cold start is enough.
+        for a in &mut self.axes {
+            a.reset();
+        }
+    }
+
+    fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
+        let (v, report) = self.output_acceleration(t, state, reference);
+        Command {
+            tau: self.law.torque(state, &v),
+            v,
+            qp: Some(report),
+        }
+    }
+}

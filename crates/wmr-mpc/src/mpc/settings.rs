@@ -1,0 +1,154 @@
+//! Settings of the feedback-linearization MPC.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{non_negative, positive, Error, Result};
+
+/// Which cost the MPC minimizes (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Formulation {
+    /// MPC on the error system `e = y - y*`, input `u~ = v - y*''`, the
+    /// reference known over the horizon. Default.
+    #[default]
+    Error,
+    /// Eq. (24) of the paper as printed: output error plus the whole input
+    /// `v` penalized. Kept to show why it fails on a circle.
+    Literal,
+}
+
+/// QP backend used by the MPC.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverKind {
+    /// The interior-point solver Clarabel (the reference). Default.
+    #[default]
+    Clarabel,
+}
+
+/// Lower and upper bound of one axis, `[min, max]`.
+pub type Interval = [f64; 2];
+
+/// Box bounds on the two output axes.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AxisBounds {
+    /// Bounds on the x axis `[min, max]`.
+    pub x: Interval,
+    /// Bounds on the y axis `[min, max]`.
+    pub y: Interval,
+}
+
+impl AxisBounds {
+    /// Bounds of axis `i` (0 = x, 1 = y).
+    pub fn axis(&self, i: usize) -> Interval {
+        if i == 0 {
+            self.x
+        } else {
+            self.y
+        }
+    }
+
+    fn validate(&self, field: &str) -> Result<()> {
+        for (name, b) in [("x", self.x), ("y", self.y)] {
+            if b[0].is_nan() || b[1].is_nan() || !(b[0] < b[1]) {
+                return Err(Error::invalid(
+                    format!("{field}.{name}"),
+                    format!("[{}, {}]", b[0], b[1]),
+                    "must be [min, max] with min < max (infinite allowed, NaN not)",
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Settings of the MPC on the two double integrators.
+///
+/// Defaults: `N = 20`, `h = 0.05 s`, `q_pos = 0.1`, `q_vel = 0`, `r = 1` (the
+/// paper's weights), terminal weight from the Riccati equation, the `error`
+/// formulation, `|v| <= 3 m/s^2` per axis, no output bounds, soft-row penalty
+/// `1e4 s + 1/2 10 s^2`, Clarabel.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MpcSettings {
+    /// Prediction horizon `N` (steps). Default 20.
+    pub horizon: usize,
+    /// Control period `h` (s). Default 0.05.
+    pub dt: f64,
+    /// Weight on the squared position error. Default 0.1.
+    pub q_pos: f64,
+    /// Weight on the squared velocity error. Default 0.
+    pub q_vel: f64,
+    /// Weight on the squared input. Default 1.
+    pub r: f64,
+    /// Terminal weight from the discrete algebraic Riccati equation (else the
+    /// stage weight). Default true.
+    pub terminal: bool,
+    /// Cost formulation. Default `error`.
+    pub formulation: Formulation,
+    /// Bound on each component of the commanded output acceleration `|v_i|`
+    /// (m/s^2), hard. Default 3.
+    pub a_max: f64,
+    /// Optional box on the output position (m), soft. Default none.
+    pub position_bounds: Option<AxisBounds>,
+    /// Optional box on the output velocity (m/s), soft. Default none.
+    pub velocity_bounds: Option<AxisBounds>,
+    /// Linear (exact) penalty on the slack of a soft row. Default 1e4.
+    pub soft_linear: f64,
+    /// Quadratic penalty on the slack of a soft row. Default 10.
+    pub soft_quadratic: f64,
+    /// QP backend. Default `clarabel`.
+    pub solver: SolverKind,
+}
+
+/// Largest accepted horizon: the dense QP grows as `N^2` memory and `N^3` set-up.
+pub const MAX_HORIZON: usize = 500;
+
+impl Default for MpcSettings {
+    fn default() -> Self {
+        MpcSettings {
+            horizon: 20,
+            dt: 0.05,
+            q_pos: 0.1,
+            q_vel: 0.0,
+            r: 1.0,
+            terminal: true,
+            formulation: Formulation::Error,
+            a_max: 3.0,
+            position_bounds: None,
+            velocity_bounds: None,
+            soft_linear: 1e4,
+            soft_quadratic: 10.0,
+            solver: SolverKind::Clarabel,
+        }
+    }
+}
+
+impl MpcSettings {
+    /// Checks every value; `prefix` is the settings path used in messages.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        let f = |name: &str| format!("{prefix}.{name}");
+        if self.horizon == 0 || self.horizon > MAX_HORIZON {
+            return Err(Error::invalid(
+                f("horizon"),
+                self.horizon,
+                format!("must be between 1 and {MAX_HORIZON}"),
+            ));
+        }
+        positive(&f("dt"), self.dt)?;
+        non_negative(&f("q_pos"), self.q_pos)?;
+        non_negative(&f("q_vel"), self.q_vel)?;
+        positive(&f("r"), self.r)?;
+        positive(&f("a_max"), self.a_max)?;
+        positive(&f("soft_linear"), self.soft_linear)?;
+        non_negative(&f("soft_quadratic"), self.soft_quadratic)?;
+        if let Some(b) = &self.position_bounds {
+            b.validate(&f("position_bounds"))?;
+        }
+        if let Some(b) = &self.velocity_bounds {
+            b.validate(&f("velocity_bounds"))?;
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,317 @@
+//! The reference backend: the interior-point solver Clarabel (pure Rust).
+//!
+//! Each solve builds the conic form of the QP and solves it from scratch
+//! (Clarabel has no warm start). Soft rows get an explicit slack variable;
+//! rows with an infinite bound side are left out; a hard row with equal
+//! bounds becomes an equality (zero cone). It allocates on every solve: it is
+//! the accuracy reference and the fallback of the project, not the fast path.
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
+use nalgebra::DMatrix;
+
+use super::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
+
+/// Settings of [`ClarabelQp`].
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClarabelSettings {
+    /// Absolute and relative duality-gap and feasibility tolerance. Default `1e-10`.
+    pub tolerance: f64,
+    /// Interior-point iteration cap. Default 200.
+    pub max_iterations: u32,
+    /// Tolerance for reporting a row as active. Default `1e-7`.
+    pub active_tolerance: f64,
+}
+
+impl Default for ClarabelSettings {
+    fn default() -> Self {
+        ClarabelSettings {
+            tolerance: 1e-10,
+            max_iterations: 200,
+            active_tolerance: 1e-7,
+        }
+    }
+}
+
+/// QP backend on Clarabel. On any status but `Solved` the solution is
+/// Clarabel's last iterate if it is finite, else the previous solution.
+pub struct ClarabelQp {
+    problem: QpProblem,
+    settings: ClarabelSettings,
+    u: Vec<f64>,
+    y: Vec<f64>,
+    s: Vec<f64>,
+}
+
+impl ClarabelQp {
+    /// Sets the backend up for `problem`.
+    pub fn new(problem: &QpProblem, settings: ClarabelSettings) -> Result<Self, QpError> {
+        problem.check()?;
+        if problem.h.clone().cholesky().is_none() {
+            return Err(QpError::NotPositiveDefinite);
+        }
+        let (n, m) = (problem.num_variables(), problem.num_rows());
+        Ok(ClarabelQp {
+            problem: problem.clone(),
+            settings,
+            u: vec![0.0; n],
+            y: vec![0.0; m],
+            s: vec![0.0; m],
+        })
+    }
+
+    fn soft_index(&self) -> Vec<Option<usize>> {
+        let mut next = 0;
+        self.problem
+            .soft
+            .iter()
+            .map(|p| {
+                p.map(|_| {
+                    next += 1;
+                    next - 1
+                })
+            })
+            .collect()
+    }
+}
+
+/// A conic row: coefficients on `(u, sigma)`, right-hand side, and where its
+/// dual goes (row index, sign).
+struct Row {
+    coef: Vec<(usize, f64)>,
+    rhs: f64,
+    dual_of: Option<(usize, f64)>,
+}
+
+impl QpSolver for ClarabelQp {
+    fn name(&self) -> &'static str {
+        "clarabel"
+    }
+
+    fn solve(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> SolveInfo {
+        let (n, m) = (self.problem.num_variables(), self.problem.num_rows());
+        let invalid = SolveInfo {
+            status: QpStatus::InvalidData,
+            iterations: 0,
+            active_rows: 0,
+        };
+        if f.len() != n || lo.len() != m || hi.len() != m {
+            return invalid;
+        }
+        if f.iter().chain(lo).chain(hi).any(|x| x.is_nan()) || f.iter().any(|x| x.is_infinite()) {
+            return invalid;
+        }
+        let soft = self.soft_index();
+        let k = soft.iter().flatten().count();
+        for i in 0..m {
+            if soft[i].is_none() && lo[i] > hi[i] {
+                return SolveInfo {
+                    status: QpStatus::Infeasible,
+                    iterations: 0,
+                    active_rows: 0,
+                };
+            }
+        }
+        let g_row = |i: usize, sign: f64| -> Vec<(usize, f64)> {
+            (0..n)
+                .filter(|&j| self.problem.g[(i, j)] != 0.0)
+                .map(|j| (j, sign * self.problem.g[(i, j)]))
+                .collect()
+        };
+        let mut eq_rows = Vec::new();
+        let mut ineq_rows = Vec::new();
+        for i in 0..m {
+            match soft[i] {
+                None if lo[i] == hi[i] => eq_rows.push(Row {
+                    coef: g_row(i, 1.0),
+                    rhs: hi[i],
+                    dual_of: Some((i, 1.0)),
+                }),
+                _ => {
+                    let extra = |mut c: Vec<(usize, f64)>| {
+                        if let Some(j) = soft[i] {
+                            c.push((n + j, -1.0));
+                        }
+                        c
+                    };
+                    if hi[i].is_finite() {
+                        ineq_rows.push(Row {
+                            coef: extra(g_row(i, 1.0)),
+                            rhs: hi[i],
+                            dual_of: Some((i, 1.0)),
+                        });
+                    }
+                    if lo[i].is_finite() {
+                        ineq_rows.push(Row {
+                            coef: extra(g_row(i, -1.0)),
+                            rhs: -lo[i],
+                            dual_of: Some((i, -1.0)),
+                        });
+                    }
+                }
+            }
+        }
+        for j in 0..k {
+            ineq_rows.push(Row {
+                coef: vec![(n + j, -1.0)],
+                rhs: 0.0,
+                dual_of: None,
+            });
+        }
+        let nv = n + k;
+        let mut p = DMatrix::<f64>::zeros(nv, nv);
+        p.view_mut((0, 0), (n, n)).copy_from(&self.problem.h);
+        let mut q = vec![0.0; nv];
+        q[..n].copy_from_slice(f);
+        for (i, pen) in self.problem.soft.iter().enumerate() {
+            if let (Some(pen), Some(j)) = (pen, soft[i]) {
+                p[(n + j, n + j)] = pen.quadratic;
+                q[n + j] = pen.linear;
+            }
+        }
+        let p_csc = dense_upper_to_csc(&p);
+        let rows: Vec<&Row> = eq_rows.iter().chain(ineq_rows.iter()).collect();
+        let (mut ii, mut jj, mut vv) = (Vec::new(), Vec::new(), Vec::new());
+        for (r, row) in rows.iter().enumerate() {
+            for &(j, v) in &row.coef {
+                ii.push(r);
+                jj.push(j);
+                vv.push(v);
+            }
+        }
+        let a = CscMatrix::new_from_triplets(rows.len(), nv, ii, jj, vv);
+        let b: Vec<f64> = rows.iter().map(|r| r.rhs).collect();
+        let mut cones = Vec::new();
+        if !eq_rows.is_empty() {
+            cones.push(SupportedConeT::ZeroConeT(eq_rows.len()));
+        }
+        if !ineq_rows.is_empty() {
+            cones.push(SupportedConeT::NonnegativeConeT(ineq_rows.len()));
+        }
+        let tol = self.settings.tolerance;
+        let settings = DefaultSettings {
+            verbose: false,
+            max_iter: self.settings.max_iterations,
+            tol_gap_abs: tol,
+            tol_gap_rel: tol,
+            tol_feas: tol,
+            tol_ktratio: tol.max(1e-12),
+            presolve_enable: false,
+            ..DefaultSettings::default()
+        };
+        let mut solver = match DefaultSolver::new(&p_csc, &q, &a, &b, &cones, settings) {
+            Ok(s) => s,
+            Err(_) => {
+                return SolveInfo {
+                    status: QpStatus::NumericalError,
+                    iterations: 0,
+                    active_rows: 0,
+                }
+            }
+        };
+        solver.solve();
+        let sol = &solver.solution;
+        let status = match sol.status {
+            SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Solved,
+            SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
+            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
+                QpStatus::Infeasible
+            }
+            _ => QpStatus::NumericalError,
+        };
+        if sol.x.iter().all(|x| x.is_finite()) {
+            self.u.copy_from_slice(&sol.x[..n]);
+            self.y.iter_mut().for_each(|y| *y = 0.0);
+            self.s.iter_mut().for_each(|s| *s = 0.0);
+            for (r, row) in rows.iter().enumerate() {
+                if let Some((i, sign)) = row.dual_of {
+                    self.y[i] += sign * sol.z[r];
+                }
+            }
+            for i in 0..m {
+                if let Some(j) = soft[i] {
+                    self.s[i] = sol.x[n + j].max(0.0);
+                }
+            }
+        }
+        let active = count_active(
+            &self.problem.g,
+            &self.u,
+            &self.s,
+            lo,
+            hi,
+            self.settings.active_tolerance,
+        );
+        SolveInfo {
+            status,
+            iterations: sol.iterations,
+            active_rows: active,
+        }
+    }
+
+    fn solution(&self) -> &[f64] {
+        &self.u
+    }
+
+    fn multipliers(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn slacks(&self) -> &[f64] {
+        &self.s
+    }
+
+    fn reset(&mut self) {
+        self.u.iter_mut().for_each(|x| *x = 0.0);
+    }
+
+    fn update_rows(&mut self, g: &DMatrix<f64>) -> Result<(), QpError> {
+        if g.shape() != self.problem.g.shape() {
+            return Err(QpError::Shape {
+                what: "new G must have the shape of the old one",
+            });
+        }
+        if g.iter().any(|x| !x.is_finite()) {
+            return Err(QpError::NotFinite);
+        }
+        self.problem.g.copy_from(g);
+        Ok(())
+    }
+}
+
+/// Rows of `G` within `tol` (relative) of a bound, or with a positive slack.
+pub(crate) fn count_active(
+    g: &DMatrix<f64>,
+    u: &[f64],
+    s: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    tol: f64,
+) -> u32 {
+    let mut active = 0;
+    for i in 0..g.nrows() {
+        let gu: f64 = (0..g.ncols()).map(|j| g[(i, j)] * u[j]).sum();
+        let near = |b: f64| b.is_finite() && (gu - b).abs() <= tol * (1.0 + b.abs());
+        if s[i] > tol || near(lo[i] - s[i]) || near(hi[i] + s[i]) {
+            active += 1;
+        }
+    }
+    active
+}
+
+fn dense_upper_to_csc(p: &DMatrix<f64>) -> CscMatrix<f64> {
+    let n = p.ncols();
+    let mut colptr = vec![0];
+    let mut rowval = Vec::new();
+    let mut nzval = Vec::new();
+    for j in 0..n {
+        for i in 0..=j {
+            if p[(i, j)] != 0.0 {
+                rowval.push(i);
+                nzval.push(p[(i, j)]);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(p.nrows(), n, colptr, rowval, nzval)
+}

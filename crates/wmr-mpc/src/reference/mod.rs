@@ -1,0 +1,54 @@
+//! Reference trajectories for the output point: position, velocity and
+//! acceleration at any time, all analytic.
+//!
+//! A controller reads `y*(t)`, `y*'(t)` and `y*''(t)`; the MPC reads them over
+//! its whole horizon (preview). Implementations must be smooth where they are
+//! sampled and cheap (they are called `N + 1` times per control step).
+
+mod shapes;
+mod spec;
+
+pub use shapes::{Circle, FigureEight, Line};
+pub use spec::ReferenceSpec;
+
+use nalgebra::Vector2;
+
+/// The reference at one time.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RefSample {
+    /// Position `y*` (m).
+    pub position: Vector2<f64>,
+    /// Velocity `y*'` (m/s).
+    pub velocity: Vector2<f64>,
+    /// Acceleration `y*''` (m/s^2).
+    pub acceleration: Vector2<f64>,
+}
+
+impl RefSample {
+    /// Heading of the reference velocity (rad), `atan2(y', x')`.
+    pub fn heading(&self) -> f64 {
+        self.velocity[1].atan2(self.velocity[0])
+    }
+
+    /// Speed `|y*'|` (m/s).
+    pub fn speed(&self) -> f64 {
+        self.velocity.norm()
+    }
+
+    /// Turn rate of the velocity direction `(x' y'' - y' x'') / |y'|^2` (rad/s);
+    /// zero when the reference is at rest.
+    pub fn turn_rate(&self) -> f64 {
+        let s2 = self.velocity.norm_squared();
+        if s2 < 1e-12 {
+            0.0
+        } else {
+            (self.velocity[0] * self.acceleration[1] - self.velocity[1] * self.acceleration[0]) / s2
+        }
+    }
+}
+
+/// A trajectory of the output point.
+pub trait Reference: Send + Sync {
+    /// Position, velocity and acceleration at time `t` (s).
+    fn sample(&self, t: f64) -> RefSample;
+}

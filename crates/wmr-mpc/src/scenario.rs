@@ -1,0 +1,269 @@
+//! Scenario files: robot, plant, controller, reference, initial state and
+//! duration, in TOML. Unknown keys are refused; [`Scenario::validate`] checks
+//! every value; every field has a documented default, so a scenario file only
+//! states what differs from the built-in `paper-circle`.
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::{finite, positive, Error, Result};
+use crate::feedback::{FeedbackLinearization, OutputPoint};
+use crate::model::{RobotModel, RobotParams, RobotState};
+use crate::mpc::{FlMpc, MpcSettings};
+use crate::reference::{Reference, ReferenceSpec};
+use crate::sim::{ClosedLoop, Plant};
+
+/// Largest number of control steps a scenario may ask for (`duration / dt`).
+pub const MAX_STEPS: usize = 10_000_000;
+
+/// The simulated robot.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PlantSettings {
+    /// The plant's true parameters. Default: the same as `[robot]` (no mismatch).
+    pub params: Option<RobotParams>,
+    /// Torque saturation `|tau_i| <= torque_limit` (N m). Default none.
+    pub torque_limit: Option<f64>,
+    /// RK4 steps per control period. Default 10 (internal step `h / 10`).
+    pub substeps: usize,
+}
+
+impl Default for PlantSettings {
+    fn default() -> Self {
+        PlantSettings {
+            params: None,
+            torque_limit: None,
+            substeps: 10,
+        }
+    }
+}
+
+/// Which controller drives the robot.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+#[non_exhaustive]
+pub enum ControllerKind {
+    /// Feedback linearization plus MPC, the paper's controller. Default.
+    #[default]
+    FlMpc,
+}
+
+/// The controller and its settings.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct ControllerSettings {
+    /// Which controller. Default `fl-mpc`.
+    pub kind: ControllerKind,
+    /// The controlled output point (body frame). Default `x_r = 0.2, y_r = 0`.
+    pub output_point: OutputPoint,
+    /// Settings of `fl-mpc`.
+    pub mpc: MpcSettings,
+}
+
+/// The state at `t = 0`: pose of the centre of mass and wheel speeds (wheel
+/// angles start at zero).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct InitialState {
+    /// `x_c` (m). Default 2.5.
+    pub x_c: f64,
+    /// `y_c` (m). Default 0.
+    pub y_c: f64,
+    /// Heading `phi` (rad). Default `pi/2`.
+    pub phi: f64,
+    /// Right wheel speed (rad/s). Default 0.
+    pub omega_r: f64,
+    /// Left wheel speed (rad/s). Default 0.
+    pub omega_l: f64,
+}
+
+impl Default for InitialState {
+    fn default() -> Self {
+        InitialState {
+            x_c: 2.5,
+            y_c: 0.0,
+            phi: std::f64::consts::FRAC_PI_2,
+            omega_r: 0.0,
+            omega_l: 0.0,
+        }
+    }
+}
+
+impl InitialState {
+    /// As a robot state.
+    pub fn state(&self) -> RobotState {
+        let mut s = RobotState::at_rest(self.x_c, self.y_c, self.phi);
+        s.nu = nalgebra::Vector2::new(self.omega_r, self.omega_l);
+        s
+    }
+}
+
+/// A complete, reproducible description of one closed-loop run.
+///
+/// The default is the preset `paper-circle`: the paper's circle
+/// `(2 cos t, 2 sin t)` with `Q = 0.1, R = 1`, for 30 s, the robot at rest
+/// with its centre of mass at `(2.5, 0)`, 0.5 m outside the circle, heading
+/// `pi/2` along the circle's tangent.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scenario {
+    /// Name, used for the output folder. Default `paper-circle`.
+    pub name: String,
+    /// Simulated time (s). Default 30.
+    pub duration: f64,
+    /// The controller's model of the robot.
+    pub robot: RobotParams,
+    /// The simulated robot.
+    pub plant: PlantSettings,
+    /// The controller.
+    pub controller: ControllerSettings,
+    /// The reference trajectory of the output point.
+    pub reference: ReferenceSpec,
+    /// The state at `t = 0`.
+    pub initial: InitialState,
+}
+
+impl Default for Scenario {
+    fn default() -> Self {
+        Scenario {
+            name: "paper-circle".into(),
+            duration: 30.0,
+            robot: RobotParams::default(),
+            plant: PlantSettings::default(),
+            controller: ControllerSettings::default(),
+            reference: ReferenceSpec::default(),
+            initial: InitialState::default(),
+        }
+    }
+}
+
+/// Names of the built-in scenarios.
+pub const PRESETS: &[&str] = &["paper-circle"];
+
+impl Scenario {
+    /// A built-in scenario by name.
+    pub fn preset(name: &str) -> Result<Self> {
+        match name {
+            "paper-circle" => Ok(Scenario::default()),
+            _ => Err(Error::invalid(
+                "scenario",
+                name,
+                format!("is not a built-in scenario (known: {})", PRESETS.join(", ")),
+            )),
+        }
+    }
+
+    /// Parses a scenario from TOML text and validates it.
+    pub fn from_toml(text: &str) -> Result<Self> {
+        let s: Scenario = toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// The fully resolved scenario as TOML (every default spelled out).
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot serialize: {e}\n"))
+    }
+
+    /// Number of control steps.
+    pub fn steps(&self) -> usize {
+        (self.duration / self.controller.mpc.dt).round() as usize
+    }
+
+    /// The plant's parameters (the robot's unless overridden).
+    pub fn plant_params(&self) -> RobotParams {
+        self.plant.params.unwrap_or(self.robot)
+    }
+
+    /// Checks every value; the error names the field and the value.
+    pub fn validate(&self) -> Result<()> {
+        if self.name.is_empty()
+            || !self
+                .name
+                .chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_' || c == '.')
+        {
+            return Err(Error::invalid(
+                "name",
+                format!("{:?}", self.name),
+                "must be non-empty and use only letters, digits, '-', '_' and '.'",
+            ));
+        }
+        positive("duration", self.duration)?;
+        let robot = RobotModel::new(self.robot)?;
+        let plant = self.plant_params();
+        plant.validate("plant.params")?;
+        if let Some(l) = self.plant.torque_limit {
+            positive("plant.torque_limit", l)?;
+        }
+        if self.plant.substeps == 0 || self.plant.substeps > 10_000 {
+            return Err(Error::invalid(
+                "plant.substeps",
+                self.plant.substeps,
+                "must be between 1 and 10000",
+            ));
+        }
+        self.controller.mpc.validate("controller.mpc")?;
+        FeedbackLinearization::new(robot, self.controller.output_point)?;
+        // The measuring point on the plant must be regular too.
+        FeedbackLinearization::new(RobotModel::new(plant)?, self.controller.output_point)?;
+        let steps = self.duration / self.controller.mpc.dt;
+        if steps > MAX_STEPS as f64 {
+            return Err(Error::Inconsistent {
+                fields: "duration, controller.mpc.dt".into(),
+                reason: format!(
+                    "{} / {} = {steps} control steps, more than the limit {MAX_STEPS}",
+                    self.duration, self.controller.mpc.dt
+                ),
+            });
+        }
+        if steps < 1.0 {
+            return Err(Error::Inconsistent {
+                fields: "duration, controller.mpc.dt".into(),
+                reason: format!(
+                    "duration {} is shorter than one control period {}",
+                    self.duration, self.controller.mpc.dt
+                ),
+            });
+        }
+        self.reference.validate()?;
+        let i = &self.initial;
+        finite("initial.x_c", i.x_c)?;
+        finite("initial.y_c", i.y_c)?;
+        finite("initial.phi", i.phi)?;
+        finite("initial.omega_r", i.omega_r)?;
+        finite("initial.omega_l", i.omega_l)?;
+        Ok(())
+    }
+
+    /// Builds the controller the scenario names.
+    pub fn controller(&self) -> Result<FlMpc> {
+        self.validate()?;
+        match self.controller.kind {
+            ControllerKind::FlMpc => FlMpc::new(
+                RobotModel::new(self.robot)?,
+                self.controller.output_point,
+                self.controller.mpc,
+            ),
+        }
+    }
+
+    /// Builds the reference trajectory.
+    pub fn build_reference(&self) -> Result<Box<dyn Reference>> {
+        self.reference.build()
+    }
+
+    /// Builds the closed loop (plant, measurement, initial state, timing)
+    /// around `reference`.
+    pub fn closed_loop<'a>(&self, reference: &'a dyn Reference) -> Result<ClosedLoop<'a>> {
+        self.validate()?;
+        let plant_model = RobotModel::new(self.plant_params())?;
+        Ok(ClosedLoop {
+            plant: Plant::new(plant_model, self.plant.torque_limit, self.plant.substeps),
+            reference,
+            measure: FeedbackLinearization::new(plant_model, self.controller.output_point)?,
+            initial: self.initial.state(),
+            dt: self.controller.mpc.dt,
+            steps: self.steps(),
+        })
+    }
+}

@@ -1,0 +1,151 @@
+//! The closed loop: the controller drives the full dynamic model.
+//!
+//! Every period `h`: measure the state, compute the torques, saturate them
+//! in the plant, integrate the reduced dynamics over `h` with the torques
+//! held (RK4 at `h / substeps`), record the step. The plant and the
+//! controller hold separate parameter sets.
+
+mod plant;
+
+pub use plant::{rk4_step, Plant};
+
+use nalgebra::Vector2;
+
+use crate::control::{Controller, QpReport};
+use crate::feedback::FeedbackLinearization;
+use crate::model::RobotState;
+use crate::reference::Reference;
+
+/// Everything recorded about one control step (state at the start of the step).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepRecord {
+    /// Time (s).
+    pub t: f64,
+    /// Measured state.
+    pub state: RobotState,
+    /// Output point `(x_p, y_p)` (m).
+    pub point: Vector2<f64>,
+    /// Reference `(x_ref, y_ref)` (m).
+    pub reference: Vector2<f64>,
+    /// Commanded torques (N m).
+    pub tau_cmd: Vector2<f64>,
+    /// Torques delivered by the plant after saturation (N m).
+    pub tau: Vector2<f64>,
+    /// Commanded output acceleration (m/s^2; NaN if the controller has none).
+    pub v: Vector2<f64>,
+    /// QP statistics, if the controller solves QPs.
+    pub qp: Option<QpReport>,
+}
+
+impl StepRecord {
+    /// Tracking error `point - reference` (m).
+    pub fn error(&self) -> Vector2<f64> {
+        self.point - self.reference
+    }
+}
+
+/// How a closed-loop run ended.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Outcome {
+    /// Ran for the whole duration.
+    Completed,
+    /// Stopped early: a quantity became NaN or infinite.
+    NonFinite {
+        /// Step index at which it happened.
+        step: usize,
+        /// Which quantity (`"state"`, `"torque"`, `"reference"`).
+        quantity: &'static str,
+    },
+}
+
+/// Result of a closed-loop run.
+#[derive(Clone, Debug)]
+pub struct Simulation {
+    /// One record per control step.
+    pub records: Vec<StepRecord>,
+    /// How it ended.
+    pub outcome: Outcome,
+    /// Control period (s).
+    pub dt: f64,
+}
+
+/// What a closed-loop run needs besides the controller.
+pub struct ClosedLoop<'a> {
+    /// The simulated robot.
+    pub plant: Plant,
+    /// The reference of the output point.
+    pub reference: &'a dyn Reference,
+    /// Where the tracking error is measured (the plant's geometry and the
+    /// scenario's output point).
+    pub measure: FeedbackLinearization,
+    /// Initial state.
+    pub initial: RobotState,
+    /// Control period `h` (s).
+    pub dt: f64,
+    /// Number of control steps.
+    pub steps: usize,
+}
+
+impl ClosedLoop<'_> {
+    /// Runs `controller` in the loop; calls `observe` after each step.
+    pub fn run_with(
+        &self,
+        controller: &mut dyn Controller,
+        mut observe: impl FnMut(&StepRecord),
+    ) -> Simulation {
+        let mut records = Vec::with_capacity(self.steps);
+        let mut state = self.initial;
+        let mut outcome = Outcome::Completed;
+        for k in 0..self.steps {
+            let t = k as f64 * self.dt;
+            let reference = self.reference.sample(t).position;
+            if !reference.iter().all(|x| x.is_finite()) {
+                outcome = Outcome::NonFinite {
+                    step: k,
+                    quantity: "reference",
+                };
+                break;
+            }
+            let command = controller.compute(t, &state, self.reference);
+            let tau = self.plant.applied_torque(&command.tau);
+            let record = StepRecord {
+                t,
+                state,
+                point: self.measure.output(&state),
+                reference,
+                tau_cmd: command.tau,
+                tau,
+                v: command.v,
+                qp: command.qp,
+            };
+            if !tau.iter().all(|x| x.is_finite()) {
+                outcome = Outcome::NonFinite {
+                    step: k,
+                    quantity: "torque",
+                };
+                break;
+            }
+            records.push(record);
+            observe(&record);
+            state = self.plant.advance(&state, &tau, self.dt);
+            if !state.is_finite() {
+                outcome = Outcome::NonFinite {
+                    step: k + 1,
+                    quantity: "state",
+                };
+                break;
+            }
+        }
+        Simulation {
+            records,
+            outcome,
+            dt: self.dt,
+        }
+    }
+
+    /// Runs `controller` in the loop.
+    pub fn run(&self, controller: &mut dyn Controller) -> Simulation {
+        self.run_with(controller, |_| {})
+    }
+}
