@@ -1,1 +1,90 @@
-fn main() {}
+//! `wmr-mpc`: run tracking-control scenarios of a differential-drive robot
+//! and write logs, figures and metrics.
+//!
+//! Exit codes: 0 success, 1 a run that failed (NaN or divergence; its log is
+//! kept), 2 bad input (scenario, arguments, output folder).
+
+mod figures;
+mod output;
+mod plot;
+mod run;
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Model predictive tracking control of wheeled mobile robots.
+#[derive(Parser, Debug)]
+#[command(name = "wmr-mpc", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Run one scenario in closed loop and write its run folder.
+    Run {
+        /// Scenario file (TOML) or the name of a built-in scenario; default
+        /// the built-in `paper-circle`.
+        scenario: Option<String>,
+        /// Output folder; default `runs/<scenario name>`. An existing run
+        /// folder there is replaced.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Do not write PNG copies of the figures (SVG only).
+        #[arg(long)]
+        no_png: bool,
+        /// Print the fully resolved scenario and exit.
+        #[arg(long)]
+        print_config: bool,
+    },
+}
+
+/// An error caused by the user's input: exit code 2.
+#[derive(Debug)]
+pub struct UserError(pub String);
+
+impl std::fmt::Display for UserError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(&self.0)
+    }
+}
+
+impl std::error::Error for UserError {}
+
+/// Outcome of a command that ran.
+pub enum Finished {
+    /// Everything worked.
+    Ok,
+    /// The command ran but the run failed (reported, output kept).
+    RunFailed,
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = if e.use_stderr() { 2 } else { 0 };
+            let _ = e.print();
+            return ExitCode::from(code);
+        }
+    };
+    let result = match cli.command {
+        Command::Run {
+            scenario,
+            out,
+            no_png,
+            print_config,
+        } => run::run(scenario.as_deref(), out, !no_png, print_config),
+    };
+    match result {
+        Ok(Finished::Ok) => ExitCode::SUCCESS,
+        Ok(Finished::RunFailed) => ExitCode::from(1),
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(2)
+        }
+    }
+}

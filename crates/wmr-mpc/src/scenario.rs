@@ -161,7 +161,7 @@ impl Scenario {
 
     /// The fully resolved scenario as TOML (every default spelled out).
     pub fn to_toml(&self) -> String {
-        toml::to_string_pretty(self).unwrap_or_else(|e| format!("# cannot serialize: {e}\n"))
+        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialize: {e}\n"))
     }
 
     /// Number of control steps.

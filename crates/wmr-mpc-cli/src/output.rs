@@ -1,0 +1,236 @@
+//! The run folder: `config.toml`, `log.csv`, `summary.json` and the figures,
+//! written to a temporary sibling folder and renamed into place at the end,
+//! so that a failed run leaves no half-written folder.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde::Serialize;
+use wmr_mpc::metrics::Metrics;
+use wmr_mpc::scenario::Scenario;
+use wmr_mpc::sim::Simulation;
+
+use crate::UserError;
+
+/// The marker file of a run folder (a folder holding it may be replaced).
+const MARKER: &str = "summary.json";
+
+/// Columns of `log.csv`, in order.
+pub const LOG_COLUMNS: &[&str] = &[
+    "t",
+    "x_c",
+    "y_c",
+    "phi",
+    "theta_r",
+    "theta_l",
+    "omega_r",
+    "omega_l",
+    "tau_r",
+    "tau_l",
+    "tau_cmd_r",
+    "tau_cmd_l",
+    "x_p",
+    "y_p",
+    "x_ref",
+    "y_ref",
+    "e_x",
+    "e_y",
+    "error",
+    "v_x",
+    "v_y",
+    "solve_us",
+    "qp_status",
+    "qp_iterations",
+    "active_rows",
+];
+
+/// `summary.json`.
+#[derive(Serialize)]
+pub struct RunSummary {
+    /// Scenario name.
+    pub scenario: String,
+    /// Controller name.
+    pub controller: String,
+    /// Version of the tool.
+    pub version: &'static str,
+    /// Wall-clock time of the closed loop (s), file output excluded.
+    pub wall_time_s: f64,
+    /// Simulated time over wall-clock time.
+    pub realtime_factor: f64,
+    /// The metrics.
+    pub metrics: Metrics,
+}
+
+impl RunSummary {
+    /// Collects the summary.
+    pub fn new(scenario: &Scenario, controller: &str, metrics: &Metrics, wall: f64) -> Self {
+        let simulated = metrics.steps as f64 * scenario.controller.mpc.dt;
+        RunSummary {
+            scenario: scenario.name.clone(),
+            controller: controller.to_string(),
+            version: env!("CARGO_PKG_VERSION"),
+            wall_time_s: wall,
+            realtime_factor: if wall > 0.0 {
+                simulated / wall
+            } else {
+                f64::INFINITY
+            },
+            metrics: metrics.clone(),
+        }
+    }
+}
+
+/// Refuses an output path that exists and is not a previous run folder, or
+/// whose parent cannot be created.
+pub fn check_target(out: &Path) -> Result<()> {
+    if out.exists() && !(out.is_dir() && (out.join(MARKER).exists() || is_empty_dir(out))) {
+        return Err(UserError(format!(
+            "output folder {} exists and is not a wmr-mpc run folder (no {MARKER}); \
+             choose another --out or remove it",
+            out.display()
+        ))
+        .into());
+    }
+    let parent = parent_of(out);
+    fs::create_dir_all(&parent).map_err(|e| {
+        UserError(format!(
+            "cannot create output folder {}: {e}",
+            parent.display()
+        ))
+    })?;
+    Ok(())
+}
+
+fn is_empty_dir(p: &Path) -> bool {
+    fs::read_dir(p)
+        .map(|mut d| d.next().is_none())
+        .unwrap_or(false)
+}
+
+fn parent_of(out: &Path) -> PathBuf {
+    match out.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// A temporary folder next to `out`, removed on drop unless kept.
+pub struct Staging {
+    path: PathBuf,
+    keep: bool,
+}
+
+impl Staging {
+    /// Creates the staging folder for `out`.
+    pub fn new(out: &Path) -> Result<Self> {
+        let name = out
+            .file_name()
+            .map_or("run".into(), |n| n.to_string_lossy().into_owned());
+        let path = parent_of(out).join(format!(".{name}.tmp-{}", std::process::id()));
+        if path.exists() {
+            fs::remove_dir_all(&path).ok();
+        }
+        fs::create_dir_all(&path).map_err(|e| {
+            UserError(format!(
+                "cannot create output folder {}: {e}",
+                path.display()
+            ))
+        })?;
+        Ok(Staging { path, keep: false })
+    }
+
+    /// The staging folder.
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// Moves the staging folder to `out`, replacing a previous run folder.
+    pub fn commit(mut self, out: &Path) -> Result<()> {
+        if out.exists() {
+            fs::remove_dir_all(out)
+                .with_context(|| format!("removing the previous run folder {}", out.display()))?;
+        }
+        fs::rename(&self.path, out)
+            .with_context(|| format!("moving {} to {}", self.path.display(), out.display()))?;
+        self.keep = true;
+        Ok(())
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if !self.keep {
+            fs::remove_dir_all(&self.path).ok();
+        }
+    }
+}
+
+/// Writes `log.csv` of `sim` into `dir`.
+pub fn write_log(dir: &Path, sim: &Simulation) -> Result<()> {
+    let path = dir.join("log.csv");
+    let mut w =
+        csv::Writer::from_path(&path).with_context(|| format!("creating {}", path.display()))?;
+    w.write_record(LOG_COLUMNS)?;
+    let mut row: Vec<String> = Vec::with_capacity(LOG_COLUMNS.len());
+    for r in &sim.records {
+        row.clear();
+        let e = r.error();
+        let q = &r.state.q;
+        let nums = [
+            r.t,
+            q[0],
+            q[1],
+            q[2],
+            q[3],
+            q[4],
+            r.state.nu[0],
+            r.state.nu[1],
+            r.tau[0],
+            r.tau[1],
+            r.tau_cmd[0],
+            r.tau_cmd[1],
+            r.point[0],
+            r.point[1],
+            r.reference[0],
+            r.reference[1],
+            e[0],
+            e[1],
+            e.norm(),
+            r.v[0],
+            r.v[1],
+        ];
+        row.extend(nums.iter().map(|x| format!("{x}")));
+        match &r.qp {
+            Some(qp) => {
+                row.push(format!("{}", qp.solve_us));
+                row.push(qp.status.as_str().to_string());
+                row.push(qp.iterations.to_string());
+                row.push(qp.active_rows.to_string());
+            }
+            None => row.extend(["0", "none", "0", "0"].map(String::from)),
+        }
+        w.write_record(&row)?;
+    }
+    w.flush()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
+}
+
+/// Writes the whole run folder `out` atomically.
+pub fn write_run_folder(
+    out: &Path,
+    scenario: &Scenario,
+    sim: &Simulation,
+    summary: &RunSummary,
+    png: bool,
+) -> Result<()> {
+    let staging = Staging::new(out)?;
+    let dir = staging.path();
+    fs::write(dir.join("config.toml"), scenario.to_toml()).context("writing config.toml")?;
+    write_log(dir, sim)?;
+    crate::figures::write_run_figures(dir, scenario, sim, png)?;
+    let json = serde_json::to_string_pretty(summary)?;
+    fs::write(dir.join(MARKER), json + "\n").context("writing summary.json")?;
+    staging.commit(out)
+}

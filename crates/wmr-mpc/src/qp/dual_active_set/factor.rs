@@ -1,0 +1,332 @@
+//! Dense factorizations used by the dual active-set solver: the Cholesky
+//! factor of the Hessian (triangular solves only) and an updatable `L D L'`
+//! factorization of the working-set Gram matrix.
+//!
+//! Everything works on preallocated flat row-major buffers; no method
+//! allocates.
+
+/// Lower-triangular Cholesky factor `L` of `H = L L'` (row-major, n x n).
+#[derive(Clone, Debug)]
+pub(super) struct CholeskyFactor {
+    n: usize,
+    l: Vec<f64>,
+}
+
+impl CholeskyFactor {
+    /// Wraps the lower triangle of `l` (column-major nalgebra storage).
+    pub(super) fn from_lower(l: &nalgebra::DMatrix<f64>) -> Self {
+        let n = l.nrows();
+        let mut flat = vec![0.0; n * n];
+        for r in 0..n {
+            for c in 0..=r {
+                flat[r * n + c] = l[(r, c)];
+            }
+        }
+        Self { n, l: flat }
+    }
+
+    /// Overwrites `x` with `L^{-1} x`.
+    pub(super) fn solve_lower(&self, x: &mut [f64]) {
+        let n = self.n;
+        for r in 0..n {
+            let row = &self.l[r * n..r * n + r];
+            let s = dot(row, &x[..r]);
+            x[r] = (x[r] - s) / self.l[r * n + r];
+        }
+    }
+
+    /// Overwrites `x` with `L'^{-1} x`.
+    pub(super) fn solve_upper(&self, x: &mut [f64]) {
+        let n = self.n;
+        for r in (0..n).rev() {
+            x[r] /= self.l[r * n + r];
+            let xr = x[r];
+            let row = &self.l[r * n..r * n + r];
+            for (xc, lc) in x[..r].iter_mut().zip(row) {
+                *xc -= lc * xr;
+            }
+        }
+    }
+}
+
+/// `L D L'` factorization of the symmetric positive definite matrix
+/// `K = P_WW + C_W` of the working set `W` (in working-set order), with unit
+/// lower-triangular `L` and positive diagonal `D`.
+///
+/// Rows are appended at the end in O(k^2) and removed from any position in
+/// O(k^2) (shift plus a rank-one update of the trailing block).
+#[derive(Clone, Debug)]
+pub(super) struct GramFactor {
+    cap: usize,
+    len: usize,
+    /// Strictly lower part of `L`, row-major with stride `cap`.
+    l: Vec<f64>,
+    d: Vec<f64>,
+    work: Vec<f64>,
+}
+
+impl GramFactor {
+    /// An empty factor able to hold `cap` rows.
+    pub(super) fn new(cap: usize) -> Self {
+        Self {
+            cap,
+            len: 0,
+            l: vec![0.0; cap * cap],
+            d: vec![0.0; cap],
+            work: vec![0.0; cap],
+        }
+    }
+
+    /// Number of rows held.
+    pub(super) fn len(&self) -> usize {
+        self.len
+    }
+
+    /// Maximum number of rows.
+    pub(super) fn capacity(&self) -> usize {
+        self.cap
+    }
+
+    /// Forgets every row.
+    pub(super) fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// For a candidate row with coupling column `col` (length `len`, the
+    /// entries `K_{W,j}`) and diagonal `diag`, writes `z = L^{-1} col` and
+    /// returns the pivot `diag - z' D^{-1} z` the row would get if appended.
+    pub(super) fn pivot(&self, col: &[f64], diag: f64, z: &mut [f64]) -> f64 {
+        let k = self.len;
+        let mut piv = diag;
+        for r in 0..k {
+            let row = &self.l[r * self.cap..r * self.cap + r];
+            let zr = col[r] - dot(row, &z[..r]);
+            z[r] = zr;
+            piv -= zr * zr / self.d[r];
+        }
+        piv
+    }
+
+    /// Appends the row whose `z` and pivot were computed by [`Self::pivot`].
+    pub(super) fn append(&mut self, z: &[f64], piv: f64) {
+        let k = self.len;
+        debug_assert!(k < self.cap);
+        let base = k * self.cap;
+        for r in 0..k {
+            self.l[base + r] = z[r] / self.d[r];
+        }
+        self.d[k] = piv;
+        self.len = k + 1;
+    }
+
+    /// Turns `z = L^{-1} col` (from [`Self::pivot`]) into `K^{-1} col`.
+    pub(super) fn finish_solve(&self, z: &mut [f64]) {
+        let k = self.len;
+        for r in 0..k {
+            z[r] /= self.d[r];
+        }
+        self.solve_lt(&mut z[..k]);
+    }
+
+    /// Overwrites `b` (length `len`) with `K^{-1} b`.
+    pub(super) fn solve(&self, b: &mut [f64]) {
+        let k = self.len;
+        for r in 0..k {
+            let row = &self.l[r * self.cap..r * self.cap + r];
+            b[r] -= dot(row, &b[..r]);
+        }
+        for r in 0..k {
+            b[r] /= self.d[r];
+        }
+        self.solve_lt(&mut b[..k]);
+    }
+
+    /// Overwrites `x` with `L'^{-1} x`.
+    fn solve_lt(&self, x: &mut [f64]) {
+        let k = x.len();
+        for r in (0..k).rev() {
+            let xr = x[r];
+            let row = &self.l[r * self.cap..r * self.cap + r];
+            for (xc, lc) in x[..r].iter_mut().zip(row) {
+                *xc -= lc * xr;
+            }
+        }
+    }
+
+    /// Removes the row at position `q`: the rows below move up by one and
+    /// the trailing block absorbs the rank-one term `d_q l_q l_q'`.
+    pub(super) fn remove(&mut self, q: usize) {
+        let k = self.len;
+        debug_assert!(q < k);
+        let cap = self.cap;
+        // Column q below the diagonal, then close the gap in L and D.
+        for r in q + 1..k {
+            self.work[r - q - 1] = self.l[r * cap + q];
+        }
+        let mut alpha = self.d[q];
+        for r in q + 1..k {
+            let src = r * cap;
+            let dst = (r - 1) * cap;
+            self.l.copy_within(src..src + q, dst);
+            self.l.copy_within(src + q + 1..src + r, dst + q);
+            self.d[r - 1] = self.d[r];
+        }
+        self.len = k - 1;
+        // Rank-one update of the trailing block (rows/cols q..k-1 now),
+        // L~ D~ L~' = L D L' + alpha w w' (Gill, Golub, Murray, Saunders C1).
+        let t = k - 1 - q;
+        for j in 0..t {
+            let p = self.work[j];
+            if p == 0.0 {
+                continue;
+            }
+            let dj = self.d[q + j];
+            let dnew = dj + alpha * p * p;
+            let beta = p * alpha / dnew;
+            alpha *= dj / dnew;
+            self.d[q + j] = dnew;
+            for r in j + 1..t {
+                let lrj = &mut self.l[(q + r) * cap + q + j];
+                self.work[r] -= p * *lrj;
+                *lrj += beta * self.work[r];
+            }
+        }
+    }
+}
+
+/// Dot product of two equally long slices.
+#[inline]
+pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    // Four accumulators: lets the compiler vectorize without reassociation.
+    let mut acc = [0.0; 4];
+    let chunks = a.len() / 4;
+    for c in 0..chunks {
+        let i = 4 * c;
+        acc[0] += a[i] * b[i];
+        acc[1] += a[i + 1] * b[i + 1];
+        acc[2] += a[i + 2] * b[i + 2];
+        acc[3] += a[i + 3] * b[i + 3];
+    }
+    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for i in 4 * chunks..a.len() {
+        s += a[i] * b[i];
+    }
+    s
+}
+
+/// `y += a x` for equally long slices.
+#[inline]
+pub(super) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += a * xi;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn spd(k: usize, seed: u64) -> Vec<f64> {
+        // A = B B' + I with a deterministic pseudo-random B.
+        let mut s = seed;
+        let mut next = || {
+            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
+        };
+        let b: Vec<f64> = (0..k * k).map(|_| next()).collect();
+        let mut a = vec![0.0; k * k];
+        for i in 0..k {
+            for j in 0..k {
+                a[i * k + j] = (0..k).map(|t| b[i * k + t] * b[j * k + t]).sum::<f64>();
+            }
+            a[i * k + i] += 1.0;
+        }
+        a
+    }
+
+    fn build(a: &[f64], k: usize, rows: &[usize]) -> GramFactor {
+        let mut f = GramFactor::new(k);
+        let mut col = vec![0.0; k];
+        let mut z = vec![0.0; k];
+        for (t, &i) in rows.iter().enumerate() {
+            for (s, &j) in rows[..t].iter().enumerate() {
+                col[s] = a[j * k + i];
+            }
+            let piv = f.pivot(&col[..t], a[i * k + i], &mut z);
+            f.append(&z, piv);
+        }
+        f
+    }
+
+    fn check_solve(f: &GramFactor, a: &[f64], k: usize, rows: &[usize]) {
+        let t = rows.len();
+        assert_eq!(f.len(), t);
+        let rhs: Vec<f64> = (0..t).map(|i| 1.0 + i as f64).collect();
+        let mut x = rhs.clone();
+        f.solve(&mut x);
+        for (r, &i) in rows.iter().enumerate() {
+            let ax: f64 = rows.iter().zip(&x).map(|(&j, xj)| a[i * k + j] * xj).sum();
+            assert!((ax - rhs[r]).abs() < 1e-12, "row {r}: {ax} vs {}", rhs[r]);
+        }
+    }
+
+    #[test]
+    fn append_and_remove_keep_the_factorization_exact() {
+        let k = 7;
+        let a = spd(k, 3);
+        let mut rows: Vec<usize> = (0..k).collect();
+        let mut f = build(&a, k, &rows);
+        check_solve(&f, &a, k, &rows);
+        for q in [3, 0, 4, 1] {
+            f.remove(q);
+            rows.remove(q);
+            check_solve(&f, &a, k, &rows);
+        }
+        // Appending after removals still works.
+        let mut col = vec![0.0; k];
+        let mut z = vec![0.0; k];
+        for (s, &j) in rows.iter().enumerate() {
+            col[s] = a[j * k + 6];
+        }
+        let piv = f.pivot(&col[..rows.len()], a[6 * k + 6], &mut z);
+        f.append(&z, piv);
+        rows.push(6);
+        // Row 6 is now present twice: K is singular only if we had kept it;
+        // here the old copy was removed (positions 3, 0, 4, 1 removed rows
+        // 3, 0, 5, 2), so rows are 1, 4, 6, 6 -> pivot must be ~0.
+        assert!(piv.abs() < 1e-12);
+    }
+
+    #[test]
+    fn pivot_is_schur_complement() {
+        let k = 5;
+        let a = spd(k, 11);
+        let f = build(&a, k, &[0, 1, 2, 3]);
+        let col: Vec<f64> = (0..4).map(|j| a[j * k + 4]).collect();
+        let mut z = vec![0.0; k];
+        let piv = f.pivot(&col, a[4 * k + 4], &mut z);
+        let mut x = col.clone();
+        f.solve(&mut x);
+        let schur = a[4 * k + 4] - col.iter().zip(&x).map(|(c, x)| c * x).sum::<f64>();
+        assert!((piv - schur).abs() < 1e-12);
+        f.finish_solve(&mut z);
+        for r in 0..4 {
+            assert!((z[r] - x[r]).abs() < 1e-12);
+        }
+    }
+
+    #[test]
+    fn cholesky_solves() {
+        let h = nalgebra::DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
+        let l = nalgebra::Cholesky::new(h.clone()).unwrap().l();
+        let c = CholeskyFactor::from_lower(&l);
+        let b = [1.0, -2.0, 0.5];
+        let mut x = b;
+        c.solve_lower(&mut x);
+        c.solve_upper(&mut x);
+        let hx = &h * nalgebra::DVector::from_column_slice(&x);
+        for i in 0..3 {
+            assert!((hx[i] - b[i]).abs() < 1e-14);
+        }
+    }
+}
