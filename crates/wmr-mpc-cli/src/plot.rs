@@ -25,7 +25,9 @@
 //!   consecutive points is kept), so 10⁵ or more points are cheap and the
 //!   picture is unchanged.
 //! * PNGs are rendered at a multiple of the output size and box-filtered
-//!   down, which anti-aliases lines and markers.
+//!   down, which anti-aliases lines and markers. SVGs are drawn on a 4×
+//!   larger canvas and scaled back with their `viewBox`, because plotters
+//!   writes integer coordinates.
 
 use std::path::Path;
 use std::sync::OnceLock;
@@ -112,8 +114,10 @@ impl<'a> Series<'a> {
 /// A single set of axes with any number of series.
 ///
 /// Axis labels should carry units, e.g. `"x [m]"` or `"time [s]"`.
-/// Series are drawn in order (later ones on top) and coloured in order from
-/// the colour-blind-safe Okabe–Ito palette.
+/// Series are coloured in order from the colour-blind-safe Okabe–Ito
+/// palette and drawn in order (later ones on top), except that dashed series
+/// are drawn after all others so a reference stays visible where the data
+/// coincides with it.
 #[derive(Debug, Clone)]
 pub struct Figure<'a> {
     /// Title drawn above the axes (may be empty).
@@ -171,6 +175,8 @@ const PANELS_WIDTH: u32 = 1000;
 const PANEL_PLOT_HEIGHT: f64 = 290.0;
 /// Upper bound for the height of a panel figure.
 const PANELS_MAX_HEIGHT: f64 = 4000.0;
+/// Internal resolution of SVG output relative to its nominal size.
+const SVG_SCALE: u32 = 4;
 /// Largest PNG supersampling factor (per axis).
 const MAX_SUPERSAMPLE: u32 = 3;
 /// Budget for the supersampled PNG buffer, in bytes.
@@ -200,7 +206,8 @@ const RANGE_MARGIN: f64 = 0.04;
 const MAX_LABEL_CHARS: usize = 80;
 
 const LEGEND_PAD: f64 = 9.0;
-const LEGEND_SAMPLE: f64 = 40.0;
+/// Legend line sample: exactly three dashes of a dashed series.
+const LEGEND_SAMPLE: f64 = 3.0 * DASH_ON + 2.0 * DASH_OFF;
 const LEGEND_SAMPLE_GAP: f64 = 9.0;
 const LEGEND_ROW: f64 = 1.45; // × LEGEND_SIZE
 const LEGEND_INSET: f64 = 10.0;
@@ -272,12 +279,23 @@ fn write_scene(scene: &Scene, dir: &Path, stem: &str, png: bool) -> Result<()> {
 }
 
 fn write_svg(scene: &Scene, path: &Path) -> Result<()> {
+    let (w, h) = scene.size;
+    let k = SVG_SCALE;
     let mut svg = String::new();
     {
-        let area = SVGBackend::with_string(&mut svg, scene.size).into_drawing_area();
-        render(scene, &area, Output::Svg, 1.0)?;
+        let area = SVGBackend::with_string(&mut svg, (w * k, h * k)).into_drawing_area();
+        render(scene, &area, Output::Svg, f64::from(k))?;
         area.present().map_err(drawing_error)?;
     }
+    // plotters writes integer coordinates; the drawing is made on a canvas
+    // `SVG_SCALE` times larger and the nominal size set back via the
+    // viewBox, which gives sub-pixel precision for smooth curves.
+    let big = format!("<svg width=\"{}\" height=\"{}\" viewBox=", w * k, h * k);
+    let nominal = format!("<svg width=\"{w}\" height=\"{h}\" viewBox=");
+    let svg = match svg.strip_prefix(big.as_str()) {
+        Some(rest) => format!("{nominal}{rest}"),
+        None => svg,
+    };
     std::fs::write(path, svg.as_bytes()).map_err(anyhow::Error::from)
 }
 
@@ -584,13 +602,11 @@ fn tick_format(ticks: &[f64], step: f64) -> TickFormat {
 fn format_tick(v: f64, f: TickFormat) -> String {
     let s = match f {
         TickFormat::Fixed(d) => format!("{:.*}", d, v),
+        TickFormat::Sci(_) if v == 0.0 => "0".to_string(),
         TickFormat::Sci(d) => format!("{:.*e}", d, v),
     };
-    // Typographic minus sign.
-    match s.strip_prefix('-') {
-        Some(rest) => format!("\u{2212}{rest}"),
-        None => s,
-    }
+    // Typographic minus sign (also in exponents).
+    s.replace('-', "\u{2212}")
 }
 
 struct Axis {
@@ -608,8 +624,37 @@ impl Axis {
 /// Tick step for a range drawn over `len_px` pixels, aiming at one tick
 /// per `px_per_tick` pixels.
 fn step_for(range: (f64, f64), len_px: f64, px_per_tick: f64) -> f64 {
-    let n = (len_px / px_per_tick).floor().clamp(2.0, 10.0);
-    nice_step((range.1 - range.0) / n)
+    let target = (len_px / px_per_tick).clamp(2.0, 10.0);
+    let span = range.1 - range.0;
+    let up = nice_step(span / target);
+    let down = nice_step_below(up);
+    let (n_up, n_down) = (span / up, span / down);
+    if n_down <= 11.0 && (n_down / target).ln() < (target / n_up).ln() {
+        down
+    } else {
+        up
+    }
+}
+
+/// The next smaller "nice" number below a nice `step`.
+fn nice_step_below(step: f64) -> f64 {
+    if !(step.is_finite() && step > 0.0) {
+        return 1.0;
+    }
+    let base = 10f64.powf(step.log10().floor());
+    let m = step / base;
+    let prev = if m < 1.5 {
+        0.5
+    } else if m < 2.25 {
+        1.0
+    } else if m < 3.5 {
+        2.0
+    } else if m < 7.5 {
+        2.5
+    } else {
+        5.0
+    };
+    prev * base
 }
 
 fn make_axis(range: (f64, f64), step: f64) -> Axis {
@@ -767,7 +812,8 @@ impl<DB: DrawingBackend> Painter<'_, DB> {
     fn polyline(&self, pts: &[Px], color: &RGBColor, width: u32) -> Result<()> {
         match pts {
             [] => Ok(()),
-            [p] => self.dot(*p, color, width),
+            // An isolated sample: show it as a marker so it stays visible.
+            [p] => self.marker(*p, color),
             _ if self.out == Output::Svg || width <= 1 => self
                 .area
                 .draw(&PathElement::new(pts.to_vec(), color.stroke_width(width)))
@@ -798,14 +844,6 @@ impl<DB: DrawingBackend> Painter<'_, DB> {
         }
     }
 
-    /// A filled disc as wide as a line of `width`.
-    fn dot(&self, p: Px, color: &RGBColor, width: u32) -> Result<()> {
-        let r = (width / 2).max(1);
-        self.area
-            .draw(&Circle::new(p, r, color.filled()))
-            .map_err(drawing_error)
-    }
-
     fn marker(&self, p: Px, color: &RGBColor) -> Result<()> {
         let r = (MARKER_RADIUS * self.s).round().max(1.0) as u32;
         self.area
@@ -824,8 +862,8 @@ impl<DB: DrawingBackend> Painter<'_, DB> {
             }
             LineKind::Dashed => {
                 for run in &geom.runs {
-                    if run.len() == 1 {
-                        self.dot(run[0], color, w)?;
+                    if let [only] = run.as_slice() {
+                        self.marker(*only, color)?;
                     }
                     for piece in dash_pieces(run, DASH_ON * self.s, DASH_OFF * self.s) {
                         self.polyline(&piece, color, w)?;
@@ -1423,9 +1461,14 @@ fn render<DB: DrawingBackend>(
         for &t in &pl.y.ticks {
             p.hline(r.x0, r.x1, m.py(t), GRID_WIDTH, &GRID)?;
         }
-        // Data.
-        for (sd, g) in pd.series.iter().zip(&pl.geoms) {
-            p.series(g, sd.kind, &sd.color)?;
+        // Data. Dashed series (references, limits) go on top: their gaps
+        // keep the data underneath visible where the two coincide.
+        for dashed_pass in [false, true] {
+            for (sd, g) in pd.series.iter().zip(&pl.geoms) {
+                if (sd.kind == LineKind::Dashed) == dashed_pass {
+                    p.series(g, sd.kind, &sd.color)?;
+                }
+            }
         }
         // Frame, drawn over the data so lines end cleanly at the axes.
         let fw = f64::from(p.width(FRAME_WIDTH));

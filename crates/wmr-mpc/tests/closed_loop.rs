@@ -14,10 +14,10 @@ fn run(scenario: &Scenario) -> Metrics {
     Metrics::of(&sim)
 }
 
+/// Measured: settles (tube 2.7 cm) at 12.95 s, 0.16 mm over the last 5 s.
 #[test]
 fn paper_circle_error_formulation_settles_below_a_millimetre() {
     let m = run(&Scenario::default());
-    println!("{m:#?}");
     assert!(m.completed);
     assert_eq!(m.qp_status.get("solved"), Some(&m.steps), "every QP solved");
     let ts = m.settling_time.expect("settles");
@@ -29,11 +29,26 @@ fn paper_circle_error_formulation_settles_below_a_millimetre() {
     );
 }
 
+/// Eq. (24) read literally penalizes the centripetal acceleration the
+/// circle needs: the point ends on a smaller lagging circle 1.01 m from the
+/// reference (measured RMS over the last 5 s: 1.0092 m, constant to 1e-4 m).
 #[test]
 fn paper_circle_literal_formulation_leaves_a_large_error() {
     let mut s = Scenario::default();
     s.controller.mpc.formulation = Formulation::Literal;
     let m = run(&s);
-    println!("{m:#?}");
     assert!(m.completed);
+    assert!(
+        m.settling_time.is_none(),
+        "the literal reading never settles"
+    );
+    assert!(
+        (m.rmse_last_5s - 1.01).abs() < 0.02,
+        "steady error {} m, expected 1.01 m",
+        m.rmse_last_5s
+    );
+    assert!(
+        m.max_error_last_5s - m.rmse_last_5s < 1e-3,
+        "a steady lag, not an oscillation"
+    );
 }

@@ -51,7 +51,7 @@ impl AxisBounds {
 
     fn validate(&self, field: &str) -> Result<()> {
         for (name, b) in [("x", self.x), ("y", self.y)] {
-            if b[0].is_nan() || b[1].is_nan() || !(b[0] < b[1]) {
+            if b[0].is_nan() || b[1].is_nan() || b[0] >= b[1] {
                 return Err(Error::invalid(
                     format!("{field}.{name}"),
                     format!("[{}, {}]", b[0], b[1]),

@@ -84,9 +84,9 @@ impl QpProblem {
             }
         }
         for p in self.soft.iter().flatten() {
-            if !(p.linear > 0.0 && p.linear.is_finite())
-                || !(p.quadratic >= 0.0 && p.quadratic.is_finite())
-            {
+            let linear_ok = p.linear > 0.0 && p.linear.is_finite();
+            let quadratic_ok = p.quadratic >= 0.0 && p.quadratic.is_finite();
+            if !(linear_ok && quadratic_ok) {
                 return Err(QpError::BadPenalty);
             }
         }

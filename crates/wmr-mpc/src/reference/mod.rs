@@ -5,11 +5,14 @@
 //! its whole horizon (preview). Implementations must be smooth where they are
 //! sampled and cheap (they are called `N + 1` times per control step).
 
+pub mod jet;
 mod shapes;
 mod spec;
+mod suite;
 
 pub use shapes::{Circle, FigureEight, Line};
 pub use spec::ReferenceSpec;
+pub use suite::{Lemniscate, RoundedSquare, TwoCircles};
 
 use nalgebra::Vector2;
 

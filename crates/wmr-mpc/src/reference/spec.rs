@@ -3,7 +3,7 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use super::{Circle, FigureEight, Line, Reference};
+use super::{Circle, FigureEight, Lemniscate, Line, Reference, RoundedSquare, TwoCircles};
 use crate::error::{finite, positive, Error, Result};
 
 /// A reference trajectory as a scenario names it (`kind = "circle"`, ...).
@@ -50,6 +50,42 @@ pub enum ReferenceSpec {
         #[serde(default = "unit_x")]
         velocity: [f64; 2],
     },
+    /// [`Lemniscate`] of Bernoulli.
+    Lemniscate {
+        /// Centre (m). Default `[0, 0]`.
+        #[serde(default)]
+        center: [f64; 2],
+        /// Half width (m). Default 2.5.
+        #[serde(default = "two_and_half")]
+        amplitude: f64,
+        /// Rate (rad/s). Default 0.5.
+        #[serde(default = "half")]
+        rate: f64,
+    },
+    /// [`TwoCircles`]: figure-eight of two tangent circles.
+    TwoCircles {
+        /// Radius of each circle (m). Default 2.
+        #[serde(default = "two")]
+        radius: f64,
+        /// Angular rate (rad/s). Default 0.5.
+        #[serde(default = "half")]
+        rate: f64,
+    },
+    /// [`RoundedSquare`].
+    RoundedSquare {
+        /// Centre (m). Default `[0, 0]`.
+        #[serde(default)]
+        center: [f64; 2],
+        /// Straight side length (m). Default 3.
+        #[serde(default = "three")]
+        side: f64,
+        /// Corner radius (m). Default 0.5.
+        #[serde(default = "half")]
+        corner_radius: f64,
+        /// Speed along the path (m/s). Default 1.
+        #[serde(default = "one")]
+        speed: f64,
+    },
 }
 
 fn one() -> f64 {
@@ -60,6 +96,12 @@ fn two() -> f64 {
 }
 fn half() -> f64 {
     0.5
+}
+fn two_and_half() -> f64 {
+    2.5
+}
+fn three() -> f64 {
+    3.0
 }
 fn unit_x() -> [f64; 2] {
     [1.0, 0.0]
@@ -120,6 +162,30 @@ impl ReferenceSpec {
                 finite2("reference.start", start)?;
                 finite2("reference.velocity", velocity)
             }
+            ReferenceSpec::Lemniscate {
+                center,
+                amplitude,
+                rate,
+            } => {
+                finite2("reference.center", center)?;
+                positive("reference.amplitude", amplitude)?;
+                nonzero_rate("reference.rate", rate)
+            }
+            ReferenceSpec::TwoCircles { radius, rate } => {
+                positive("reference.radius", radius)?;
+                positive("reference.rate", rate)
+            }
+            ReferenceSpec::RoundedSquare {
+                center,
+                side,
+                corner_radius,
+                speed,
+            } => {
+                finite2("reference.center", center)?;
+                positive("reference.side", side)?;
+                positive("reference.corner_radius", corner_radius)?;
+                positive("reference.speed", speed)
+            }
         }
     }
 
@@ -153,6 +219,27 @@ impl ReferenceSpec {
             ReferenceSpec::Line { start, velocity } => Box::new(Line {
                 start: v(start),
                 velocity: v(velocity),
+            }),
+            ReferenceSpec::Lemniscate {
+                center,
+                amplitude,
+                rate,
+            } => Box::new(Lemniscate {
+                center: v(center),
+                amplitude,
+                rate,
+            }),
+            ReferenceSpec::TwoCircles { radius, rate } => Box::new(TwoCircles { radius, rate }),
+            ReferenceSpec::RoundedSquare {
+                center,
+                side,
+                corner_radius,
+                speed,
+            } => Box::new(RoundedSquare {
+                center: v(center),
+                side,
+                corner_radius,
+                speed,
             }),
         })
     }

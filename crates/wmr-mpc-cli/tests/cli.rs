@@ -1,0 +1,216 @@
+//! The command line end to end: the run folder, and clear errors with exit
+//! code 2 and no output folder for bad input.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_wmr-mpc"))
+}
+
+/// A fresh temporary folder for one test.
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wmr-mpc-cli-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().expect("run wmr-mpc")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+/// Nothing but the given scenario file is left in `dir`.
+fn only_file_left(dir: &Path, file: &Path) {
+    let left: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p != file)
+        .collect();
+    assert!(left.is_empty(), "left behind: {left:?}");
+}
+
+#[test]
+fn run_writes_every_file_of_the_run_folder() {
+    let dir = temp("run");
+    let out = dir.join("paper");
+    let scenario = dir.join("short.toml");
+    std::fs::write(&scenario, "name = \"short\"\nduration = 3.0\n").unwrap();
+    let o = run(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    for f in [
+        "config.toml",
+        "log.csv",
+        "summary.json",
+        "path.svg",
+        "path.png",
+        "error.svg",
+        "error.png",
+        "torques.svg",
+        "torques.png",
+    ] {
+        let p = out.join(f);
+        assert!(
+            p.metadata().map(|m| m.len() > 0).unwrap_or(false),
+            "{f} missing or empty"
+        );
+    }
+    let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
+    let header = log.lines().next().unwrap();
+    for col in [
+        "t",
+        "x_c",
+        "y_c",
+        "phi",
+        "theta_r",
+        "theta_l",
+        "omega_r",
+        "omega_l",
+        "tau_r",
+        "tau_l",
+        "x_p",
+        "y_p",
+        "x_ref",
+        "y_ref",
+        "e_x",
+        "e_y",
+        "v_x",
+        "v_y",
+        "solve_us",
+        "qp_status",
+    ] {
+        assert!(header.split(',').any(|c| c == col), "column {col} missing");
+    }
+    assert_eq!(log.lines().count(), 1 + 60, "header plus 60 steps");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["metrics"]["steps"], 60);
+    assert_eq!(summary["metrics"]["completed"], true);
+    // The resolved config reproduces the scenario.
+    let config = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(config.contains("duration = 3.0"), "{config}");
+    let again = dir.join("again");
+    let o = run(&[
+        "run",
+        out.join("config.toml").to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(
+        std::fs::read_to_string(again.join("config.toml")).unwrap(),
+        config
+    );
+    // Running again into the same folder replaces it.
+    let o = run(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--no-png",
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(!out.join("path.png").exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Bad scenarios: exit code 2, a message naming the field and the value, no
+/// panic, no output folder.
+#[test]
+fn bad_scenarios_fail_cleanly() {
+    let cases: &[(&str, &str, &[&str])] = &[
+        ("syntax", "[robot\nm_c = 1", &["TOML", "line 1"]),
+        (
+            "unknown-key",
+            "[robot]\nmass = 30.0",
+            &["unknown field", "mass"],
+        ),
+        (
+            "negative-mass",
+            "[robot]\nm_c = -30.0",
+            &["robot.m_c", "-30"],
+        ),
+        ("zero-radius", "[robot]\nr = 0.0", &["robot.r", "0"]),
+        (
+            "singular-point",
+            "[controller.output_point]\nx_r = -0.3",
+            &["x_r", "-0.3", "singular"],
+        ),
+        (
+            "horizon-zero",
+            "[controller.mpc]\nhorizon = 0",
+            &["controller.mpc.horizon", "0"],
+        ),
+        (
+            "dt-zero",
+            "[controller.mpc]\ndt = 0.0",
+            &["controller.mpc.dt", "0"],
+        ),
+        (
+            "dt-negative",
+            "[controller.mpc]\ndt = -1.0",
+            &["controller.mpc.dt", "-1"],
+        ),
+        (
+            "a-max",
+            "[controller.mpc]\na_max = 0.0",
+            &["controller.mpc.a_max", "0"],
+        ),
+        ("nan", "[robot]\nd = nan", &["robot.d", "NaN"]),
+        ("wrong-type", "[robot]\nm_c = \"heavy\"", &["m_c", "heavy"]),
+    ];
+    for (name, body, needles) in cases {
+        let dir = temp(name);
+        let file = dir.join("bad.toml");
+        std::fs::write(&file, body).unwrap();
+        let out = dir.join("out");
+        let o = run(&[
+            "run",
+            file.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        let msg = text(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {msg}");
+        assert!(!msg.contains("panicked"), "{name}: {msg}");
+        for n in *needles {
+            assert!(msg.contains(n), "{name}: message lacks {n:?}: {msg}");
+        }
+        assert!(!out.exists(), "{name}: output folder left behind");
+        only_file_left(&dir, &file);
+        std::fs::remove_dir_all(&dir).ok();
+    }
+}
+
+#[test]
+fn missing_file_fails_cleanly() {
+    let dir = temp("missing");
+    let out = dir.join("out");
+    let o = run(&[
+        "run",
+        dir.join("nope.toml").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let msg = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{msg}");
+    assert!(
+        msg.contains("nope.toml") && msg.contains("cannot read"),
+        "{msg}"
+    );
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
