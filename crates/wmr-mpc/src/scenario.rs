@@ -5,6 +5,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use crate::control::Controller;
 use crate::error::{finite, positive, Error, Result};
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotParams, RobotState};
@@ -235,16 +236,20 @@ impl Scenario {
         Ok(())
     }
 
-    /// Builds the controller the scenario names.
-    pub fn controller(&self) -> Result<FlMpc> {
+    /// Builds the controller the scenario names (`controller.kind`).
+    pub fn controller(&self) -> Result<Box<dyn Controller>> {
+        self.build_controller(self.controller.kind)
+    }
+
+    /// Builds controller `kind` with the scenario's settings for it (the
+    /// bench runs every controller on one scenario this way).
+    pub fn build_controller(&self, kind: ControllerKind) -> Result<Box<dyn Controller>> {
         self.validate()?;
-        match self.controller.kind {
-            ControllerKind::FlMpc => FlMpc::new(
-                RobotModel::new(self.robot)?,
-                self.controller.output_point,
-                self.controller.mpc,
-            ),
-        }
+        let model = RobotModel::new(self.robot)?;
+        let point = self.controller.output_point;
+        Ok(match kind {
+            ControllerKind::FlMpc => Box::new(FlMpc::new(model, point, self.controller.mpc)?),
+        })
     }
 
     /// Builds the reference trajectory.

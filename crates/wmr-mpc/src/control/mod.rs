@@ -47,3 +47,17 @@ pub trait Controller: Send {
     /// `reference` with the output point.
     fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command;
 }
+
+impl<C: Controller + ?Sized> Controller for Box<C> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn reset(&mut self) {
+        (**self).reset()
+    }
+
+    fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
+        (**self).compute(t, state, reference)
+    }
+}

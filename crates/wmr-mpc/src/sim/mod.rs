@@ -35,6 +35,8 @@ pub struct StepRecord {
     pub v: Vector2<f64>,
     /// QP statistics, if the controller solves QPs.
     pub qp: Option<QpReport>,
+    /// Wall-clock time of the controller's whole `compute` call (microseconds).
+    pub compute_us: f64,
 }
 
 impl StepRecord {
@@ -107,7 +109,9 @@ impl ClosedLoop<'_> {
                 };
                 break;
             }
+            let start = std::time::Instant::now();
             let command = controller.compute(t, &state, self.reference);
+            let compute_us = start.elapsed().as_secs_f64() * 1e6;
             let tau = self.plant.applied_torque(&command.tau);
             let record = StepRecord {
                 t,
@@ -118,6 +122,7 @@ impl ClosedLoop<'_> {
                 tau,
                 v: command.v,
                 qp: command.qp,
+                compute_us,
             };
             if !tau.iter().all(|x| x.is_finite()) {
                 outcome = Outcome::NonFinite {
