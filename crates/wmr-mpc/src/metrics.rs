@@ -69,6 +69,10 @@ pub struct Metrics {
     pub solve_us_p99: f64,
     /// Solve time per step: largest (us).
     pub solve_us_max: f64,
+    /// Controller compute time per step (whole `compute` call): median (us).
+    pub compute_us_p50: f64,
+    /// Controller compute time per step: 99th percentile (us).
+    pub compute_us_p99: f64,
 }
 
 /// Percentile `p` in `[0, 1]` of `values` (nearest rank on a sorted copy); 0 if empty.
@@ -114,6 +118,7 @@ impl Metrics {
             }
         };
         let max = |v: &[f64]| v.iter().copied().fold(0.0, f64::max);
+        let compute: Vec<f64> = r.iter().map(|s| s.compute_us).collect();
         let mut qp_status = BTreeMap::new();
         let mut solve = Vec::new();
         let mut iterations = 0u64;
@@ -165,6 +170,8 @@ impl Metrics {
             solve_us_p50: percentile(&solve, 0.5),
             solve_us_p99: percentile(&solve, 0.99),
             solve_us_max: max(&solve),
+            compute_us_p50: percentile(&compute, 0.5),
+            compute_us_p99: percentile(&compute, 0.99),
         }
     }
 }
