@@ -6,8 +6,9 @@
 //!
 //! **Settling time**: with `e_0` the initial error, the tube radius is
 //! `max(0.05 e_0, 0.01 m)`; the settling time is the first time after which
-//! the error stays inside the tube until the end of the run (undefined, and
-//! reported as `None`, if the run ends outside it).
+//! the error stays inside the tube until the end of the run. It is
+//! undefined (`None`) if the run ends outside the tube or entered it less
+//! than [`SETTLE_HOLD`] before the end (too short to tell).
 
 use std::collections::BTreeMap;
 
@@ -19,6 +20,9 @@ use crate::sim::{Outcome, Simulation};
 pub const TUBE_FRACTION: f64 = 0.05;
 /// Smallest settling tube radius (m).
 pub const TUBE_MIN: f64 = 0.01;
+/// How long before the end of the run the error must have entered the tube
+/// for the run to count as settled (s).
+pub const SETTLE_HOLD: f64 = 1.0;
 
 /// Metrics of one run (SI units; times of the solver in microseconds).
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -102,8 +106,8 @@ impl Metrics {
             Some(i) if i + 1 < n => Some(i + 1),
             Some(_) => None,
         };
-        let settle_idx = if completed { settle_idx } else { None };
         let t_end = r.last().map_or(0.0, |s| s.t);
+        let settle_idx = settle_idx.filter(|&i| completed && r[i].t <= t_end - SETTLE_HOLD + 1e-9);
         let last5: Vec<f64> = r
             .iter()
             .zip(&err)

@@ -48,6 +48,43 @@ pub enum ControllerKind {
     FlMpc,
 }
 
+impl ControllerKind {
+    /// Every controller of the bench, in table order.
+    pub const ALL: &'static [ControllerKind] = &[ControllerKind::FlMpc];
+
+    /// The name used in scenario files and on the command line.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ControllerKind::FlMpc => "fl-mpc",
+        }
+    }
+}
+
+impl std::fmt::Display for ControllerKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
+impl std::str::FromStr for ControllerKind {
+    type Err = Error;
+
+    fn from_str(s: &str) -> Result<Self> {
+        ControllerKind::ALL
+            .iter()
+            .copied()
+            .find(|k| k.as_str() == s)
+            .ok_or_else(|| {
+                let known: Vec<&str> = ControllerKind::ALL.iter().map(|k| k.as_str()).collect();
+                Error::invalid(
+                    "controller",
+                    s,
+                    format!("is not a controller (known: {})", known.join(", ")),
+                )
+            })
+    }
+}
+
 /// The controller and its settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -137,15 +174,35 @@ impl Default for Scenario {
     }
 }
 
-/// Names of the built-in scenarios.
-pub const PRESETS: &[&str] = &["paper-circle"];
+/// Names of the built-in scenarios: the suite shipped in `scenarios/`.
+pub const PRESETS: &[&str] = &[
+    "paper-circle",
+    "figure-eight",
+    "line-offset",
+    "fast-circle",
+    "lemniscate",
+    "rounded-square",
+];
+
+/// The text of a shipped scenario file, embedded at build time.
+fn shipped_text(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "paper-circle" => include_str!("../../../scenarios/paper-circle.toml"),
+        "figure-eight" => include_str!("../../../scenarios/figure-eight.toml"),
+        "line-offset" => include_str!("../../../scenarios/line-offset.toml"),
+        "fast-circle" => include_str!("../../../scenarios/fast-circle.toml"),
+        "lemniscate" => include_str!("../../../scenarios/lemniscate.toml"),
+        "rounded-square" => include_str!("../../../scenarios/rounded-square.toml"),
+        _ => return None,
+    })
+}
 
 impl Scenario {
-    /// A built-in scenario by name.
+    /// A built-in scenario by name (the shipped file of that name).
     pub fn preset(name: &str) -> Result<Self> {
-        match name {
-            "paper-circle" => Ok(Scenario::default()),
-            _ => Err(Error::invalid(
+        match shipped_text(name) {
+            Some(text) => Scenario::from_toml(text),
+            None => Err(Error::invalid(
                 "scenario",
                 name,
                 format!("is not a built-in scenario (known: {})", PRESETS.join(", ")),

@@ -17,6 +17,20 @@ fn shipped_paper_circle_equals_the_preset() {
 }
 
 #[test]
+fn every_preset_is_valid_and_named_after_its_file() {
+    for name in wmr_mpc::scenario::PRESETS {
+        let s = Scenario::preset(name).unwrap();
+        assert_eq!(&s.name, name);
+        assert_eq!(s, Scenario::from_toml(&shipped(name)).unwrap());
+        assert!(
+            s.plant.torque_limit.is_some() || *name == "paper-circle",
+            "{name} sets a torque limit"
+        );
+    }
+    assert!(Scenario::preset("nope").is_err());
+}
+
+#[test]
 fn resolved_config_round_trips() {
     let mut s = Scenario::default();
     s.plant.torque_limit = Some(12.5);
