@@ -4,10 +4,12 @@
 //! Exit codes: 0 success, 1 a run that failed (NaN or divergence; its log is
 //! kept), 2 bad input (scenario, arguments, output folder).
 
+mod compare;
 mod figures;
 mod output;
 mod plot;
 mod run;
+mod sweep;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -39,6 +41,48 @@ enum Command {
         /// Print the fully resolved scenario and exit.
         #[arg(long)]
         print_config: bool,
+    },
+    /// Run every controller on every scenario and tabulate the metrics.
+    Compare {
+        /// Scenario files or built-in names; default the whole built-in suite.
+        #[arg(long, num_args = 1.., value_delimiter = ',')]
+        scenarios: Vec<String>,
+        /// Controller names, or `all` (default).
+        #[arg(long, num_args = 1.., value_delimiter = ',')]
+        controllers: Vec<String>,
+        /// Output folder; default `runs/compare`.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads; default one per core.
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Do not write PNG copies of the figures (SVG only).
+        #[arg(long)]
+        no_png: bool,
+    },
+    /// Monte Carlo over the scenario's [uncertainty]: runs.csv, summary.json,
+    /// histograms.
+    Sweep {
+        /// Scenario file (TOML) or the name of a built-in scenario.
+        scenario: String,
+        /// Number of runs.
+        #[arg(long, default_value_t = 100)]
+        runs: u64,
+        /// Seed: run i draws from (seed, i) only.
+        #[arg(long, default_value_t = 0)]
+        seed: u64,
+        /// Worker threads; default one per core.
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Controller name; default the scenario's.
+        #[arg(long)]
+        controller: Option<String>,
+        /// Output folder; default `runs/<scenario name>-sweep`.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Do not write PNG copies of the figures (SVG only).
+        #[arg(long)]
+        no_png: bool,
     },
 }
 
@@ -78,6 +122,30 @@ fn main() -> ExitCode {
             no_png,
             print_config,
         } => run::run(scenario.as_deref(), out, !no_png, print_config),
+        Command::Compare {
+            scenarios,
+            controllers,
+            out,
+            jobs,
+            no_png,
+        } => compare::compare(&scenarios, &controllers, out, jobs, !no_png),
+        Command::Sweep {
+            scenario,
+            runs,
+            seed,
+            jobs,
+            controller,
+            out,
+            no_png,
+        } => sweep::sweep(sweep::SweepArgs {
+            scenario,
+            runs,
+            seed,
+            jobs,
+            controller,
+            out,
+            png: !no_png,
+        }),
     };
     match result {
         Ok(Finished::Ok) => ExitCode::SUCCESS,

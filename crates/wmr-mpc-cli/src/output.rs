@@ -43,6 +43,8 @@ pub const LOG_COLUMNS: &[&str] = &[
     "qp_status",
     "qp_iterations",
     "active_rows",
+    "tau_motor_r",
+    "tau_motor_l",
 ];
 
 /// `summary.json`.
@@ -210,6 +212,7 @@ pub fn write_log(dir: &Path, sim: &Simulation) -> Result<()> {
             }
             None => row.extend(["0", "none", "0", "0"].map(String::from)),
         }
+        row.extend(r.motor_torque.iter().map(|x| format!("{x}")));
         w.write_record(&row)?;
     }
     w.flush()

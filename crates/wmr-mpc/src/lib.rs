@@ -42,5 +42,6 @@ pub mod qp;
 pub mod reference;
 pub mod scenario;
 pub mod sim;
+pub mod uncertainty;
 
 pub use error::{Error, Result};

@@ -65,6 +65,9 @@ pub struct Metrics {
     pub steps_with_active_bound: usize,
     /// Steps per QP status (worst status of the step).
     pub qp_status: BTreeMap<String, usize>,
+    /// Steps on which a QP did not solve (iteration cap, numerical error,
+    /// ...), so the controller applied its fallback input.
+    pub qp_fallback_steps: usize,
     /// QP iterations per step: mean.
     pub qp_iterations_mean: f64,
     /// Solve time per step: median (us).
@@ -127,8 +130,12 @@ impl Metrics {
         let mut solve = Vec::new();
         let mut iterations = 0u64;
         let mut active = 0;
+        let mut fallback = 0;
         for s in r {
             if let Some(q) = &s.qp {
+                if !q.status.is_solved() {
+                    fallback += 1;
+                }
                 *qp_status.entry(q.status.as_str().to_string()).or_insert(0) += 1;
                 solve.push(q.solve_us);
                 iterations += q.iterations as u64;
@@ -166,6 +173,7 @@ impl Metrics {
                 .count(),
             steps_with_active_bound: active,
             qp_status,
+            qp_fallback_steps: fallback,
             qp_iterations_mean: if solve.is_empty() {
                 0.0
             } else {

@@ -5,13 +5,18 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::control::Controller;
+use crate::control::{
+    Controller, FlPd, FlPdSettings, Kanayama, KanayamaSettings, LtvMpc, LtvMpcSettings, Nmpc,
+    NmpcSettings, PurePursuit, PurePursuitSettings,
+};
 use crate::error::{finite, positive, Error, Result};
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotParams, RobotState};
 use crate::mpc::{FlMpc, MpcSettings};
 use crate::reference::{Reference, ReferenceSpec};
-use crate::sim::{ClosedLoop, Plant};
+use crate::sim::effects::{validate_pulses, validate_slips};
+use crate::sim::{ClosedLoop, Disturbances, ForcePulse, Mismatch, Plant, SensorNoise, WheelSlip};
+use crate::uncertainty::Uncertainty;
 
 /// Largest number of control steps a scenario may ask for (`duration / dt`).
 pub const MAX_STEPS: usize = 10_000_000;
@@ -26,6 +31,20 @@ pub struct PlantSettings {
     pub torque_limit: Option<f64>,
     /// RK4 steps per control period. Default 10 (internal step `h / 10`).
     pub substeps: usize,
+    /// Factors on the plant's parameters (`params`, else `[robot]`).
+    /// Default all 1 (no mismatch).
+    pub mismatch: Mismatch,
+    /// Gaussian noise on the measured pose and wheel speeds. Default none.
+    pub noise: SensorNoise,
+    /// Measurement delay (control periods, at most 1000). Default 0.
+    pub delay: usize,
+    /// Time constant `T_m` of a first-order motor lag `T_m tau' = tau_sat - tau`
+    /// (s). Default none.
+    pub motor_lag: Option<f64>,
+    /// External force and torque pulses on the platform. Default none.
+    pub pulses: Vec<ForcePulse>,
+    /// Wheel slip intervals. Default none.
+    pub slip: Vec<WheelSlip>,
 }
 
 impl Default for PlantSettings {
@@ -34,6 +53,12 @@ impl Default for PlantSettings {
             params: None,
             torque_limit: None,
             substeps: 10,
+            mismatch: Mismatch::default(),
+            noise: SensorNoise::default(),
+            delay: 0,
+            motor_lag: None,
+            pulses: Vec::new(),
+            slip: Vec::new(),
         }
     }
 }
@@ -46,16 +71,38 @@ pub enum ControllerKind {
     /// Feedback linearization plus MPC, the paper's controller. Default.
     #[default]
     FlMpc,
+    /// Feedback linearization plus PD and feedforward (Coelho & Nunes 2005).
+    FlPd,
+    /// Kanayama et al. (1990) kinematic tracking law.
+    Kanayama,
+    /// Linear time-varying MPC on the kinematic error model (Kuhne et al. 2004).
+    LtvMpc,
+    /// Nonlinear MPC on the kinematic model with a terminal penalty (after Gu & Hu 2006).
+    Nmpc,
+    /// Geometric pure pursuit.
+    PurePursuit,
 }
 
 impl ControllerKind {
     /// Every controller of the bench, in table order.
-    pub const ALL: &'static [ControllerKind] = &[ControllerKind::FlMpc];
+    pub const ALL: &'static [ControllerKind] = &[
+        ControllerKind::FlMpc,
+        ControllerKind::FlPd,
+        ControllerKind::Kanayama,
+        ControllerKind::LtvMpc,
+        ControllerKind::Nmpc,
+        ControllerKind::PurePursuit,
+    ];
 
     /// The name used in scenario files and on the command line.
     pub fn as_str(self) -> &'static str {
         match self {
             ControllerKind::FlMpc => "fl-mpc",
+            ControllerKind::FlPd => "fl-pd",
+            ControllerKind::Kanayama => "kanayama",
+            ControllerKind::LtvMpc => "ltv-mpc",
+            ControllerKind::Nmpc => "nmpc",
+            ControllerKind::PurePursuit => "pure-pursuit",
         }
     }
 }
@@ -93,8 +140,19 @@ pub struct ControllerSettings {
     pub kind: ControllerKind,
     /// The controlled output point (body frame). Default `x_r = 0.2, y_r = 0`.
     pub output_point: OutputPoint,
-    /// Settings of `fl-mpc`.
+    /// Settings of `fl-mpc`; `mpc.dt` is also the control period of every
+    /// controller (the period of the closed loop).
     pub mpc: MpcSettings,
+    /// Settings of `fl-pd`.
+    pub fl_pd: FlPdSettings,
+    /// Settings of `kanayama`.
+    pub kanayama: KanayamaSettings,
+    /// Settings of `ltv-mpc`.
+    pub ltv_mpc: LtvMpcSettings,
+    /// Settings of `nmpc`.
+    pub nmpc: NmpcSettings,
+    /// Settings of `pure-pursuit`.
+    pub pure_pursuit: PurePursuitSettings,
 }
 
 /// The state at `t = 0`: pose of the centre of mass and wheel speeds (wheel
@@ -158,6 +216,8 @@ pub struct Scenario {
     pub reference: ReferenceSpec,
     /// The state at `t = 0`.
     pub initial: InitialState,
+    /// What a Monte-Carlo sweep draws (`wmr-mpc sweep`). Default nothing.
+    pub uncertainty: Uncertainty,
 }
 
 impl Default for Scenario {
@@ -170,6 +230,7 @@ impl Default for Scenario {
             controller: ControllerSettings::default(),
             reference: ReferenceSpec::default(),
             initial: InitialState::default(),
+            uncertainty: Uncertainty::default(),
         }
     }
 }
@@ -227,9 +288,12 @@ impl Scenario {
         (self.duration / self.controller.mpc.dt).round() as usize
     }
 
-    /// The plant's parameters (the robot's unless overridden).
+    /// The plant's parameters: `plant.params` (else the robot's) times the
+    /// `plant.mismatch` factors.
     pub fn plant_params(&self) -> RobotParams {
-        self.plant.params.unwrap_or(self.robot)
+        self.plant
+            .mismatch
+            .apply(&self.plant.params.unwrap_or(self.robot))
     }
 
     /// Checks every value; the error names the field and the value.
@@ -248,8 +312,22 @@ impl Scenario {
         }
         positive("duration", self.duration)?;
         let robot = RobotModel::new(self.robot)?;
+        self.plant.mismatch.validate("plant.mismatch")?;
         let plant = self.plant_params();
         plant.validate("plant.params")?;
+        self.plant.noise.validate("plant.noise")?;
+        if self.plant.delay > 1000 {
+            return Err(Error::invalid(
+                "plant.delay",
+                self.plant.delay,
+                "must be at most 1000",
+            ));
+        }
+        if let Some(t) = self.plant.motor_lag {
+            positive("plant.motor_lag", t)?;
+        }
+        validate_pulses("plant.pulses", &self.plant.pulses)?;
+        validate_slips("plant.slip", &self.plant.slip)?;
         if let Some(l) = self.plant.torque_limit {
             positive("plant.torque_limit", l)?;
         }
@@ -261,6 +339,13 @@ impl Scenario {
             ));
         }
         self.controller.mpc.validate("controller.mpc")?;
+        self.controller.fl_pd.validate("controller.fl_pd")?;
+        self.controller.kanayama.validate("controller.kanayama")?;
+        self.controller.ltv_mpc.validate("controller.ltv_mpc")?;
+        self.controller.nmpc.validate("controller.nmpc")?;
+        self.controller
+            .pure_pursuit
+            .validate("controller.pure_pursuit")?;
         FeedbackLinearization::new(robot, self.controller.output_point)?;
         // The measuring point on the plant must be regular too.
         FeedbackLinearization::new(RobotModel::new(plant)?, self.controller.output_point)?;
@@ -284,6 +369,7 @@ impl Scenario {
             });
         }
         self.reference.validate()?;
+        self.uncertainty.validate("uncertainty")?;
         let i = &self.initial;
         finite("initial.x_c", i.x_c)?;
         finite("initial.y_c", i.y_c)?;
@@ -304,8 +390,16 @@ impl Scenario {
         self.validate()?;
         let model = RobotModel::new(self.robot)?;
         let point = self.controller.output_point;
+        let c = &self.controller;
         Ok(match kind {
-            ControllerKind::FlMpc => Box::new(FlMpc::new(model, point, self.controller.mpc)?),
+            ControllerKind::FlMpc => Box::new(FlMpc::new(model, point, c.mpc)?),
+            ControllerKind::FlPd => Box::new(FlPd::new(model, point, c.fl_pd)?),
+            ControllerKind::Kanayama => Box::new(Kanayama::new(model, point, c.kanayama)?),
+            ControllerKind::LtvMpc => Box::new(LtvMpc::new(model, point, c.ltv_mpc)?),
+            ControllerKind::Nmpc => Box::new(Nmpc::new(model, point, c.nmpc)?),
+            ControllerKind::PurePursuit => {
+                Box::new(PurePursuit::new(model, point, c.pure_pursuit)?)
+            }
         })
     }
 
@@ -320,10 +414,14 @@ impl Scenario {
         self.validate()?;
         let plant_model = RobotModel::new(self.plant_params())?;
         Ok(ClosedLoop {
-            plant: Plant::new(plant_model, self.plant.torque_limit, self.plant.substeps),
+            plant: Plant::new(plant_model, self.plant.torque_limit, self.plant.substeps)
+                .with_motor_lag(self.plant.motor_lag)
+                .with_disturbances(Disturbances::new(&self.plant.pulses, &self.plant.slip)),
             reference,
             measure: FeedbackLinearization::new(plant_model, self.controller.output_point)?,
             initial: self.initial.state(),
+            noise: self.plant.noise,
+            delay: self.plant.delay,
             dt: self.controller.mpc.dt,
             steps: self.steps(),
         })

@@ -52,3 +52,44 @@ fn paper_circle_literal_formulation_leaves_a_large_error() {
         "a steady lag, not an oscillation"
     );
 }
+
+/// The dedicated solver and the reference solver give the same closed loop.
+#[test]
+fn paper_circle_is_the_same_with_either_solver() {
+    use wmr_mpc::mpc::SolverKind;
+    let traj = |solver| {
+        let mut s = Scenario::default();
+        s.controller.mpc.solver = solver;
+        // Output bounds that bite, so the constrained path is compared too.
+        s.controller.mpc.position_bounds = Some(wmr_mpc::mpc::AxisBounds {
+            x: [-2.3, 2.3],
+            y: [-2.05, 2.3],
+        });
+        let reference = s.build_reference().unwrap();
+        let mut controller = s.controller().unwrap();
+        s.closed_loop(reference.as_ref())
+            .unwrap()
+            .run(&mut controller)
+    };
+    let (a, b) = (traj(SolverKind::DualActiveSet), traj(SolverKind::Clarabel));
+    let active = a
+        .records
+        .iter()
+        .filter(|r| r.qp.unwrap().active_rows > 0)
+        .count();
+    assert!(active > 20, "bounds active on {active} steps");
+    let mut worst: f64 = 0.0;
+    for (x, y) in a.records.iter().zip(&b.records) {
+        worst = worst.max((x.state.q - y.state.q).amax());
+        worst = worst.max((x.v - y.v).amax());
+    }
+    assert!(worst < 1e-9, "trajectories differ by {worst}");
+}
+
+/// The default solver is the dual active-set method and it solves every step.
+#[test]
+fn paper_circle_default_solver_results() {
+    let m = run(&Scenario::default());
+    assert_eq!(m.qp_status.get("solved"), Some(&m.steps));
+    assert!(m.max_error_last_5s < 1e-3);
+}

@@ -6,7 +6,7 @@ use nalgebra::{Matrix2, Vector2};
 use wmr_mpc::discrete::double_integrator;
 use wmr_mpc::mpc::axis::{AxisQp, AxisRef};
 use wmr_mpc::mpc::prediction::{dare, finite_horizon_lq_gain};
-use wmr_mpc::mpc::{AxisBounds, MpcSettings};
+use wmr_mpc::mpc::{AxisBounds, MpcSettings, SolverKind};
 use wmr_mpc::qp::kkt_residual;
 
 fn refs(n: usize, h: f64, t0: f64) -> Vec<AxisRef> {
@@ -79,7 +79,18 @@ fn unconstrained_mpc_equals_finite_horizon_lq() {
 
 #[test]
 fn constrained_solutions_satisfy_kkt() {
+    // Both backends, at their default tolerances.
+    for (solver, tol) in [
+        (SolverKind::DualActiveSet, 1e-8),
+        (SolverKind::Clarabel, 1e-8),
+    ] {
+        constrained_kkt(solver, tol);
+    }
+}
+
+fn constrained_kkt(solver: SolverKind, tol: f64) {
     let settings = MpcSettings {
+        solver,
         horizon: 20,
         a_max: 1.0,
         position_bounds: Some(AxisBounds {
@@ -113,8 +124,7 @@ fn constrained_solutions_satisfy_kkt() {
             s.multipliers(),
             s.slacks(),
         );
-        // Interior-point accuracy; the active-set backend is held to 1e-9 in its own tests.
-        assert!(res < 1e-6, "step {k}: KKT residual {res}");
+        assert!(res < tol, "{solver:?} step {k}: KKT residual {res}");
     }
     assert!(
         active_seen > 10,

@@ -4,6 +4,22 @@
 //! for a measured state and the reference, report status. Every controller
 //! outputs wheel torques to the same dynamic plant.
 
+pub mod fl_pd;
+pub mod inner_loop;
+pub mod kanayama;
+pub mod kinematic;
+pub mod ltv_mpc;
+pub mod nmpc;
+pub mod pure_pursuit;
+
+pub use fl_pd::{FlPd, FlPdSettings};
+pub use inner_loop::InnerLoop;
+pub use kanayama::{Kanayama, KanayamaSettings};
+pub use kinematic::ReferencePose;
+pub use ltv_mpc::{LtvMpc, LtvMpcSettings};
+pub use nmpc::{Nmpc, NmpcSettings};
+pub use pure_pursuit::{PurePursuit, PurePursuitSettings};
+
 use nalgebra::Vector2;
 
 use crate::model::RobotState;

@@ -11,7 +11,10 @@ use nalgebra::{DMatrix, Vector2};
 use super::prediction::Prediction;
 use super::settings::{Formulation, Interval, MpcSettings, SolverKind};
 use crate::error::Result;
-use crate::qp::{ClarabelQp, ClarabelSettings, QpProblem, QpSolver, SoftPenalty, SolveInfo};
+use crate::qp::{
+    ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver,
+    SoftPenalty, SolveInfo,
+};
 
 /// Position, velocity and acceleration of the reference on one axis at one
 /// time of the horizon.
@@ -86,6 +89,16 @@ impl AxisQp {
             soft,
         };
         let solver: Box<dyn QpSolver> = match settings.solver {
+            SolverKind::DualActiveSet => Box::new(DualActiveSet::new(
+                &problem,
+                DualActiveSetSettings {
+                    // Rows are blocks of N stages: warm start from the
+                    // previous working set shifted by one stage.
+                    shift_stride: 1,
+                    shift_block: n,
+                    ..DualActiveSetSettings::default()
+                },
+            )?),
             SolverKind::Clarabel => {
                 Box::new(ClarabelQp::new(&problem, ClarabelSettings::default())?)
             }

@@ -5,6 +5,7 @@ use std::time::Instant;
 use nalgebra::Vector2;
 
 use super::axis::{AxisQp, AxisRef};
+use super::observer::Observer;
 use super::settings::MpcSettings;
 use crate::control::{Command, Controller, QpReport};
 use crate::error::Result;
@@ -20,6 +21,7 @@ pub struct FlMpc {
     axes: [AxisQp; 2],
     samples: Vec<RefSample>,
     refs: Vec<AxisRef>,
+    observer: Option<Observer>,
 }
 
 impl FlMpc {
@@ -42,6 +44,9 @@ impl FlMpc {
                 n + 1
             ],
             refs: vec![AxisRef::default(); n + 1],
+            observer: settings
+                .observer
+                .map(|o| Observer::new(model, &o, settings.dt)),
         })
     }
 
@@ -111,12 +116,29 @@ impl Controller for FlMpc {
         for a in &mut self.axes {
             a.reset();
         }
+        if let Some(o) = &mut self.observer {
+            o.reset();
+        }
     }
 
     fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
-        let (v, report) = self.output_acceleration(t, state, reference);
+        let Some(mut observer) = self.observer.take() else {
+            let (v, report) = self.output_acceleration(t, state, reference);
+            return Command {
+                tau: self.law.torque(state, &v),
+                v,
+                qp: Some(report),
+            };
+        };
+        // With the observer: the MPC and the law act on the estimate of
+        // the current state, and the torque cancels the estimated disturbance.
+        let estimate = observer.update(state);
+        let (v, report) = self.output_acceleration(t, &estimate, reference);
+        let tau = self.law.torque(&estimate, &v) + observer.compensation();
+        observer.commanded(&tau);
+        self.observer = Some(observer);
         Command {
-            tau: self.law.torque(state, &v),
+            tau,
             v,
             qp: Some(report),
         }

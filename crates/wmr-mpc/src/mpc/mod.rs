@@ -30,8 +30,10 @@
 
 pub mod axis;
 mod controller;
+pub mod observer;
 pub mod prediction;
 mod settings;
 
 pub use controller::FlMpc;
+pub use observer::{Observer, ObserverSettings};
 pub use settings::{AxisBounds, Formulation, Interval, MpcSettings, SolverKind, MAX_HORIZON};

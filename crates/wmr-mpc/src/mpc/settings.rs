@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::observer::ObserverSettings;
 use crate::error::{non_negative, positive, Error, Result};
 
 /// Which cost the MPC minimizes (see the module docs).
@@ -21,8 +22,11 @@ pub enum Formulation {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
 #[serde(rename_all = "kebab-case")]
 pub enum SolverKind {
-    /// The interior-point solver Clarabel (the reference). Default.
+    /// The project's dense dual active-set solver: exact, warm-started,
+    /// allocation-free. Default.
     #[default]
+    DualActiveSet,
+    /// The interior-point solver Clarabel (the reference; allocates, no warm start).
     Clarabel,
 }
 
@@ -68,7 +72,7 @@ impl AxisBounds {
 /// Defaults: `N = 20`, `h = 0.05 s`, `q_pos = 0.1`, `q_vel = 0`, `r = 1` (the
 /// paper's weights), terminal weight from the Riccati equation, the `error`
 /// formulation, `|v| <= 3 m/s^2` per axis, no output bounds, soft-row penalty
-/// `1e4 s + 1/2 10 s^2`, Clarabel.
+/// `1e4 s + 1/2 10 s^2`, the dual active-set solver.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MpcSettings {
@@ -98,8 +102,11 @@ pub struct MpcSettings {
     pub soft_linear: f64,
     /// Quadratic penalty on the slack of a soft row. Default 10.
     pub soft_quadratic: f64,
-    /// QP backend. Default `clarabel`.
+    /// QP backend. Default `dual-active-set`.
     pub solver: SolverKind,
+    /// State and disturbance observer (not in the paper; see
+    /// [`observer`](super::observer)). Default none.
+    pub observer: Option<ObserverSettings>,
 }
 
 /// Largest accepted horizon: the dense QP grows as `N^2` memory and `N^3` set-up.
@@ -120,7 +127,8 @@ impl Default for MpcSettings {
             velocity_bounds: None,
             soft_linear: 1e4,
             soft_quadratic: 10.0,
-            solver: SolverKind::Clarabel,
+            solver: SolverKind::DualActiveSet,
+            observer: None,
         }
     }
 }
@@ -148,6 +156,9 @@ impl MpcSettings {
         }
         if let Some(b) = &self.velocity_bounds {
             b.validate(&f("velocity_bounds"))?;
+        }
+        if let Some(o) = &self.observer {
+            o.validate(&f("observer"))?;
         }
         Ok(())
     }

@@ -15,7 +15,7 @@ use super::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 /// Settings of [`ClarabelQp`].
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct ClarabelSettings {
-    /// Absolute and relative duality-gap and feasibility tolerance. Default `1e-10`.
+    /// Absolute and relative duality-gap and feasibility tolerance. Default `1e-13`.
     pub tolerance: f64,
     /// Interior-point iteration cap. Default 200.
     pub max_iterations: u32,
@@ -26,7 +26,7 @@ pub struct ClarabelSettings {
 impl Default for ClarabelSettings {
     fn default() -> Self {
         ClarabelSettings {
-            tolerance: 1e-10,
+            tolerance: 1e-13,
             max_iterations: 200,
             active_tolerance: 1e-7,
         }

@@ -6,9 +6,11 @@
 //! See [`problem`] for the problem class and the sign conventions.
 
 mod clarabel_backend;
+mod dual_active_set;
 pub mod problem;
 
 pub use clarabel_backend::{ClarabelQp, ClarabelSettings};
+pub use dual_active_set::{DualActiveSet, DualActiveSetSettings};
 pub use problem::{QpError, QpProblem, QpSolver, QpStatus, SoftPenalty, SolveInfo};
 
 /// Largest violation of the KKT conditions of `problem` at `(u, y, s)` for

@@ -1,13 +1,20 @@
 //! The closed loop: the controller drives the full dynamic model.
 //!
-//! Every period `h`: measure the state, compute the torques, saturate them
-//! in the plant, integrate the reduced dynamics over `h` with the torques
-//! held (RK4 at `h / substeps`), record the step. The plant and the
-//! controller hold separate parameter sets.
+//! Every period `h`: measure the state (through the [`Sensor`]'s noise and
+//! delay), compute the torques from the measurement, saturate them in the
+//! plant, integrate the reduced dynamics over `h` with the command held
+//! (RK4 at `h / substeps`, with the motor lag and the disturbances of
+//! [`effects`]), record the step. The plant and the controller hold
+//! separate parameter sets. The controller never reads the true state; the
+//! records and the tracking error use it.
 
+pub mod effects;
 mod plant;
+mod sensor;
 
-pub use plant::{rk4_step, Plant};
+pub use effects::{Disturbances, ForcePulse, Frame, Mismatch, SensorNoise, Wheel, WheelSlip};
+pub use plant::{rk4_step, Plant, PlantState};
+pub use sensor::Sensor;
 
 use nalgebra::Vector2;
 
@@ -21,16 +28,22 @@ use crate::reference::Reference;
 pub struct StepRecord {
     /// Time (s).
     pub t: f64,
-    /// Measured state.
+    /// True state of the plant.
     pub state: RobotState,
+    /// The state the controller was given (after noise and delay).
+    pub measured: RobotState,
     /// Output point `(x_p, y_p)` (m).
     pub point: Vector2<f64>,
     /// Reference `(x_ref, y_ref)` (m).
     pub reference: Vector2<f64>,
     /// Commanded torques (N m).
     pub tau_cmd: Vector2<f64>,
-    /// Torques delivered by the plant after saturation (N m).
+    /// Torques passed on to the motors after saturation (N m): delivered
+    /// as they are without motor lag.
     pub tau: Vector2<f64>,
+    /// Torques the motors deliver at the start of the step (N m): `tau`
+    /// without motor lag, the lag's state with it.
+    pub motor_torque: Vector2<f64>,
     /// Commanded output acceleration (m/s^2; NaN if the controller has none).
     pub v: Vector2<f64>,
     /// QP statistics, if the controller solves QPs.
@@ -83,6 +96,10 @@ pub struct ClosedLoop<'a> {
     pub measure: FeedbackLinearization,
     /// Initial state.
     pub initial: RobotState,
+    /// Noise of the measured state.
+    pub noise: SensorNoise,
+    /// Measurement delay (control periods).
+    pub delay: usize,
     /// Control period `h` (s).
     pub dt: f64,
     /// Number of control steps.
@@ -97,7 +114,8 @@ impl ClosedLoop<'_> {
         mut observe: impl FnMut(&StepRecord),
     ) -> Simulation {
         let mut records = Vec::with_capacity(self.steps);
-        let mut state = self.initial;
+        let mut sensor = Sensor::new(self.noise, self.delay);
+        let mut plant = self.plant.initial_state(self.initial);
         let mut outcome = Outcome::Completed;
         for k in 0..self.steps {
             let t = k as f64 * self.dt;
@@ -109,17 +127,21 @@ impl ClosedLoop<'_> {
                 };
                 break;
             }
+            let state = plant.robot;
+            let measured = sensor.measure(&state);
             let start = std::time::Instant::now();
-            let command = controller.compute(t, &state, self.reference);
+            let command = controller.compute(t, &measured, self.reference);
             let compute_us = start.elapsed().as_secs_f64() * 1e6;
             let tau = self.plant.applied_torque(&command.tau);
             let record = StepRecord {
                 t,
                 state,
+                measured,
                 point: self.measure.output(&state),
                 reference,
                 tau_cmd: command.tau,
                 tau,
+                motor_torque: self.plant.delivered_torque(&plant, &tau),
                 v: command.v,
                 qp: command.qp,
                 compute_us,
@@ -133,8 +155,8 @@ impl ClosedLoop<'_> {
             }
             records.push(record);
             observe(&record);
-            state = self.plant.advance(&state, &tau, self.dt);
-            if !state.is_finite() {
+            plant = self.plant.step(t, &plant, &tau, self.dt);
+            if !plant.robot.is_finite() {
                 outcome = Outcome::NonFinite {
                     step: k + 1,
                     quantity: "state",

@@ -111,9 +111,9 @@ impl GramFactor {
     pub(super) fn append(&mut self, z: &[f64], piv: f64) {
         let k = self.len;
         debug_assert!(k < self.cap);
-        let base = k * self.cap;
-        for r in 0..k {
-            self.l[base + r] = z[r] / self.d[r];
+        let row = &mut self.l[k * self.cap..k * self.cap + k];
+        for ((l, z), d) in row.iter_mut().zip(z).zip(&self.d) {
+            *l = z / d;
         }
         self.d[k] = piv;
         self.len = k + 1;
@@ -122,8 +122,8 @@ impl GramFactor {
     /// Turns `z = L^{-1} col` (from [`Self::pivot`]) into `K^{-1} col`.
     pub(super) fn finish_solve(&self, z: &mut [f64]) {
         let k = self.len;
-        for r in 0..k {
-            z[r] /= self.d[r];
+        for (z, d) in z[..k].iter_mut().zip(&self.d) {
+            *z /= d;
         }
         self.solve_lt(&mut z[..k]);
     }
@@ -135,8 +135,8 @@ impl GramFactor {
             let row = &self.l[r * self.cap..r * self.cap + r];
             b[r] -= dot(row, &b[..r]);
         }
-        for r in 0..k {
-            b[r] /= self.d[r];
+        for (b, d) in b[..k].iter_mut().zip(&self.d) {
+            *b /= d;
         }
         self.solve_lt(&mut b[..k]);
     }
@@ -197,21 +197,23 @@ impl GramFactor {
 /// Dot product of two equally long slices.
 #[inline]
 pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
-    // Four accumulators: lets the compiler vectorize without reassociation.
+    // Four independent accumulators let the compiler use SIMD lanes.
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let tail: f64 = ca
+        .remainder()
+        .iter()
+        .zip(cb.remainder())
+        .map(|(x, y)| x * y)
+        .sum();
     let mut acc = [0.0; 4];
-    let chunks = a.len() / 4;
-    for c in 0..chunks {
-        let i = 4 * c;
-        acc[0] += a[i] * b[i];
-        acc[1] += a[i + 1] * b[i + 1];
-        acc[2] += a[i + 2] * b[i + 2];
-        acc[3] += a[i + 3] * b[i + 3];
+    for (x, y) in ca.zip(cb) {
+        acc[0] += x[0] * y[0];
+        acc[1] += x[1] * y[1];
+        acc[2] += x[2] * y[2];
+        acc[3] += x[3] * y[3];
     }
-    let mut s = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for i in 4 * chunks..a.len() {
-        s += a[i] * b[i];
-    }
-    s
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 /// `y += a x` for equally long slices.
@@ -230,7 +232,9 @@ mod tests {
         // A = B B' + I with a deterministic pseudo-random B.
         let mut s = seed;
         let mut next = || {
-            s = s.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            s = s
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             ((s >> 11) as f64 / (1u64 << 53) as f64) - 0.5
         };
         let b: Vec<f64> = (0..k * k).map(|_| next()).collect();
@@ -282,18 +286,22 @@ mod tests {
             rows.remove(q);
             check_solve(&f, &a, k, &rows);
         }
-        // Appending after removals still works.
+        // Appending after removals still works (rows are now 1, 4, 5).
         let mut col = vec![0.0; k];
         let mut z = vec![0.0; k];
         for (s, &j) in rows.iter().enumerate() {
             col[s] = a[j * k + 6];
         }
         let piv = f.pivot(&col[..rows.len()], a[6 * k + 6], &mut z);
+        assert!(piv > 0.1);
         f.append(&z, piv);
         rows.push(6);
-        // Row 6 is now present twice: K is singular only if we had kept it;
-        // here the old copy was removed (positions 3, 0, 4, 1 removed rows
-        // 3, 0, 5, 2), so rows are 1, 4, 6, 6 -> pivot must be ~0.
+        check_solve(&f, &a, k, &rows);
+        // A row already present has a zero pivot.
+        for (s, &j) in rows.iter().enumerate() {
+            col[s] = a[j * k + 4];
+        }
+        let piv = f.pivot(&col[..rows.len()], a[4 * k + 4], &mut z);
         assert!(piv.abs() < 1e-12);
     }
 
@@ -317,7 +325,8 @@ mod tests {
 
     #[test]
     fn cholesky_solves() {
-        let h = nalgebra::DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
+        let h =
+            nalgebra::DMatrix::from_row_slice(3, 3, &[4.0, 1.0, 0.5, 1.0, 3.0, 0.2, 0.5, 0.2, 2.0]);
         let l = nalgebra::Cholesky::new(h.clone()).unwrap().l();
         let c = CholeskyFactor::from_lower(&l);
         let b = [1.0, -2.0, 0.5];

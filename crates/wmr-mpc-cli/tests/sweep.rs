@@ -1,0 +1,177 @@
+//! `wmr-mpc sweep` end to end, and a run that fails loudly.
+
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_wmr-mpc"))
+        .args(args)
+        .output()
+        .expect("run wmr-mpc")
+}
+
+fn text(o: &Output) -> String {
+    format!(
+        "{}{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    )
+}
+
+fn temp(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("wmr-mpc-sweep-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+const SCENARIO: &str = r#"
+name = "tiny"
+duration = 1.5
+[plant]
+delay = 1
+torque_limit = 20.0
+[plant.noise]
+x = 0.01
+phi = 0.01
+omega = 0.05
+[uncertainty]
+m_c = { uniform = [0.7, 1.3] }
+i_c = { normal = [1.0, 0.1] }
+[uncertainty.initial]
+phi = { uniform = [-0.05, 0.05] }
+[uncertainty.success]
+tube = 1.0
+after = 1.0
+"#;
+
+#[test]
+fn a_sweep_gives_the_same_runs_whatever_the_thread_count() {
+    let dir = temp("jobs");
+    let scenario = dir.join("tiny.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let mut csv = Vec::new();
+    for jobs in ["1", "2"] {
+        let out = dir.join(format!("jobs{jobs}"));
+        let o = run(&[
+            "sweep",
+            scenario.to_str().unwrap(),
+            "--runs",
+            "5",
+            "--seed",
+            "3",
+            "--jobs",
+            jobs,
+            "--no-png",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        assert!(text(&o).contains("| success rate |"), "{}", text(&o));
+        for f in [
+            "runs.csv",
+            "summary.json",
+            "config.toml",
+            "worst.toml",
+            "final_error.svg",
+            "rmse.svg",
+        ] {
+            assert!(out.join(f).exists(), "{f} missing");
+        }
+        csv.push(std::fs::read_to_string(out.join("runs.csv")).unwrap());
+        let summary: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
+                .unwrap();
+        assert_eq!(summary["runs"], 5);
+        assert_eq!(summary["success"]["tube"], 1.0);
+        assert!(summary["success_rate"].as_f64().is_some());
+    }
+    assert_eq!(csv[0], csv[1]);
+    let lines: Vec<&str> = csv[0].lines().collect();
+    assert_eq!(lines.len(), 6, "header and five runs");
+    assert!(lines[0].starts_with("run,m_c,i_c,initial.phi,noise_seed,success"));
+    // The worst run can be repeated on its own.
+    let worst = dir.join("jobs1").join("worst.toml");
+    let o = run(&[
+        "run",
+        worst.to_str().unwrap(),
+        "--no-png",
+        "--out",
+        dir.join("worst").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn sweep_refuses_bad_arguments_with_exit_code_2() {
+    let dir = temp("bad");
+    let scenario = dir.join("tiny.toml");
+    std::fs::write(&scenario, SCENARIO).unwrap();
+    let s = scenario.to_str().unwrap();
+    let out = dir.join("out");
+    let o = run(&[
+        "sweep",
+        s,
+        "--controller",
+        "nope",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(text(&o).contains("nope"), "{}", text(&o));
+    let long = dir.join("long.toml");
+    std::fs::write(&long, SCENARIO.replace("after = 1.0", "after = 2.0")).unwrap();
+    let o = run(&[
+        "sweep",
+        long.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", text(&o));
+    assert!(
+        text(&o).contains("uncertainty.success.after"),
+        "{}",
+        text(&o)
+    );
+    assert!(!out.exists());
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A push that sends the state to infinity: exit code 1, the log up to the
+/// failure kept, the summary saying what failed and when.
+#[test]
+fn a_run_that_blows_up_fails_loudly_and_keeps_its_log() {
+    let dir = temp("boom");
+    let scenario = dir.join("boom.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"boom\"\nduration = 2.0\n[[plant.pulses]]\nstart = 1.0\nforce = [1e308, 1e308]\n",
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let o = run(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--no-png",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(text(&o).contains("FAILED: state became NaN or infinite at step 21"));
+    let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
+    assert_eq!(
+        log.lines().count(),
+        1 + 21,
+        "header and the 21 steps before"
+    );
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["metrics"]["completed"], false);
+    let failure = summary["metrics"]["failure"].as_str().unwrap();
+    assert!(
+        failure.contains("state") && failure.contains("step 21"),
+        "{failure}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

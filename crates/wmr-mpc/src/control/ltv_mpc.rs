@@ -1,0 +1,447 @@
+//! `ltv-mpc`: linear time-varying MPC on the kinematic error model
+//! linearized about the reference, after Kuhne, Lages & da Silva, "Model
+//! predictive control of a mobile robot using linearization", Proc.
+//! Mechatronics and Robotics, 2004; on the torque-level [`InnerLoop`].
+//!
+//! **Model.** The axle midpoint is a unicycle `x' = v cos phi`,
+//! `y' = v sin phi`, `phi' = omega`. Its reference is the reference robot of
+//! [`super::kinematic`] (pose `x_r = (x*, y*, phi*)`, inputs
+//! `u_r = (v*, omega*)`, predicted over the horizon by integrating the
+//! reference robot at steps of `dt`). Linearized about the reference and
+//! discretized by Euler with step `T = dt`, the error `x~ = x - x_r`
+//! (world frame, heading wrapped) and `u~ = u - u_r` obey
+//!
+//! ```text
+//! x~_{k+1} = A_k x~_k + B_k u~_k,
+//! A_k = [1 0 -v*_k sin(phi*_k) T; 0 1 v*_k cos(phi*_k) T; 0 0 1],
+//! B_k = [cos(phi*_k) T 0; sin(phi*_k) T 0; 0 T].
+//! ```
+//!
+//! **QP.** Condensed over the horizon `N`, `X~ = Abar x~_0 + Bbar U~`, the cost
+//! `sum_{k=1}^{N} x~_k' Q x~_k + sum_{k=0}^{N-1} u~_k' R u~_k` is the dense QP
+//! `1/2 U~' H U~ + f' U~` with `H = Bbar' Qbar Bbar + Rbar`,
+//! `f = Bbar' Qbar Abar x~_0` (both halved), subject to hard rows
+//! `|v_k| <= v_max`, `|omega_k| <= omega_max` (shifted by `u_r,k`) and the
+//! increments `|v_k - v_{k-1}| <= a_max T`, `|omega_k - omega_{k-1}| <= alpha_max T`,
+//! with `u_{-1}` the previous command (the measured body speeds after a
+//! reset), clipped into the box so that the rows are always feasible.
+//! `u_0 = u~_0 + u_r,0` goes to the inner loop with the feedforward
+//! `(u_1 - u_0) / T` from the plan.
+//!
+//! **Solver.** `H` and `Bbar` change every step, and the crate's
+//! [`QpSolver`] trait takes `H` at set-up, so a new [`ClarabelQp`] is built
+//! every step from the updated [`QpProblem`] (the matrices live in buffers
+//! allocated once; the backend's set-up and solve allocate). On a status
+//! other than `Solved` the backend's fallback solution is used, clipped to
+//! the first step's rows (a fresh backend falls back to `u~ = 0`, i.e. the
+//! reference input).
+//!
+//! **Tuning.** `Q = diag(1, 1, 0.5)`, `R = 0.1 I` are the values of a public
+//! reproduction of Kuhne et al. and stay fixed, as do the speed and
+//! acceleration bounds. Every baseline is tuned on the same criterion: the summed IAE
+//! (`int |y - y*| dt`, 30 s each) of paper-circle and figure-eight with the
+//! plant's torque limited to 20 N m, over a grid in `tests/baselines.rs`
+//! (rerun: `cargo test -p wmr-mpc --release --test baselines -- --ignored --nocapture`).
+//! Grid (`tune_ltv_mpc`, 32 points): `horizon` in {10, 20, 30, 40} x `dt`
+//! in {0.05, 0.1} s x `wheel_gain` in {10, 15, 20, 30}; among points within
+//! 2 % of the best, the shortest horizon. Best: `(40, 0.05, 30)`, IAE
+//! 0.861 m s (paper-circle 0.477, figure-eight 0.384); next
+//! `(40, 0.05, 20)` 0.870, `(30, 0.05, 30)` 0.893. A first search at
+//! `wheel_gain = 10` found `N = 60` only 1.3 % better than `N = 40`.
+
+use std::time::Instant;
+
+use nalgebra::{DMatrix, DVector, Vector2};
+use serde::{Deserialize, Serialize};
+
+use super::inner_loop::InnerLoop;
+use super::kinematic::{axle_pose, wrap_angle, PoseRef, ReferencePose, ReferenceRobot};
+use super::{Command, Controller, QpReport};
+use crate::error::{non_negative, positive, Error, Result};
+use crate::feedback::{FeedbackLinearization, OutputPoint};
+use crate::model::{RobotModel, RobotState};
+use crate::qp::{ClarabelQp, ClarabelSettings, QpProblem, QpSolver, QpStatus};
+use crate::reference::Reference;
+
+/// Largest accepted horizon of [`LtvMpc`].
+pub const LTV_MAX_HORIZON: usize = 200;
+
+/// Settings of [`LtvMpc`].
+///
+/// Defaults: `N = 40`, `dt = 0.05 s`, `Q = diag(1, 1, 0.5)`, `R = diag(0.1, 0.1)`,
+/// `v_max = 4 m/s`, `omega_max = 4 rad/s`, `a_max = 4 m/s^2`,
+/// `alpha_max = 8 rad/s^2`, reference pose `feasible`, wheel-speed gain `30 1/s`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LtvMpcSettings {
+    /// Prediction horizon `N` (steps). Default 40.
+    pub horizon: usize,
+    /// Prediction step `T` (s); the MPC plans on this grid whatever the
+    /// control period. Default 0.05.
+    pub dt: f64,
+    /// State weights `(q_x, q_y, q_phi)` (1/m^2, 1/m^2, 1/rad^2). Default `[1, 1, 0.5]`.
+    pub q: [f64; 3],
+    /// Input weights `(r_v, r_omega)` (s^2/m^2, s^2/rad^2). Default `[0.1, 0.1]`.
+    pub r: [f64; 2],
+    /// Bound on the forward speed `|v|` (m/s). Default 4.
+    pub v_max: f64,
+    /// Bound on the yaw rate `|omega|` (rad/s). Default 4.
+    pub omega_max: f64,
+    /// Bound on the forward acceleration, `|v_k - v_{k-1}| <= a_max T` (m/s^2). Default 4.
+    pub a_max: f64,
+    /// Bound on the yaw acceleration, `|omega_k - omega_{k-1}| <= alpha_max T`
+    /// (rad/s^2). Default 8.
+    pub alpha_max: f64,
+    /// How the pose reference is built from the output point's reference.
+    /// Default `feasible`.
+    pub reference_pose: ReferencePose,
+    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 30.
+    pub wheel_gain: f64,
+}
+
+impl Default for LtvMpcSettings {
+    fn default() -> Self {
+        LtvMpcSettings {
+            horizon: 40,
+            dt: 0.05,
+            q: [1.0, 1.0, 0.5],
+            r: [0.1, 0.1],
+            v_max: 4.0,
+            omega_max: 4.0,
+            a_max: 4.0,
+            alpha_max: 8.0,
+            reference_pose: ReferencePose::Feasible,
+            wheel_gain: 30.0,
+        }
+    }
+}
+
+impl LtvMpcSettings {
+    /// Checks every value; `prefix` is the settings path used in messages
+    /// (e.g. `"controller.ltv_mpc"`).
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        let f = |name: &str| format!("{prefix}.{name}");
+        if self.horizon == 0 || self.horizon > LTV_MAX_HORIZON {
+            return Err(Error::invalid(
+                f("horizon"),
+                self.horizon,
+                format!("must be between 1 and {LTV_MAX_HORIZON}"),
+            ));
+        }
+        positive(&f("dt"), self.dt)?;
+        for (i, q) in self.q.iter().enumerate() {
+            non_negative(&format!("{prefix}.q[{i}]"), *q)?;
+        }
+        for (i, r) in self.r.iter().enumerate() {
+            positive(&format!("{prefix}.r[{i}]"), *r)?;
+        }
+        positive(&f("v_max"), self.v_max)?;
+        positive(&f("omega_max"), self.omega_max)?;
+        positive(&f("a_max"), self.a_max)?;
+        positive(&f("alpha_max"), self.alpha_max)?;
+        positive(&f("wheel_gain"), self.wheel_gain)
+    }
+}
+
+/// Linear time-varying MPC on the kinematic error model (`ltv-mpc`).
+pub struct LtvMpc {
+    settings: LtvMpcSettings,
+    reference_robot: ReferenceRobot,
+    inner: InnerLoop,
+    /// Reference over the horizon, `N + 1` entries.
+    refs: Vec<PoseRef>,
+    /// `Abar` (3N x 3) and `Bbar` (3N x 2N).
+    a_bar: DMatrix<f64>,
+    b_bar: DMatrix<f64>,
+    /// `Qbar Bbar` (3N x 2N).
+    qb: DMatrix<f64>,
+    /// `Abar x~_0` (3N).
+    free: DVector<f64>,
+    /// Hessian and rows (the rows are constant: box then increments).
+    problem: QpProblem,
+    f: DVector<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// The previous command `u_{-1}`.
+    previous: Option<Vector2<f64>>,
+}
+
+impl LtvMpc {
+    /// Builds the controller for the controller's robot `model`, output
+    /// point `point` and `settings`.
+    pub fn new(model: RobotModel, point: OutputPoint, settings: LtvMpcSettings) -> Result<Self> {
+        settings.validate("controller.ltv_mpc")?;
+        FeedbackLinearization::new(model, point)?;
+        let n = settings.horizon;
+        let m = 2 * n;
+        let mut g = DMatrix::zeros(2 * m, m);
+        for i in 0..m {
+            g[(i, i)] = 1.0;
+            g[(m + i, i)] = 1.0;
+            if i >= 2 {
+                g[(m + i, i - 2)] = -1.0;
+            }
+        }
+        let robot = ReferenceRobot::new(&model, point, settings.reference_pose);
+        let zero_ref = PoseRef {
+            pose: super::kinematic::Pose {
+                p: Vector2::zeros(),
+                phi: 0.0,
+            },
+            v: 0.0,
+            omega: 0.0,
+        };
+        Ok(LtvMpc {
+            settings,
+            reference_robot: robot,
+            inner: InnerLoop::new(model, settings.wheel_gain, "controller.ltv_mpc.wheel_gain")?,
+            refs: vec![zero_ref; n + 1],
+            a_bar: DMatrix::zeros(3 * n, 3),
+            b_bar: DMatrix::zeros(3 * n, m),
+            qb: DMatrix::zeros(3 * n, m),
+            free: DVector::zeros(3 * n),
+            problem: QpProblem {
+                h: DMatrix::identity(m, m),
+                g,
+                soft: vec![None; 2 * m],
+            },
+            f: DVector::zeros(m),
+            lo: vec![0.0; 2 * m],
+            hi: vec![0.0; 2 * m],
+            previous: None,
+        })
+    }
+
+    /// The settings.
+    pub fn settings(&self) -> &LtvMpcSettings {
+        &self.settings
+    }
+
+    /// The QP of the last step (Hessian and rows), its linear cost and bounds.
+    pub fn qp_data(&self) -> (&QpProblem, &[f64], &[f64], &[f64]) {
+        (&self.problem, self.f.as_slice(), &self.lo, &self.hi)
+    }
+
+    /// Writes the condensed QP for the error `x~_0` and the reference over
+    /// the horizon, and the bounds for the previous command `u_prev`.
+    fn build(&mut self, x0: [f64; 3], u_prev: Vector2<f64>) {
+        let s = self.settings;
+        let (n, t) = (s.horizon, s.dt);
+        let m = 2 * n;
+        self.b_bar.fill(0.0);
+        for k in 0..n {
+            let r = &self.refs[k];
+            let (sn, cs) = r.pose.phi.sin_cos();
+            let (a02, a12) = (-r.v * sn * t, r.v * cs * t);
+            // Abar row block k = A_k * (row block k-1, or I).
+            for c in 0..3 {
+                let prev = |i: usize| {
+                    if k == 0 {
+                        f64::from(u8::from(i == c))
+                    } else {
+                        self.a_bar[(3 * (k - 1) + i, c)]
+                    }
+                };
+                let (p0, p1, p2) = (prev(0), prev(1), prev(2));
+                self.a_bar[(3 * k, c)] = p0 + a02 * p2;
+                self.a_bar[(3 * k + 1, c)] = p1 + a12 * p2;
+                self.a_bar[(3 * k + 2, c)] = p2;
+            }
+            for c in 0..2 * k {
+                let (p0, p1, p2) = (
+                    self.b_bar[(3 * (k - 1), c)],
+                    self.b_bar[(3 * (k - 1) + 1, c)],
+                    self.b_bar[(3 * (k - 1) + 2, c)],
+                );
+                self.b_bar[(3 * k, c)] = p0 + a02 * p2;
+                self.b_bar[(3 * k + 1, c)] = p1 + a12 * p2;
+                self.b_bar[(3 * k + 2, c)] = p2;
+            }
+            self.b_bar[(3 * k, 2 * k)] = cs * t;
+            self.b_bar[(3 * k + 1, 2 * k)] = sn * t;
+            self.b_bar[(3 * k + 2, 2 * k + 1)] = t;
+        }
+        self.qb.copy_from(&self.b_bar);
+        for i in 0..3 * n {
+            self.qb.row_mut(i).scale_mut(s.q[i % 3]);
+            self.free[i] = (0..3).map(|c| self.a_bar[(i, c)] * x0[c]).sum();
+        }
+        self.problem.h.gemm_tr(1.0, &self.b_bar, &self.qb, 0.0);
+        for i in 0..m {
+            self.problem.h[(i, i)] += s.r[i % 2];
+        }
+        // Exact symmetry for the backend's check.
+        for i in 0..m {
+            for j in 0..i {
+                let a = 0.5 * (self.problem.h[(i, j)] + self.problem.h[(j, i)]);
+                self.problem.h[(i, j)] = a;
+                self.problem.h[(j, i)] = a;
+            }
+        }
+        self.f.gemv_tr(1.0, &self.qb, &self.free, 0.0);
+        let bound = [s.v_max, s.omega_max];
+        let step = [s.a_max * t, s.alpha_max * t];
+        for k in 0..n {
+            let ur = [self.refs[k].v, self.refs[k].omega];
+            for c in 0..2 {
+                let i = 2 * k + c;
+                self.lo[i] = -bound[c] - ur[c];
+                self.hi[i] = bound[c] - ur[c];
+                let base = if k == 0 {
+                    u_prev[c] - ur[c]
+                } else {
+                    let ur_prev = [self.refs[k - 1].v, self.refs[k - 1].omega];
+                    ur_prev[c] - ur[c]
+                };
+                self.lo[m + i] = base - step[c];
+                self.hi[m + i] = base + step[c];
+            }
+        }
+    }
+
+    /// Body-speed command `u_0`, its planned rate `(u_1 - u_0) / T` and the
+    /// solve report for `state` at `t`.
+    pub fn body_command(
+        &mut self,
+        t: f64,
+        state: &RobotState,
+        reference: &dyn Reference,
+    ) -> (Vector2<f64>, Option<Vector2<f64>>, QpReport) {
+        let s = self.settings;
+        self.refs[0] = self.reference_robot.advance_to(t, reference);
+        let mut probe = self.reference_robot;
+        for k in 1..=s.horizon {
+            self.refs[k] = probe.advance_to(t + k as f64 * s.dt, reference);
+        }
+        let pose = axle_pose(self.inner.model(), state);
+        let r0 = self.refs[0].pose;
+        let x0 = [
+            pose.p[0] - r0.p[0],
+            pose.p[1] - r0.p[1],
+            wrap_angle(pose.phi - r0.phi),
+        ];
+        let bound = Vector2::new(s.v_max, s.omega_max);
+        let u_prev = self
+            .previous
+            .unwrap_or_else(|| self.inner.model().body_velocity(&state.nu));
+        let u_prev = Vector2::new(
+            u_prev[0].clamp(-bound[0], bound[0]),
+            u_prev[1].clamp(-bound[1], bound[1]),
+        );
+        self.build(x0, u_prev);
+        let start = Instant::now();
+        let mut sol = [0.0; 4];
+        let (status, iterations, active_rows) =
+            match ClarabelQp::new(&self.problem, ClarabelSettings::default()) {
+                Ok(mut qp) => {
+                    let info = qp.solve(self.f.as_slice(), &self.lo, &self.hi);
+                    for (d, x) in sol.iter_mut().zip(qp.solution()) {
+                        *d = if x.is_finite() { *x } else { 0.0 };
+                    }
+                    (info.status, info.iterations, info.active_rows)
+                }
+                Err(_) => (QpStatus::NumericalError, 0, 0),
+            };
+        let solve_us = start.elapsed().as_secs_f64() * 1e6;
+        let m = 2 * s.horizon;
+        let r0 = Vector2::new(self.refs[0].v, self.refs[0].omega);
+        // Clip to the first step's rows; `max`/`min` pass NaN bounds by.
+        let u0 = Vector2::from_fn(|c, _| {
+            sol[c]
+                .max(self.lo[c])
+                .min(self.hi[c])
+                .max(self.lo[m + c])
+                .min(self.hi[m + c])
+                + r0[c]
+        });
+        let rate = (s.horizon >= 2).then(|| {
+            let u1 = Vector2::new(sol[2] + self.refs[1].v, sol[3] + self.refs[1].omega);
+            (u1 - u0) / s.dt
+        });
+        self.previous = u0.iter().all(|x| x.is_finite()).then_some(u0);
+        let report = QpReport {
+            status,
+            iterations,
+            active_rows,
+            solve_us,
+        };
+        (u0, rate, report)
+    }
+}
+
+impl std::fmt::Debug for LtvMpc {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("LtvMpc")
+            .field("settings", &self.settings)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Controller for LtvMpc {
+    fn name(&self) -> &'static str {
+        "ltv-mpc"
+    }
+
+    fn reset(&mut self) {
+        self.reference_robot.reset();
+        self.inner.reset();
+        self.previous = None;
+    }
+
+    fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
+        let (u, rate, report) = self.body_command(t, state, reference);
+        Command {
+            tau: self.inner.torque(t, state, &u, rate),
+            v: Vector2::repeat(f64::NAN),
+            qp: Some(report),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::RobotParams;
+
+    /// The condensed QP equals the cost of the stepped linear model:
+    /// `J(U) - J(0) = U' H U + 2 f' U`.
+    #[test]
+    fn condensed_qp_matches_the_stepped_model() {
+        let model = RobotModel::new(RobotParams::default()).unwrap();
+        let s = LtvMpcSettings {
+            horizon: 5,
+            dt: 0.1,
+            ..LtvMpcSettings::default()
+        };
+        let mut c = LtvMpc::new(model, OutputPoint::default(), s).unwrap();
+        for (k, r) in c.refs.iter_mut().enumerate() {
+            r.pose.phi = 0.3 + 0.2 * k as f64;
+            r.v = 1.0 + 0.1 * k as f64;
+            r.omega = 0.5;
+        }
+        let x0 = [0.2, -0.1, 0.05];
+        c.build(x0, Vector2::zeros());
+        let cost = |u: &[f64]| {
+            let mut x = x0;
+            let mut j = 0.0;
+            for k in 0..5 {
+                let r = &c.refs[k];
+                let (sn, cs) = r.pose.phi.sin_cos();
+                let (du, dw) = (u[2 * k], u[2 * k + 1]);
+                x = [
+                    x[0] - r.v * sn * 0.1 * x[2] + cs * 0.1 * du,
+                    x[1] + r.v * cs * 0.1 * x[2] + sn * 0.1 * du,
+                    x[2] + 0.1 * dw,
+                ];
+                j += x[0] * x[0] + x[1] * x[1] + 0.5 * x[2] * x[2];
+                j += 0.1 * (du * du + dw * dw);
+            }
+            j
+        };
+        let u: Vec<f64> = (0..10).map(|i| 0.1 * i as f64 - 0.4).collect();
+        let uv = DVector::from_column_slice(&u);
+        let quad = (uv.transpose() * &c.problem.h * &uv)[(0, 0)] + 2.0 * c.f.dot(&uv);
+        let direct = cost(&u) - cost(&[0.0; 10]);
+        assert!((quad - direct).abs() < 1e-12, "{quad} vs {direct}");
+    }
+}

@@ -1,0 +1,635 @@
+//! Dense dual active-set QP solver (Goldfarb-Idnani / DAQP family) for the
+//! problem class of [`super::problem`].
+//!
+//! # Method
+//!
+//! **Least-distance form.** With the Cholesky factor `H = L L'` and
+//! `v = L' u` the cost becomes `1/2 |v - v0|^2 + const`, `v0 = -L^{-1} f`,
+//! and row `i` reads `lo_i <= m_i v <= hi_i` with `m_i = L^{-1} G_i'`. Each
+//! row is normalised by `nu_i = |m_i| = sqrt(G_i H^{-1} G_i')`: the solver
+//! works with `mh_i = m_i / nu_i`, the bounds `lo_i / nu_i`, `hi_i / nu_i` and
+//! the scaled multipliers `yh_i = nu_i y_i`, so that the Gram matrix
+//! `P = Mh Mh'` (precomputed, m x m) has a unit diagonal and all tolerances
+//! are distances in the `H`-norm. Rows with `G_i = 0` are decided directly.
+//!
+//! **Dual.** With `v = v0 - Mh' yh` (stationarity `H u + f + G' y = 0`) the
+//! dual problem is `min_y 1/2 yh' P yh - yh' Mh v0 + sum_i sigma_i(yh_i)`,
+//! where `sigma_i` is the conjugate of row `i`'s indicator / penalty:
+//!
+//! * hard row: `sigma(y) = hi y` for `y >= 0`, `lo y` for `y <= 0`
+//!   (`+inf` where the bound is infinite);
+//! * soft row, `rho2 > 0`: as hard on `|y| <= rho1`, plus
+//!   `(|y| - rho1)^2 / (2 rho2)` beyond (the slack is `(|y| - rho1) / rho2`);
+//! * soft row, `rho2 = 0`: as hard, restricted to `|y| <= rho1`.
+//!
+//! So every multiplier lives on pieces separated by breakpoints `0` and
+//! `+-rho1`, and the solver is a primal active-set method on this
+//! piecewise-quadratic dual (which is what Goldfarb-Idnani and DAQP are).
+//! A row is *inactive* (`y = 0`), *working* (in the working set `W`, on the
+//! hard piece or, for `rho2 > 0`, on the quadratic slack piece) or *fixed*
+//! (`y = +-rho1`: a soft row with `rho2 = 0` whose slack is positive; also
+//! used to park a `rho2 > 0` row exactly at its kink). Working rows satisfy
+//! `mh_j v - c_j yh_j = b_j` with `c_j = 0`, `b_j = bound` on the hard
+//! piece and `c_j = 1 / rho2h`, `b_j = bound -+ rho1h / rho2h` on the slack
+//! piece, i.e. the equality-constrained dual step solves
+//!
+//! ```text
+//! (P_WW + C_W) yh_W = Mh_W v0 - P_WF yh_F - b_W .
+//! ```
+//!
+//! This treats soft rows exactly for every `rho2 >= 0` without slack
+//! variables: a soft row is a hard row until its multiplier reaches `rho1`;
+//! then it either is fixed there (`rho2 = 0`, an exact bounded-multiplier
+//! method) or moves onto the slack piece (`rho2 > 0`, one more diagonal
+//! entry `1 / rho2h`).
+//!
+//! **Iteration.** From a dual-feasible `yh` the solver solves the system
+//! above (an `L D L'` factorization of `K = P_WW + C_W`, updated in O(k^2)
+//! per change, `factor::GramFactor`), and moves towards its solution; if a
+//! multiplier would cross a breakpoint the step stops there and that row
+//! changes piece (leaves `W` at 0, becomes fixed or moves to the slack piece
+//! at `rho1`). After a full step the primal point `u = u0 - H^{-1} Gh' yh`
+//! is formed and the most violated row (or a fixed row whose slack would be
+//! negative) enters `W`. If the entering row makes `K` singular (it depends
+//! linearly on the working hard rows: duplicates, equal bounds in both
+//! directions, more than `n` rows) the solver takes a step along the null
+//! vector `p = [-K^{-1} K_Wj; 1]` of the enlarged system, where the dual
+//! objective decreases linearly, until a multiplier reaches a breakpoint;
+//! if none does the dual is unbounded and the hard rows are infeasible.
+//! Termination: all inactive rows satisfied within the primal tolerance,
+//! then one step of iterative refinement of the working rows against
+//! directly computed row values.
+//!
+//! **Special rows.** A soft row with `lo > hi` (its single slack covers
+//! both sides, `s >= (lo - hi) / 2`) is the soft equality row at the
+//! midpoint with `rho1` raised by `rho2 (lo - hi) / 2`; a row with `G_i = 0`
+//! only checks `lo <= 0 <= hi` (a soft one gets its slack directly).
+//!
+//! **Cost.** Set-up: O(n^3 + m n^2 + m^2 n) (the products `L^{-1} G'`,
+//! `H^{-1} G'` and the Gram matrix); [`QpSolver::update_rows`]: O(m n) to
+//! find the changed rows plus O(c n^2 + c m n) for c changed rows. A solve: O(n^2 +
+//! m n) for the unconstrained point and its check, then per working-set
+//! change O(k^2) for the factor and the dual step, plus O(m n) for the
+//! primal check after each full step (rows are stored with their nonzero
+//! span, so simple bounds cost O(1) there).
+//!
+//! **Warm start.** The working set (rows, sides, pieces) of the previous
+//! solve, optionally shifted by one stage
+//! ([`DualActiveSetSettings::shift_stride`]), is the starting working set
+//! with `yh_W = 0` (`+-rho1` on slack pieces); rows that do not belong
+//! there leave through the ratio test without a primal check. Its factor is
+//! the previous one with the rows that changed removed or appended (rebuilt
+//! from scratch every 32 solves, and when `update_rows` changed a working
+//! row). A cold start begins from the simple bounds violated by the
+//! unconstrained minimiser ([`DualActiveSetSettings::seed_simple_bounds`]).
+//!
+//! **Outcomes.** See [`DualActiveSet`] for the fallbacks of every status.
+
+use nalgebra::DMatrix;
+
+use super::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
+
+mod factor;
+#[cfg(test)]
+mod tests;
+mod working_set;
+
+use factor::{dot, CholeskyFactor, GramFactor};
+
+/// Settings of [`DualActiveSet`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct DualActiveSetSettings {
+    /// Cap on the number of working-set changes per solve (adds, drops,
+    /// piece changes, null-space steps). Default `1000`.
+    pub max_iterations: u32,
+    /// A row counts as violated when its normalised violation
+    /// `(G_i u - hi_i) / nu_i` (a distance in the `H`-norm) exceeds
+    /// `primal_tolerance * (1 + |hi_i| / nu_i)`; likewise for `lo_i`.
+    /// Default `1e-10`.
+    pub primal_tolerance: f64,
+    /// A working multiplier may overshoot a breakpoint by
+    /// `dual_tolerance * (1 + max |yh|)` (scaled units) before the step is
+    /// cut; the overshoot is clipped. Default `1e-12`.
+    pub dual_tolerance: f64,
+    /// A hard row whose pivot in the working-set factor is below
+    /// `singular_tolerance` times its diagonal (its squared distance from
+    /// the span of the working rows, in normalised units) is treated as
+    /// linearly dependent. Default `1e-11`.
+    pub singular_tolerance: f64,
+    /// Start every solve from the previous working set. Default `true`.
+    pub warm_start: bool,
+    /// Shift of the warm start for receding-horizon use: row `i` starts from
+    /// the previous state of row `i + shift_stride` when that row lies in the
+    /// same block (see [`Self::shift_block`]), otherwise from its own previous
+    /// state. `0` (the default) means no shift. For a stage-major row layout
+    /// (all rows of stage 0, then stage 1, ...) set it to the rows per stage
+    /// and `shift_block = 0`; for a block layout (N rows of one kind, then N
+    /// of the next, ...) set it to `1` and `shift_block = N`.
+    pub shift_stride: usize,
+    /// Length of the blocks within which [`Self::shift_stride`] shifts;
+    /// `0` (the default) means one block of all rows.
+    pub shift_block: usize,
+    /// On a cold start (no previous working set, or `warm_start = false`)
+    /// start from the simple-bound rows (rows of `G` with one nonzero) that
+    /// the unconstrained minimiser violates, instead of from an empty
+    /// working set. Rows that should not be there leave through the ratio
+    /// test (O(k^2) each). Halves the cold-start iterations when most inputs
+    /// saturate. Default `true`.
+    pub seed_simple_bounds: bool,
+}
+
+impl Default for DualActiveSetSettings {
+    /// `max_iterations = 1000`, `primal_tolerance = 1e-10`,
+    /// `dual_tolerance = 1e-12`, `singular_tolerance = 1e-11`,
+    /// `warm_start = true`, `shift_stride = 0`, `shift_block = 0`,
+    /// `seed_simple_bounds = true`.
+    fn default() -> Self {
+        Self {
+            max_iterations: 1000,
+            primal_tolerance: 1e-10,
+            dual_tolerance: 1e-12,
+            singular_tolerance: 1e-11,
+            warm_start: true,
+            shift_stride: 0,
+            shift_block: 0,
+            seed_simple_bounds: true,
+        }
+    }
+}
+
+impl DualActiveSetSettings {
+    fn check(&self) -> Result<(), QpError> {
+        let ok = |t: f64| t.is_finite() && t > 0.0 && t < 1.0;
+        if ok(self.primal_tolerance) && ok(self.dual_tolerance) && ok(self.singular_tolerance) {
+            Ok(())
+        } else {
+            Err(QpError::Shape {
+                what: "dual active-set tolerances must lie in (0, 1)",
+            })
+        }
+    }
+}
+
+/// How a row's slack is priced.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    Hard,
+    /// Soft with `rho2 = 0`: bounded multiplier.
+    SoftLinear,
+    /// Soft with `rho2 > 0`: quadratic slack piece beyond `rho1`.
+    SoftQuad,
+}
+
+/// Which bound a row (or its multiplier's sign) refers to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Side {
+    Lower,
+    Upper,
+}
+
+/// Where a row's multiplier sits (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum RowState {
+    Inactive,
+    Working { side: Side, quad: bool },
+    Fixed { side: Side },
+}
+
+/// Dense dual active-set QP solver; see the [module docs](self) for the method.
+///
+/// Set up once with [`DualActiveSet::new`]; every [`QpSolver::solve`] is free
+/// of heap allocation.
+///
+/// Fallbacks: on [`QpStatus::MaxIterations`] the solution is the primal
+/// point `u = -H^{-1} (f + G' y)` of the last dual-feasible multipliers `y`
+/// (reported by `multipliers`); after a full dual step that is the minimiser
+/// of the cost with the working rows held at their bounds. It may violate
+/// other rows (the caller may clip it); the working set is kept as the next
+/// warm start, so the next solve continues from it.
+/// On [`QpStatus::Infeasible`] it is the primal point of the last iterate as
+/// well (the unconstrained minimiser if the bounds alone are contradictory)
+/// and the next solve starts cold. On [`QpStatus::InvalidData`] nothing is
+/// changed: solution, multipliers, slacks and warm start are the previous
+/// ones. On [`QpStatus::NumericalError`] the solution is the unconstrained
+/// minimiser and the next solve starts cold.
+#[derive(Clone, Debug)]
+pub struct DualActiveSet {
+    n: usize,
+    m: usize,
+    settings: DualActiveSetSettings,
+    chol: CholeskyFactor,
+    kind: Vec<Kind>,
+    rho1: Vec<f64>,
+    rho2: Vec<f64>,
+    /// `G` as last set (row-major m x n), to find the rows `update_rows` changes.
+    g_raw: Vec<f64>,
+    /// `nu_i`, zero for a zero row.
+    norm: Vec<f64>,
+    /// Normalised rows `G_i / nu_i` (row-major m x n).
+    gh: Vec<f64>,
+    /// Columns `first..last` holding the nonzeros of each row of `G`.
+    span: Vec<(usize, usize)>,
+    /// Normalised rows of `L^{-1} G'` (row-major m x n).
+    mh: Vec<f64>,
+    /// `H^{-1} G_i' / nu_i`, one block of n per row.
+    zc: Vec<f64>,
+    /// `P = Mh Mh'` (m x m).
+    gram: Vec<f64>,
+    // Per-solve data in normalised units.
+    /// Normalised bounds `lo_i / nu_i`, `hi_i / nu_i`.
+    lo_s: Vec<f64>,
+    hi_s: Vec<f64>,
+    /// Normalised `rho1h = nu_i rho1_i` (infinite for hard rows).
+    r1: Vec<f64>,
+    /// `1 / rho2h = 1 / (nu_i^2 rho2_i)`, zero if `rho2_i = 0`.
+    cq: Vec<f64>,
+    /// Whether `lo_s == hi_s` (the multiplier may take either sign).
+    eq: Vec<bool>,
+    /// Normalised row values at the unconstrained minimiser and at `u`.
+    w0: Vec<f64>,
+    w: Vec<f64>,
+    /// Unconstrained minimiser `-H^{-1} f` and current primal point.
+    u0: Vec<f64>,
+    u: Vec<f64>,
+    /// Normalised multipliers `nu_i y_i`.
+    yh: Vec<f64>,
+    // Outputs in the problem's units.
+    y: Vec<f64>,
+    s: Vec<f64>,
+    // Working set.
+    state: Vec<RowState>,
+    /// Target states while the warm start is built.
+    state_prev: Vec<RowState>,
+    /// Working rows in factor order.
+    ws: Vec<usize>,
+    /// Fixed rows.
+    fixed: Vec<usize>,
+    factor: GramFactor,
+    /// Whether `factor` belongs to the current `G` (false once `update_rows`
+    /// changed one of its rows).
+    factor_valid: bool,
+    /// Warm starts since the factor was last built from scratch.
+    factor_age: u32,
+    /// Scratch flags, one per row (all false between uses).
+    mark: Vec<bool>,
+    /// Working rows on the hard piece (at most n are independent).
+    n_hard: usize,
+    /// Buffers of length `factor.capacity()`.
+    col: Vec<f64>,
+    zbuf: Vec<f64>,
+    ystar: Vec<f64>,
+}
+
+impl DualActiveSet {
+    /// Sets the solver up for `problem`: checks it, factors `H`, forms the
+    /// normalised rows and their Gram matrix and allocates every buffer.
+    ///
+    /// Errors: those of [`QpProblem::check`], [`QpError::NotPositiveDefinite`]
+    /// if the Cholesky factorization of `H` fails, and [`QpError::Shape`] for
+    /// settings with a tolerance outside `(0, 1)`.
+    pub fn new(problem: &QpProblem, settings: DualActiveSetSettings) -> Result<Self, QpError> {
+        problem.check()?;
+        settings.check()?;
+        let n = problem.num_variables();
+        let m = problem.num_rows();
+        let l = nalgebra::Cholesky::new(problem.h.clone())
+            .ok_or(QpError::NotPositiveDefinite)?
+            .l();
+        if l.iter().any(|x| !x.is_finite()) || (0..n).any(|i| l[(i, i)] <= 0.0) {
+            return Err(QpError::NotPositiveDefinite);
+        }
+        let mut kind = Vec::with_capacity(m);
+        let mut rho1 = Vec::with_capacity(m);
+        let mut rho2 = Vec::with_capacity(m);
+        for p in &problem.soft {
+            let (k, a, b) = match p {
+                None => (Kind::Hard, f64::INFINITY, 0.0),
+                Some(p) if p.quadratic > 0.0 => (Kind::SoftQuad, p.linear, p.quadratic),
+                Some(p) => (Kind::SoftLinear, p.linear, 0.0),
+            };
+            kind.push(k);
+            rho1.push(a);
+            rho2.push(b);
+        }
+        let n_quad = kind.iter().filter(|k| **k == Kind::SoftQuad).count();
+        let cap = m.min(n + n_quad);
+        let mut solver = Self {
+            n,
+            m,
+            settings,
+            chol: CholeskyFactor::from_lower(&l),
+            kind,
+            rho1,
+            rho2,
+            g_raw: vec![0.0; m * n],
+            norm: vec![0.0; m],
+            gh: vec![0.0; m * n],
+            span: vec![(0, 0); m],
+            mh: vec![0.0; m * n],
+            zc: vec![0.0; m * n],
+            gram: vec![0.0; m * m],
+            lo_s: vec![0.0; m],
+            hi_s: vec![0.0; m],
+            r1: vec![0.0; m],
+            cq: vec![0.0; m],
+            eq: vec![false; m],
+            w0: vec![0.0; m],
+            w: vec![0.0; m],
+            u0: vec![0.0; n],
+            u: vec![0.0; n],
+            yh: vec![0.0; m],
+            y: vec![0.0; m],
+            s: vec![0.0; m],
+            state: vec![RowState::Inactive; m],
+            state_prev: vec![RowState::Inactive; m],
+            ws: Vec::with_capacity(cap),
+            fixed: Vec::with_capacity(m),
+            factor: GramFactor::new(cap),
+            factor_valid: true,
+            factor_age: 0,
+            mark: vec![false; m],
+            n_hard: 0,
+            col: vec![0.0; cap],
+            zbuf: vec![0.0; cap],
+            ystar: vec![0.0; cap],
+        };
+        solver.mark.fill(true);
+        solver.compute_rows(&problem.g);
+        Ok(solver)
+    }
+
+    /// The settings in use.
+    pub fn settings(&self) -> &DualActiveSetSettings {
+        &self.settings
+    }
+
+    /// Replaces the settings (e.g. to switch the warm-start shift off for a
+    /// re-solve at the same time step). Errors as in [`Self::new`].
+    pub fn set_settings(&mut self, settings: DualActiveSetSettings) -> Result<(), QpError> {
+        settings.check()?;
+        self.settings = settings;
+        Ok(())
+    }
+
+    /// Forms `nu`, the normalised rows, `H^{-1} Gh'` and the Gram entries of
+    /// the rows flagged in `mark` (and clears the flags). O(c n^2 + c m n)
+    /// for c flagged rows, no allocation.
+    fn compute_rows(&mut self, g: &DMatrix<f64>) {
+        let (n, m) = (self.n, self.m);
+        for i in (0..m).filter(|&i| self.mark[i]) {
+            let raw = &mut self.g_raw[i * n..(i + 1) * n];
+            for (c, x) in raw.iter_mut().enumerate() {
+                *x = g[(i, c)];
+            }
+            let first = raw.iter().position(|&x| x != 0.0).unwrap_or(0);
+            let last = raw.iter().rposition(|&x| x != 0.0).map_or(0, |c| c + 1);
+            self.span[i] = (first, last.max(first));
+            let mh = &mut self.mh[i * n..(i + 1) * n];
+            mh.copy_from_slice(raw);
+            self.chol.solve_lower(mh);
+            let nu = dot(mh, mh).sqrt();
+            let gh = &mut self.gh[i * n..(i + 1) * n];
+            let zc = &mut self.zc[i * n..(i + 1) * n];
+            if nu > 0.0 && nu.is_finite() {
+                self.norm[i] = nu;
+                for (x, r) in gh.iter_mut().zip(raw.iter()) {
+                    *x = r / nu;
+                }
+                for (z, x) in zc.iter_mut().zip(mh.iter_mut()) {
+                    *x /= nu;
+                    *z = *x;
+                }
+                self.chol.solve_upper(zc);
+            } else {
+                self.norm[i] = 0.0;
+                mh.fill(0.0);
+                gh.fill(0.0);
+                zc.fill(0.0);
+            }
+        }
+        for i in 0..m {
+            for j in i..m {
+                if self.mark[i] || self.mark[j] {
+                    let p = dot(&self.mh[i * n..(i + 1) * n], &self.mh[j * n..(j + 1) * n]);
+                    self.gram[i * m + j] = p;
+                    self.gram[j * m + i] = p;
+                }
+            }
+        }
+        self.mark.fill(false);
+    }
+
+    /// Checks the per-step data and forms the unconstrained minimiser, the
+    /// normalised bounds and the row values at the unconstrained minimiser.
+    fn prepare(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Result<(), QpStatus> {
+        let (n, m) = (self.n, self.m);
+        if f.len() != n || lo.len() != m || hi.len() != m {
+            return Err(QpStatus::InvalidData);
+        }
+        if f.iter().any(|x| !x.is_finite()) || lo.iter().chain(hi).any(|x| x.is_nan()) {
+            return Err(QpStatus::InvalidData);
+        }
+        for (u0, fi) in self.u0.iter_mut().zip(f) {
+            *u0 = -fi;
+        }
+        self.chol.solve_lower(&mut self.u0);
+        self.chol.solve_upper(&mut self.u0);
+        let ptol = self.settings.primal_tolerance;
+        let mut infeasible = false;
+        for i in 0..m {
+            let (l, h) = (lo[i], hi[i]);
+            let hard = self.kind[i] == Kind::Hard;
+            if l == f64::INFINITY || h == f64::NEG_INFINITY || (hard && l > h) {
+                infeasible = true;
+            }
+            let nu = self.norm[i];
+            if nu == 0.0 {
+                // A zero row: 0 must lie in [lo, hi] if it is hard.
+                if hard && (l > ptol * (1.0 + l.abs()) || h < -ptol * (1.0 + h.abs())) {
+                    infeasible = true;
+                }
+                self.w0[i] = 0.0;
+                continue;
+            }
+            let (mut ls, mut hs) = (l / nu, h / nu);
+            let mut r1 = self.rho1[i] * nu;
+            let rho2h = self.rho2[i] * nu * nu;
+            if !hard && ls > hs {
+                // lo - s <= Gu <= hi + s with lo > hi: the same as the equality
+                // row at the midpoint with rho1 raised by rho2 (lo - hi) / 2.
+                r1 += rho2h * 0.5 * (ls - hs);
+                let mid = 0.5 * (ls + hs);
+                ls = mid;
+                hs = mid;
+            }
+            self.lo_s[i] = ls;
+            self.hi_s[i] = hs;
+            self.r1[i] = r1;
+            self.cq[i] = if rho2h > 0.0 { 1.0 / rho2h } else { 0.0 };
+            self.eq[i] = ls == hs;
+            let (a, b) = self.span[i];
+            self.w0[i] = dot(&self.gh[i * n + a..i * n + b], &self.u0[a..b]);
+        }
+        if infeasible {
+            Err(QpStatus::Infeasible)
+        } else {
+            Ok(())
+        }
+    }
+
+    /// Whether the unconstrained minimiser satisfies every row.
+    fn unconstrained_is_feasible(&self) -> bool {
+        let ptol = self.settings.primal_tolerance;
+        (0..self.m).all(|i| {
+            self.norm[i] == 0.0 || {
+                let w = self.w0[i];
+                let (l, h) = (self.lo_s[i], self.hi_s[i]);
+                w - h <= ptol * (1.0 + h.abs()) && l - w <= ptol * (1.0 + l.abs())
+            }
+        })
+    }
+
+    /// Forgets the working set.
+    fn clear_working_set(&mut self) {
+        self.state.fill(RowState::Inactive);
+        self.ws.clear();
+        self.fixed.clear();
+        self.factor.clear();
+        self.n_hard = 0;
+        self.yh.fill(0.0);
+    }
+
+    /// Writes the outputs for `status` from the current multipliers and the
+    /// primal point `u`, `w` formed from them.
+    fn finish(&mut self, status: QpStatus, iterations: u32, lo: &[f64], hi: &[f64]) -> SolveInfo {
+        if status == QpStatus::NumericalError || self.u.iter().any(|x| !x.is_finite()) {
+            return self.fallback_unconstrained(QpStatus::NumericalError, iterations);
+        }
+        let ptol = self.settings.primal_tolerance;
+        let mut active = 0;
+        for i in 0..self.m {
+            let nu = self.norm[i];
+            let gu = self.w[i] * nu;
+            let (l, h) = (lo[i], hi[i]);
+            let at_bound = |b: f64| b.is_finite() && (gu - b).abs() <= ptol * (nu + b.abs());
+            let viol = (l - gu).max(gu - h).max(0.0);
+            let (yi, si) = if nu == 0.0 {
+                match self.kind[i] {
+                    Kind::Hard => (0.0, 0.0),
+                    _ if viol > 0.0 => {
+                        let cap = self.rho1[i] + self.rho2[i] * viol;
+                        (if -h >= l { cap } else { -cap }, viol)
+                    }
+                    _ => (0.0, 0.0),
+                }
+            } else {
+                let slack_free = l <= h
+                    && matches!(
+                        self.state[i],
+                        RowState::Inactive | RowState::Working { quad: false, .. }
+                    );
+                let si = if self.kind[i] == Kind::Hard || slack_free {
+                    0.0
+                } else {
+                    viol
+                };
+                (self.yh[i] / nu, si)
+            };
+            self.y[i] = yi;
+            self.s[i] = si;
+            if self.state[i] != RowState::Inactive || si > 0.0 || at_bound(l) || at_bound(h) {
+                active += 1;
+            }
+        }
+        if status == QpStatus::Infeasible {
+            self.clear_working_set();
+        }
+        SolveInfo {
+            status,
+            iterations,
+            active_rows: active,
+        }
+    }
+
+    /// Unconstrained minimiser, zero multipliers and slacks, cold next start.
+    fn fallback_unconstrained(&mut self, status: QpStatus, iterations: u32) -> SolveInfo {
+        self.u.copy_from_slice(&self.u0);
+        self.y.fill(0.0);
+        self.s.fill(0.0);
+        self.clear_working_set();
+        SolveInfo {
+            status,
+            iterations,
+            active_rows: 0,
+        }
+    }
+}
+
+impl QpSolver for DualActiveSet {
+    fn name(&self) -> &'static str {
+        "dual-active-set"
+    }
+
+    fn solve(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> SolveInfo {
+        match self.prepare(f, lo, hi) {
+            Ok(()) => {}
+            Err(QpStatus::InvalidData) => {
+                return SolveInfo {
+                    status: QpStatus::InvalidData,
+                    iterations: 0,
+                    active_rows: 0,
+                }
+            }
+            Err(status) => return self.fallback_unconstrained(status, 0),
+        }
+        if self.unconstrained_is_feasible() {
+            self.clear_working_set();
+            self.u.copy_from_slice(&self.u0);
+            self.w.copy_from_slice(&self.w0);
+            return self.finish(QpStatus::Solved, 0, lo, hi);
+        }
+        self.warm_start();
+        let (status, iterations) = self.run();
+        self.finish(status, iterations, lo, hi)
+    }
+
+    fn solution(&self) -> &[f64] {
+        &self.u
+    }
+
+    fn multipliers(&self) -> &[f64] {
+        &self.y
+    }
+
+    fn slacks(&self) -> &[f64] {
+        &self.s
+    }
+
+    fn reset(&mut self) {
+        self.clear_working_set();
+    }
+
+    fn update_rows(&mut self, g: &DMatrix<f64>) -> Result<(), QpError> {
+        if g.nrows() != self.m || (self.m > 0 && g.ncols() != self.n) {
+            return Err(QpError::Shape {
+                what: "new G must have the shape of the set-up G",
+            });
+        }
+        if g.iter().any(|x| !x.is_finite()) {
+            return Err(QpError::NotFinite);
+        }
+        // Only rows that changed are recomputed; the working-set factor stays
+        // valid unless one of its rows changed (the working set itself stays
+        // as the warm start either way).
+        let n = self.n;
+        for i in 0..self.m {
+            let raw = &self.g_raw[i * n..(i + 1) * n];
+            self.mark[i] = raw.iter().enumerate().any(|(c, x)| *x != g[(i, c)]);
+        }
+        if self.ws.iter().any(|&j| self.mark[j]) {
+            self.factor_valid = false;
+        }
+        self.compute_rows(g);
+        Ok(())
+    }
+}

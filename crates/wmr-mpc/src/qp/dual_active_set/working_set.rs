@@ -1,0 +1,612 @@
+//! The iteration of [`DualActiveSet`]: warm start, dual steps with the
+//! breakpoint ratio test, adding rows (with the null-space step for
+//! dependent rows), primal check and refinement.
+
+use super::super::problem::QpStatus;
+use super::factor::axpy;
+use super::{dot, DualActiveSet, Kind, RowState, Side};
+
+/// The working-set factor is rebuilt from scratch after this many warm
+/// starts that updated it, to keep rounding errors from accumulating.
+const REBUILD_EVERY: u32 = 32;
+
+/// Relative residual of the working rows above which the final multipliers
+/// get one step of iterative refinement.
+const REFINE_ABOVE: f64 = 1e-13;
+
+/// Relative size below which a component of a null-space direction is
+/// treated as zero.
+const NULL_DIRECTION_TOLERANCE: f64 = 1e-11;
+
+/// Why a working-set change failed.
+enum AddError {
+    Infeasible,
+    Numerical,
+}
+
+impl DualActiveSet {
+    /// Builds the starting working set: the previous one (shifted if asked),
+    /// restricted to rows that are still valid and linearly independent, or
+    /// on a cold start the seed of [`super::DualActiveSetSettings::seed_simple_bounds`].
+    /// The factor of the previous working set is reused (rows that leave
+    /// are removed, rows that enter are appended) unless `G` changed or it
+    /// has been updated for [`REBUILD_EVERY`] solves.
+    pub(super) fn warm_start(&mut self) {
+        let m = self.m;
+        let warm = self.settings.warm_start;
+        let mut cold = true;
+        if warm {
+            let stride = self.settings.shift_stride;
+            let block = match self.settings.shift_block {
+                0 => m,
+                b => b,
+            };
+            for i in 0..m {
+                let src = if stride > 0 && i % block + stride < block && i + stride < m {
+                    i + stride
+                } else {
+                    i
+                };
+                self.state_prev[i] = self.validated(i, self.state[src]);
+                cold &= self.state_prev[i] == RowState::Inactive;
+            }
+        } else {
+            self.state_prev.fill(RowState::Inactive);
+        }
+        if cold && self.settings.seed_simple_bounds {
+            self.seed_simple_bounds();
+        }
+        // `state` still describes the factor; `state_prev` is the target.
+        self.factor_age += 1;
+        if warm && !cold && self.factor_valid && self.factor_age < REBUILD_EVERY {
+            for q in (0..self.ws.len()).rev() {
+                let j = self.ws[q];
+                let same_piece = matches!(
+                    (self.state[j], self.state_prev[j]),
+                    (RowState::Working { quad: a, .. }, RowState::Working { quad: b, .. }) if a == b
+                );
+                if !same_piece {
+                    self.remove_at(q);
+                }
+            }
+        } else {
+            self.ws.clear();
+            self.factor.clear();
+            self.n_hard = 0;
+            self.factor_valid = true;
+            self.factor_age = 0;
+        }
+        for &j in &self.ws {
+            self.mark[j] = true;
+        }
+        self.fixed.clear();
+        for i in 0..m {
+            let target = self.state_prev[i];
+            self.state[i] = target;
+            self.yh[i] = 0.0;
+            match target {
+                RowState::Inactive => {}
+                RowState::Working { side, quad } => {
+                    if quad {
+                        self.yh[i] = self.kink(i, side);
+                    }
+                    if !self.mark[i] && !self.try_append(i) {
+                        self.state[i] = RowState::Inactive;
+                        self.yh[i] = 0.0;
+                    }
+                }
+                RowState::Fixed { side } => {
+                    self.yh[i] = self.kink(i, side);
+                    self.fixed.push(i);
+                }
+            }
+        }
+        for &j in &self.ws {
+            self.mark[j] = false;
+        }
+    }
+
+    /// Marks the simple-bound rows (one nonzero in `G`) that the
+    /// unconstrained minimiser violates as working rows of the target.
+    fn seed_simple_bounds(&mut self) {
+        let ptol = self.settings.primal_tolerance;
+        for i in 0..self.m {
+            let (a, b) = self.span[i];
+            if self.norm[i] == 0.0 || b != a + 1 {
+                continue;
+            }
+            let (w, l, h) = (self.w0[i], self.lo_s[i], self.hi_s[i]);
+            let side = if w - h > ptol * (1.0 + h.abs()) {
+                Side::Upper
+            } else if l - w > ptol * (1.0 + l.abs()) {
+                Side::Lower
+            } else {
+                continue;
+            };
+            self.state_prev[i] = RowState::Working { side, quad: false };
+        }
+    }
+
+    /// `state` if row `i` can start in it with the current data, else inactive.
+    fn validated(&self, i: usize, state: RowState) -> RowState {
+        if self.norm[i] == 0.0 {
+            return RowState::Inactive;
+        }
+        let ok = match state {
+            RowState::Inactive => true,
+            RowState::Working { side, quad } => {
+                self.side_is_finite(i, side) && (!quad || self.kind[i] == Kind::SoftQuad)
+            }
+            RowState::Fixed { side } => self.kind[i] != Kind::Hard && self.side_is_finite(i, side),
+        };
+        if ok {
+            state
+        } else {
+            RowState::Inactive
+        }
+    }
+
+    /// Runs the dual active-set iteration from the current (dual-feasible)
+    /// multipliers. Returns the status and the number of changes; `u` and
+    /// `w` belong to the final multipliers.
+    pub(super) fn run(&mut self) -> (QpStatus, u32) {
+        let max = self.settings.max_iterations;
+        let mut iterations = 0u32;
+        let mut refined = false;
+        // Whether `u`, `w` are already those of the current multipliers
+        // (after a refinement step, which updates them in place).
+        let mut fresh = false;
+        loop {
+            if !fresh {
+                if !self.ws.is_empty() {
+                    self.solve_eqp();
+                    if let Some((q, bp)) = self.ratio_test_eqp() {
+                        self.transition(q, bp);
+                        iterations += 1;
+                        if iterations >= max {
+                            self.primal();
+                            return (QpStatus::MaxIterations, iterations);
+                        }
+                        continue;
+                    }
+                }
+                self.primal();
+            }
+            fresh = false;
+            match self.most_violated() {
+                None => {
+                    if !refined && self.refine() {
+                        refined = true;
+                        fresh = true;
+                        continue;
+                    }
+                    return (QpStatus::Solved, iterations);
+                }
+                Some(_) if iterations >= max => {
+                    return (QpStatus::MaxIterations, iterations);
+                }
+                Some((j, dir)) => {
+                    match self.add(j, dir, &mut iterations) {
+                        Ok(()) => {}
+                        Err(e) => {
+                            self.primal();
+                            let status = match e {
+                                AddError::Infeasible => QpStatus::Infeasible,
+                                AddError::Numerical => QpStatus::NumericalError,
+                            };
+                            return (status, iterations);
+                        }
+                    }
+                    refined = false;
+                }
+            }
+        }
+    }
+
+    /// `+-rho1h` of row `i` on `side`.
+    fn kink(&self, i: usize, side: Side) -> f64 {
+        match side {
+            Side::Upper => self.r1[i],
+            Side::Lower => -self.r1[i],
+        }
+    }
+
+    fn side_is_finite(&self, i: usize, side: Side) -> bool {
+        match side {
+            Side::Upper => self.hi_s[i].is_finite(),
+            Side::Lower => self.lo_s[i].is_finite(),
+        }
+    }
+
+    /// `(b_j, c_j)` of the equation `mh_j v - c_j yh_j = b_j` of working row `j`.
+    fn target(&self, j: usize) -> (f64, f64) {
+        match self.state[j] {
+            RowState::Working { side, quad: false } => match side {
+                Side::Upper => (self.hi_s[j], 0.0),
+                Side::Lower => (self.lo_s[j], 0.0),
+            },
+            RowState::Working { side, quad: true } => {
+                let c = self.cq[j];
+                match side {
+                    Side::Upper => (self.hi_s[j] - self.r1[j] * c, c),
+                    Side::Lower => (self.lo_s[j] + self.r1[j] * c, c),
+                }
+            }
+            _ => (0.0, 0.0),
+        }
+    }
+
+    /// The interval of the piece working row `j` is on.
+    fn interval(&self, j: usize) -> (f64, f64) {
+        let r1 = self.r1[j];
+        match self.state[j] {
+            RowState::Working { quad: false, .. } if self.eq[j] => (-r1, r1),
+            RowState::Working {
+                side: Side::Upper,
+                quad: false,
+            } => (0.0, r1),
+            RowState::Working {
+                side: Side::Lower,
+                quad: false,
+            } => (-r1, 0.0),
+            RowState::Working {
+                side: Side::Upper,
+                quad: true,
+            } => (r1, f64::INFINITY),
+            RowState::Working {
+                side: Side::Lower,
+                quad: true,
+            } => (f64::NEG_INFINITY, -r1),
+            _ => (0.0, 0.0),
+        }
+    }
+
+    /// Appends working row `j` to the factor if it is independent of the
+    /// working rows (always, on the slack piece). Returns whether it did.
+    fn try_append(&mut self, j: usize) -> bool {
+        self.append_checked(j, false)
+    }
+
+    /// [`Self::try_append`]; with `force` a hard row is accepted with any
+    /// positive pivot (used once a slack piece has made the system regular).
+    fn append_checked(&mut self, j: usize, force: bool) -> bool {
+        let k = self.factor.len();
+        let m = self.m;
+        for (c, &i) in self.col.iter_mut().zip(&self.ws) {
+            *c = self.gram[i * m + j];
+        }
+        let (_, c) = self.target(j);
+        let diag = self.gram[j * m + j] + c;
+        let piv = self.factor.pivot(&self.col[..k], diag, &mut self.zbuf);
+        let hard = c == 0.0;
+        // `zbuf` must hold L^{-1} col even when the row is refused: the
+        // null-space step of `add` uses it.
+        let accept = k < self.factor.capacity()
+            && if hard {
+                let tol = if force {
+                    0.0
+                } else {
+                    self.settings.singular_tolerance * diag
+                };
+                self.n_hard < self.n && piv > tol
+            } else {
+                piv > 0.0
+            };
+        if accept {
+            self.factor.append(&self.zbuf, piv);
+            self.ws.push(j);
+            if hard {
+                self.n_hard += 1;
+            }
+        }
+        accept
+    }
+
+    /// Removes the working row at position `q` from the factor.
+    fn remove_at(&mut self, q: usize) {
+        if let RowState::Working { quad: false, .. } = self.state[self.ws[q]] {
+            self.n_hard -= 1;
+        }
+        self.factor.remove(q);
+        self.ws.remove(q);
+    }
+
+    /// Solves the working-set equations for `ystar`.
+    fn solve_eqp(&mut self) {
+        let m = self.m;
+        let k = self.ws.len();
+        for q in 0..k {
+            let j = self.ws[q];
+            let (b, _) = self.target(j);
+            let row = &self.gram[j * m..(j + 1) * m];
+            let coupled: f64 = self.fixed.iter().map(|&o| row[o] * self.yh[o]).sum();
+            self.ystar[q] = self.w0[j] - b - coupled;
+        }
+        self.factor.solve(&mut self.ystar[..k]);
+    }
+
+    /// Moves the multipliers towards `ystar`. On a breakpoint, stops there
+    /// and returns the position of the blocking row and the breakpoint.
+    fn ratio_test_eqp(&mut self) -> Option<(usize, f64)> {
+        let k = self.ws.len();
+        let ymax = (0..k).fold(0.0f64, |a, q| {
+            a.max(self.ystar[q].abs()).max(self.yh[self.ws[q]].abs())
+        });
+        let tol = self.settings.dual_tolerance * (1.0 + ymax);
+        let mut alpha = 1.0;
+        let mut block = None;
+        for q in 0..k {
+            let j = self.ws[q];
+            let (a, b) = self.interval(j);
+            let (y, t) = (self.yh[j], self.ystar[q]);
+            let (bp, cut) = if t < a - tol {
+                (a, ((a - y) / (t - y)).max(0.0))
+            } else if t > b + tol {
+                (b, ((b - y) / (t - y)).max(0.0))
+            } else {
+                continue;
+            };
+            if cut < alpha {
+                alpha = cut;
+                block = Some((q, bp));
+            }
+        }
+        for q in 0..k {
+            let j = self.ws[q];
+            let (a, b) = self.interval(j);
+            let y = self.yh[j] + alpha * (self.ystar[q] - self.yh[j]);
+            self.yh[j] = y.clamp(a, b);
+        }
+        if let Some((q, bp)) = block {
+            self.yh[self.ws[q]] = bp;
+        }
+        block
+    }
+
+    /// Working row at position `q` has reached breakpoint `bp` of its piece.
+    fn transition(&mut self, q: usize, bp: f64) {
+        let j = self.ws[q];
+        let RowState::Working { quad, .. } = self.state[j] else {
+            return;
+        };
+        self.remove_at(q);
+        self.yh[j] = bp;
+        let side = if bp > 0.0 { Side::Upper } else { Side::Lower };
+        if quad {
+            // Back onto the hard piece, or parked at the kink if dependent.
+            self.state[j] = RowState::Working { side, quad: false };
+            if !self.try_append(j) {
+                self.state[j] = RowState::Fixed { side };
+                self.fixed.push(j);
+            }
+        } else if bp == 0.0 {
+            self.state[j] = RowState::Inactive;
+        } else {
+            self.enter_kink(j, side);
+        }
+    }
+
+    /// Row `j` (not in the factor) has reached `+-rho1h` from the hard piece.
+    fn enter_kink(&mut self, j: usize, side: Side) {
+        self.yh[j] = self.kink(j, side);
+        if self.kind[j] == Kind::SoftQuad {
+            self.state[j] = RowState::Working { side, quad: true };
+            if self.try_append(j) {
+                return;
+            }
+        }
+        self.state[j] = RowState::Fixed { side };
+        self.fixed.push(j);
+    }
+
+    /// Brings row `j` (inactive or fixed) into the working set, moving its
+    /// multiplier in direction `dir` (+1: up).
+    fn add(&mut self, j: usize, dir: f64, iterations: &mut u32) -> Result<(), AddError> {
+        let up = if dir > 0.0 { Side::Upper } else { Side::Lower };
+        match self.state[j] {
+            RowState::Inactive => {
+                self.state[j] = RowState::Working {
+                    side: up,
+                    quad: false,
+                }
+            }
+            RowState::Fixed { side } => {
+                let p = self.fixed.iter().position(|&o| o == j).unwrap_or(0);
+                self.fixed.swap_remove(p);
+                let away = side == up;
+                self.state[j] = RowState::Working { side, quad: away };
+                if away {
+                    // Onto the slack piece (only rho2 > 0 rows ask for this).
+                    *iterations += 1;
+                    return if self.try_append(j) {
+                        Ok(())
+                    } else {
+                        Err(AddError::Numerical)
+                    };
+                }
+            }
+            RowState::Working { .. } => return Ok(()),
+        }
+        // Each null-space step removes a row or moves one onto its slack
+        // piece, so this bound is only reached through rounding trouble.
+        let mut steps_left = 2 * self.factor.capacity() + 2;
+        // Set once a blocking row moved onto its slack piece: its diagonal
+        // `1 / rho2h` makes the enlarged system regular, however small the
+        // pivot, and another null-space step would just move it back.
+        let mut force = false;
+        loop {
+            *iterations += 1;
+            if self.append_checked(j, force) {
+                return Ok(());
+            }
+            if steps_left == 0 {
+                return Err(AddError::Numerical);
+            }
+            steps_left -= 1;
+            // Dependent: step along the null vector [-K^{-1} K_Wj; 1] * dir.
+            let k = self.ws.len();
+            self.factor.finish_solve(&mut self.zbuf[..k]);
+            let (aj, bj) = self.interval(j);
+            let yj = self.yh[j];
+            let own_bp = if dir > 0.0 { bj } else { aj };
+            let mut alpha = (own_bp - yj).abs();
+            let mut block = None;
+            // Components at rounding level are zero: they would only block
+            // at absurd step lengths instead of reporting infeasibility.
+            let xmax = self.zbuf[..k].iter().fold(1.0f64, |a, x| a.max(x.abs()));
+            let dtol = NULL_DIRECTION_TOLERANCE * xmax;
+            for q in 0..k {
+                let d = -dir * self.zbuf[q];
+                if d.abs() <= dtol {
+                    continue;
+                }
+                let i = self.ws[q];
+                let (a, b) = self.interval(i);
+                let y = self.yh[i];
+                let (bp, cut) = if d < 0.0 {
+                    (a, (a - y) / d)
+                } else if d > 0.0 {
+                    (b, (b - y) / d)
+                } else {
+                    continue;
+                };
+                let cut = cut.max(0.0);
+                if cut < alpha {
+                    alpha = cut;
+                    block = Some((q, bp));
+                }
+            }
+            if !alpha.is_finite() {
+                return Err(AddError::Infeasible);
+            }
+            for q in 0..k {
+                let i = self.ws[q];
+                let (a, b) = self.interval(i);
+                self.yh[i] = (self.yh[i] - alpha * dir * self.zbuf[q]).clamp(a, b);
+            }
+            match block {
+                Some((q, bp)) => {
+                    let i = self.ws[q];
+                    self.yh[i] = bp;
+                    self.yh[j] = (yj + alpha * dir).clamp(aj, bj);
+                    self.transition(q, bp);
+                    force = matches!(self.state[i], RowState::Working { quad: true, .. });
+                }
+                None => {
+                    // Row j itself reached a breakpoint of its hard piece.
+                    if own_bp == 0.0 {
+                        self.yh[j] = 0.0;
+                        self.state[j] = RowState::Inactive;
+                    } else {
+                        let side = if own_bp > 0.0 {
+                            Side::Upper
+                        } else {
+                            Side::Lower
+                        };
+                        self.enter_kink(j, side);
+                    }
+                    return Ok(());
+                }
+            }
+        }
+    }
+
+    /// `u = u0 - sum_j H^{-1} gh_j' yh_j` and the normalised row values `w`.
+    pub(super) fn primal(&mut self) {
+        let n = self.n;
+        self.u.copy_from_slice(&self.u0);
+        for &j in self.ws.iter().chain(&self.fixed) {
+            axpy(-self.yh[j], &self.zc[j * n..(j + 1) * n], &mut self.u);
+        }
+        self.row_values();
+    }
+
+    /// The normalised row values `w = Gh u`.
+    fn row_values(&mut self) {
+        let n = self.n;
+        for i in 0..self.m {
+            let (a, b) = self.span[i];
+            self.w[i] = dot(&self.gh[i * n + a..i * n + b], &self.u[a..b]);
+        }
+    }
+
+    /// The row to enter next and the direction of its multiplier: the
+    /// largest normalised violation among inactive rows and fixed rows whose
+    /// multiplier should move.
+    fn most_violated(&self) -> Option<(usize, f64)> {
+        let ptol = self.settings.primal_tolerance;
+        let thr = |b: f64| ptol * (1.0 + b.abs());
+        let mut best = None;
+        let mut score = 0.0;
+        let mut offer = |i: usize, v: f64, dir: f64| {
+            if v > score {
+                score = v;
+                best = Some((i, dir));
+            }
+        };
+        for i in 0..self.m {
+            if self.norm[i] == 0.0 {
+                continue;
+            }
+            let (w, l, h) = (self.w[i], self.lo_s[i], self.hi_s[i]);
+            match self.state[i] {
+                RowState::Inactive => {
+                    if w - h > thr(h) {
+                        offer(i, w - h, 1.0);
+                    } else if l - w > thr(l) {
+                        offer(i, l - w, -1.0);
+                    }
+                }
+                RowState::Fixed { side } => {
+                    let b = if side == Side::Upper { h } else { l };
+                    let quad = self.kind[i] == Kind::SoftQuad;
+                    let (inward, outward) = match side {
+                        Side::Upper => (b - w, w - b),
+                        Side::Lower => (w - b, b - w),
+                    };
+                    let sign = if side == Side::Upper { 1.0 } else { -1.0 };
+                    if inward > thr(b) {
+                        offer(i, inward, -sign);
+                    } else if quad && outward > thr(b) {
+                        offer(i, outward, sign);
+                    }
+                }
+                RowState::Working { .. } => {}
+            }
+        }
+        best
+    }
+
+    /// One step of iterative refinement of the working multipliers against
+    /// the directly computed row values. Returns whether it changed them.
+    fn refine(&mut self) -> bool {
+        let k = self.ws.len();
+        if k == 0 {
+            return false;
+        }
+        let mut worst = 0.0f64;
+        for q in 0..k {
+            let j = self.ws[q];
+            let (b, c) = self.target(j);
+            let e = self.w[j] - c * self.yh[j] - b;
+            worst = worst.max(e.abs() / (1.0 + b.abs() + self.w[j].abs()));
+            self.ystar[q] = e;
+        }
+        if worst <= REFINE_ABOVE {
+            return false;
+        }
+        self.factor.solve(&mut self.ystar[..k]);
+        // Update u in place: recomputing it from u0 would bring back the
+        // rounding error of u0 - sum_j z_j yh_j when |u0| is large.
+        let n = self.n;
+        for q in 0..k {
+            let j = self.ws[q];
+            let (a, b) = self.interval(j);
+            let y = (self.yh[j] + self.ystar[q]).clamp(a, b);
+            axpy(self.yh[j] - y, &self.zc[j * n..(j + 1) * n], &mut self.u);
+            self.yh[j] = y;
+        }
+        self.row_values();
+        true
+    }
+}
