@@ -114,16 +114,25 @@ pub fn run_cell(scenario: &Scenario, kind: ControllerKind) -> Cell {
     cell
 }
 
+/// Parses the controller `name` given to the command-line option `flag`;
+/// the error names the option and the value.
+pub fn parse_controller(flag: &str, name: &str) -> Result<ControllerKind> {
+    name.parse::<ControllerKind>().map_err(|e| {
+        let reason = match e {
+            wmr_mpc::Error::InvalidValue { reason, .. } => reason,
+            other => other.to_string(),
+        };
+        UserError(format!("{flag} = {name}: {reason}")).into()
+    })
+}
+
 /// Parses the controller list (`all` or comma-separated names).
 pub fn parse_controllers(list: &[String]) -> Result<Vec<ControllerKind>> {
     if list.is_empty() || list.iter().any(|c| c == "all") {
         return Ok(ControllerKind::ALL.to_vec());
     }
     list.iter()
-        .map(|c| {
-            c.parse::<ControllerKind>()
-                .map_err(|e| UserError(e.to_string()).into())
-        })
+        .map(|c| parse_controller("--controllers", c))
         .collect()
 }
 
@@ -148,6 +157,9 @@ pub fn compare(
         .map(|n| load_scenario(Some(n)))
         .collect::<Result<_>>()?;
     let kinds = parse_controllers(controllers)?;
+    if jobs == Some(0) {
+        return Err(UserError("--jobs = 0: must be at least 1".into()).into());
+    }
     let out = out.unwrap_or_else(|| PathBuf::from("runs/compare"));
     crate::output::check_target(&out)?;
     let grid: Vec<(usize, ControllerKind)> = (0..scenarios.len())
@@ -213,6 +225,9 @@ fn columns() -> Vec<Column> {
             fmt_opt(m.max_error_after_settling, 4)
         }),
         ("convergence (s)", |m| fmt_opt(m.settling_time, 2)),
+        ("RMS err last 5 s (m)", |m| {
+            format!("{:.1e}", m.rmse_last_5s)
+        }),
         ("int tau^2 (N^2 m^2 s)", |m| {
             format!("{:.1}", m.torque_squared_integral)
         }),

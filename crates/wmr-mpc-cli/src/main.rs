@@ -4,6 +4,7 @@
 //! Exit codes: 0 success, 1 a run that failed (NaN or divergence; its log is
 //! kept), 2 bad input (scenario, arguments, output folder).
 
+mod bench;
 mod compare;
 mod figures;
 mod output;
@@ -84,6 +85,16 @@ enum Command {
         #[arg(long)]
         no_png: bool,
     },
+    /// Time the QP backends on recorded per-axis QPs of fl-mpc and print
+    /// one table (median, p99, ratio to the dual active-set solver, error).
+    Bench {
+        /// Fewer instances and replays (a smoke test, e.g. for CI).
+        #[arg(long)]
+        quick: bool,
+        /// Also write the table to this file (markdown).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// An error caused by the user's input: exit code 2.
@@ -146,6 +157,7 @@ fn main() -> ExitCode {
             out,
             png: !no_png,
         }),
+        Command::Bench { quick, out } => bench::bench(quick, out),
     };
     match result {
         Ok(Finished::Ok) => ExitCode::SUCCESS,

@@ -95,12 +95,24 @@ pub fn check_target(out: &Path) -> Result<()> {
         .into());
     }
     let parent = parent_of(out);
+    // `create_dir_all` would only say "File exists" here.
+    if let Some(file) = parent.ancestors().find(|a| a.exists() && !a.is_dir()) {
+        return Err(UserError(format!(
+            "cannot create output folder {}: {} is not a folder",
+            out.display(),
+            file.display()
+        ))
+        .into());
+    }
     fs::create_dir_all(&parent).map_err(|e| {
         UserError(format!(
             "cannot create output folder {}: {e}",
             parent.display()
         ))
     })?;
+    // The run is written to a staging folder next to `out`: make sure one
+    // can be created (and remove it again) before the run starts.
+    drop(Staging::new(out)?);
     Ok(())
 }
 
@@ -135,8 +147,9 @@ impl Staging {
         }
         fs::create_dir_all(&path).map_err(|e| {
             UserError(format!(
-                "cannot create output folder {}: {e}",
-                path.display()
+                "cannot create the staging folder {} of output folder {}: {e}",
+                path.display(),
+                out.display()
             ))
         })?;
         Ok(Staging { path, keep: false })

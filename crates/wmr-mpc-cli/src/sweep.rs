@@ -172,19 +172,17 @@ fn run_one(base: &Scenario, kind: ControllerKind, seed: u64, index: u64) -> Row 
 pub fn sweep(args: SweepArgs) -> Result<Finished> {
     let base = load_scenario(Some(&args.scenario))?;
     let kind = match &args.controller {
-        Some(name) => name
-            .parse::<ControllerKind>()
-            .map_err(|e| UserError(e.to_string()))?,
+        Some(name) => crate::compare::parse_controller("--controller", name)?,
         None => base.controller.kind,
     };
     if args.runs == 0 {
-        return Err(UserError("--runs must be at least 1".into()).into());
+        return Err(UserError("--runs = 0: must be at least 1".into()).into());
     }
     if args.seed > i64::MAX as u64 {
-        return Err(UserError("--seed must be at most 2^63 - 1".into()).into());
+        return Err(UserError(format!("--seed = {}: must be at most 2^63 - 1", args.seed)).into());
     }
     let jobs = match args.jobs {
-        Some(0) => return Err(UserError("--jobs must be at least 1".into()).into()),
+        Some(0) => return Err(UserError("--jobs = 0: must be at least 1".into()).into()),
         Some(j) => j,
         None => std::thread::available_parallelism().map_or(1, |n| n.get()),
     };

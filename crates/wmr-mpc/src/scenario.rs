@@ -9,7 +9,7 @@ use crate::control::{
     Controller, FlPd, FlPdSettings, Kanayama, KanayamaSettings, LtvMpc, LtvMpcSettings, Nmpc,
     NmpcSettings, PurePursuit, PurePursuitSettings,
 };
-use crate::error::{finite, positive, Error, Result};
+use crate::error::{finite, non_negative, positive, Error, Result};
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotParams, RobotState};
 use crate::mpc::{FlMpc, MpcSettings};
@@ -27,8 +27,15 @@ pub const MAX_STEPS: usize = 10_000_000;
 pub struct PlantSettings {
     /// The plant's true parameters. Default: the same as `[robot]` (no mismatch).
     pub params: Option<RobotParams>,
-    /// Torque saturation `|tau_i| <= torque_limit` (N m). Default none.
+    /// Torque saturation `|tau_i| <= torque_limit` (N m). Default 20 (a
+    /// realistic motor for this robot; the paper's controller never reaches
+    /// it on `paper-circle`); `inf` for none.
     pub torque_limit: Option<f64>,
+    /// No-load wheel speed of the motors `omega_max` (rad/s): the torque
+    /// available falls linearly to zero at this speed (DC motor back EMF;
+    /// needs `torque_limit`). Default 40 (6 m/s at the wheel, above the
+    /// 19 rad/s the paper's run needs); `inf` for none.
+    pub wheel_speed_limit: Option<f64>,
     /// RK4 steps per control period. Default 10 (internal step `h / 10`).
     pub substeps: usize,
     /// Factors on the plant's parameters (`params`, else `[robot]`).
@@ -51,7 +58,8 @@ impl Default for PlantSettings {
     fn default() -> Self {
         PlantSettings {
             params: None,
-            torque_limit: None,
+            torque_limit: Some(20.0),
+            wheel_speed_limit: Some(40.0),
             substeps: 10,
             mismatch: Mismatch::default(),
             noise: SensorNoise::default(),
@@ -71,6 +79,9 @@ pub enum ControllerKind {
     /// Feedback linearization plus MPC, the paper's controller. Default.
     #[default]
     FlMpc,
+    /// The same controller with weights tuned on the bench's criterion
+    /// (`[controller.mpc_tuned]`, default [`MpcSettings::tuned`]).
+    FlMpcTuned,
     /// Feedback linearization plus PD and feedforward (Coelho & Nunes 2005).
     FlPd,
     /// Kanayama et al. (1990) kinematic tracking law.
@@ -87,6 +98,7 @@ impl ControllerKind {
     /// Every controller of the bench, in table order.
     pub const ALL: &'static [ControllerKind] = &[
         ControllerKind::FlMpc,
+        ControllerKind::FlMpcTuned,
         ControllerKind::FlPd,
         ControllerKind::Kanayama,
         ControllerKind::LtvMpc,
@@ -98,6 +110,7 @@ impl ControllerKind {
     pub fn as_str(self) -> &'static str {
         match self {
             ControllerKind::FlMpc => "fl-mpc",
+            ControllerKind::FlMpcTuned => "fl-mpc-tuned",
             ControllerKind::FlPd => "fl-pd",
             ControllerKind::Kanayama => "kanayama",
             ControllerKind::LtvMpc => "ltv-mpc",
@@ -132,6 +145,43 @@ impl std::str::FromStr for ControllerKind {
     }
 }
 
+/// The weights of `fl-mpc-tuned`: the paper's controller with weights tuned on
+/// the bench's criterion ([`MpcSettings::tuned`]); every other setting is
+/// taken from `[controller.mpc]`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TunedWeights {
+    /// Weight on the squared position error. Default 3000.
+    pub q_pos: f64,
+    /// Weight on the squared velocity error. Default 30.
+    pub q_vel: f64,
+    /// Weight on the squared input. Default 1.
+    pub r: f64,
+}
+
+impl Default for TunedWeights {
+    fn default() -> Self {
+        let t = MpcSettings::tuned();
+        TunedWeights {
+            q_pos: t.q_pos,
+            q_vel: t.q_vel,
+            r: t.r,
+        }
+    }
+}
+
+impl TunedWeights {
+    /// `mpc` with these weights.
+    pub fn apply(&self, mpc: &MpcSettings) -> MpcSettings {
+        MpcSettings {
+            q_pos: self.q_pos,
+            q_vel: self.q_vel,
+            r: self.r,
+            ..*mpc
+        }
+    }
+}
+
 /// The controller and its settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -143,6 +193,8 @@ pub struct ControllerSettings {
     /// Settings of `fl-mpc`; `mpc.dt` is also the control period of every
     /// controller (the period of the closed loop).
     pub mpc: MpcSettings,
+    /// Weights of `fl-mpc-tuned` (its other settings are those of `mpc`).
+    pub mpc_tuned: TunedWeights,
     /// Settings of `fl-pd`.
     pub fl_pd: FlPdSettings,
     /// Settings of `kanayama`.
@@ -196,7 +248,8 @@ impl InitialState {
 /// A complete, reproducible description of one closed-loop run.
 ///
 /// The default is the preset `paper-circle`: the paper's circle
-/// `(2 cos t, 2 sin t)` with `Q = 0.1, R = 1`, for 30 s, the robot at rest
+/// `(2 cos t, 2 sin t)` with `Q = 0.1, R = 1`, for 30 s, a plant torque
+/// limit of 20 N m (never reached by the paper's controller), the robot at rest
 /// with its centre of mass at `(2.5, 0)`, 0.5 m outside the circle, heading
 /// `pi/2` along the circle's tangent.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -313,6 +366,11 @@ impl Scenario {
         positive("duration", self.duration)?;
         let robot = RobotModel::new(self.robot)?;
         self.plant.mismatch.validate("plant.mismatch")?;
+        // The values as given first, so that the message shows them, then
+        // with the mismatch factors applied.
+        if let Some(params) = &self.plant.params {
+            params.validate("plant.params")?;
+        }
         let plant = self.plant_params();
         plant.validate("plant.params")?;
         self.plant.noise.validate("plant.noise")?;
@@ -328,8 +386,15 @@ impl Scenario {
         }
         validate_pulses("plant.pulses", &self.plant.pulses)?;
         validate_slips("plant.slip", &self.plant.slip)?;
+        if let Some(w) = self.plant.wheel_speed_limit {
+            if w != f64::INFINITY {
+                positive("plant.wheel_speed_limit", w)?;
+            }
+        }
         if let Some(l) = self.plant.torque_limit {
-            positive("plant.torque_limit", l)?;
+            if l != f64::INFINITY {
+                positive("plant.torque_limit", l)?;
+            }
         }
         if self.plant.substeps == 0 || self.plant.substeps > 10_000 {
             return Err(Error::invalid(
@@ -339,6 +404,10 @@ impl Scenario {
             ));
         }
         self.controller.mpc.validate("controller.mpc")?;
+        let tuned = &self.controller.mpc_tuned;
+        non_negative("controller.mpc_tuned.q_pos", tuned.q_pos)?;
+        non_negative("controller.mpc_tuned.q_vel", tuned.q_vel)?;
+        positive("controller.mpc_tuned.r", tuned.r)?;
         self.controller.fl_pd.validate("controller.fl_pd")?;
         self.controller.kanayama.validate("controller.kanayama")?;
         self.controller.ltv_mpc.validate("controller.ltv_mpc")?;
@@ -348,7 +417,13 @@ impl Scenario {
             .validate("controller.pure_pursuit")?;
         FeedbackLinearization::new(robot, self.controller.output_point)?;
         // The measuring point on the plant must be regular too.
-        FeedbackLinearization::new(RobotModel::new(plant)?, self.controller.output_point)?;
+        let plant_model = RobotModel::new(plant)?;
+        FeedbackLinearization::new(plant_model, self.controller.output_point).map_err(|e| {
+            Error::Inconsistent {
+                fields: "plant.params.d, plant.mismatch.d, controller.output_point.x_r".into(),
+                reason: format!("on the plant: {e}"),
+            }
+        })?;
         let steps = self.duration / self.controller.mpc.dt;
         if steps > MAX_STEPS as f64 {
             return Err(Error::Inconsistent {
@@ -393,6 +468,9 @@ impl Scenario {
         let c = &self.controller;
         Ok(match kind {
             ControllerKind::FlMpc => Box::new(FlMpc::new(model, point, c.mpc)?),
+            ControllerKind::FlMpcTuned => {
+                Box::new(FlMpc::new(model, point, c.mpc_tuned.apply(&c.mpc))?)
+            }
             ControllerKind::FlPd => Box::new(FlPd::new(model, point, c.fl_pd)?),
             ControllerKind::Kanayama => Box::new(Kanayama::new(model, point, c.kanayama)?),
             ControllerKind::LtvMpc => Box::new(LtvMpc::new(model, point, c.ltv_mpc)?),
@@ -415,6 +493,7 @@ impl Scenario {
         let plant_model = RobotModel::new(self.plant_params())?;
         Ok(ClosedLoop {
             plant: Plant::new(plant_model, self.plant.torque_limit, self.plant.substeps)
+                .with_wheel_speed_limit(self.plant.wheel_speed_limit)
                 .with_motor_lag(self.plant.motor_lag)
                 .with_disturbances(Disturbances::new(&self.plant.pulses, &self.plant.slip)),
             reference,

@@ -78,7 +78,7 @@ impl Distribution {
                 if !(low.is_finite() && high.is_finite() && low <= high) {
                     return Err(Error::invalid(
                         field,
-                        format!("{{ uniform = [{low}, {high}] }}"),
+                        self,
                         "must be [low, high] with finite low <= high",
                     ));
                 }
@@ -89,6 +89,17 @@ impl Distribution {
             }
         }
         Ok(())
+    }
+}
+
+/// As written in a scenario file: `{ uniform = [low, high] }` or
+/// `{ normal = [mean, std] }`.
+impl std::fmt::Display for Distribution {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Distribution::Uniform([low, high]) => write!(f, "{{ uniform = [{low}, {high}] }}"),
+            Distribution::Normal([mean, std]) => write!(f, "{{ normal = [{mean}, {std}] }}"),
+        }
     }
 }
 
@@ -248,7 +259,7 @@ impl Uncertainty {
             if !name.starts_with("initial.") && d.support()[0] <= 0.0 {
                 return Err(Error::invalid(
                     field,
-                    format!("{d:?}"),
+                    d,
                     "is a factor: every value it can draw must be positive \
                      (a normal is truncated at 3 std)",
                 ));

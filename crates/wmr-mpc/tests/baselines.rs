@@ -585,3 +585,30 @@ fn summary_table() {
         }
     }
 }
+
+/// The paper's controller tuned on the same criterion as the baselines: the
+/// position and velocity weights (with `r = 1`, the horizon, period and bound
+/// `a_max` of the paper-circle scenario). The result is the default of
+/// `[controller.mpc_tuned]` (`fl-mpc-tuned` on the bench).
+#[test]
+#[ignore = "grid search, slow"]
+fn tune_fl_mpc() {
+    use wmr_mpc::mpc::{FlMpc, MpcSettings};
+    let q_pos = [1.0, 10.0, 100.0, 1e3, 3e3, 1e4, 3e4, 1e5, 1e6];
+    let q_vel = [0.0, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0];
+    let best = grid(
+        "fl-mpc [q_pos, q_vel]",
+        product([&q_pos, &q_vel]),
+        |[q_pos, q_vel]| {
+            let s = MpcSettings {
+                q_pos,
+                q_vel,
+                ..MpcSettings::default()
+            };
+            Box::new(FlMpc::new(model(), point(), s).unwrap())
+        },
+        // Within 2 % of the best, the softest position weight.
+        |[q_pos, _]| *q_pos,
+    );
+    println!("best {best:?}; tuned default {:?}", MpcSettings::tuned());
+}

@@ -209,7 +209,7 @@ fn motor_lag_step_response() {
     let m = model();
     let lag = 0.08;
     let plant = Plant::new(m, Some(5.0), 10).with_motor_lag(Some(lag));
-    let command = plant.applied_torque(&Vector2::new(7.0, 7.0));
+    let command = plant.applied_torque(&Vector2::new(7.0, 7.0), &Vector2::zeros());
     assert_eq!(command, Vector2::new(5.0, 5.0), "saturated before the lag");
     let h = 0.02;
     let mut x = plant.initial_state(RobotState::at_rest(0.0, 0.0, 0.0));

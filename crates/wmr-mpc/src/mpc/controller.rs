@@ -1,10 +1,14 @@
-//! The paper's controller: feedback linearization plus one MPC per axis.
+//! The paper's controller: feedback linearization plus one MPC per axis
+//! (`constraint_mode = "box"`), or one coupled MPC of both axes with wheel
+//! limits (`"wheel"`, [`CoupledQp`]).
 
 use std::time::Instant;
 
 use nalgebra::Vector2;
 
 use super::axis::{AxisQp, AxisRef};
+use super::coupled::CoupledQp;
+use super::limits::ConstraintMode;
 use super::observer::Observer;
 use super::settings::MpcSettings;
 use crate::control::{Command, Controller, QpReport};
@@ -18,10 +22,18 @@ use crate::reference::{RefSample, Reference};
 pub struct FlMpc {
     law: FeedbackLinearization,
     settings: MpcSettings,
-    axes: [AxisQp; 2],
+    qps: Qps,
     samples: Vec<RefSample>,
     refs: Vec<AxisRef>,
     observer: Option<Observer>,
+}
+
+/// The QPs of the constraint mode.
+enum Qps {
+    /// One per axis.
+    Box(Box<[AxisQp; 2]>),
+    /// Both axes coupled by the wheel rows.
+    Wheel(Box<CoupledQp>),
 }
 
 impl FlMpc {
@@ -33,7 +45,13 @@ impl FlMpc {
         let n = settings.horizon;
         Ok(FlMpc {
             law,
-            axes: [AxisQp::new(&settings, 0)?, AxisQp::new(&settings, 1)?],
+            qps: match settings.constraint_mode {
+                ConstraintMode::Box => Qps::Box(Box::new([
+                    AxisQp::new(&settings, 0)?,
+                    AxisQp::new(&settings, 1)?,
+                ])),
+                ConstraintMode::Wheel => Qps::Wheel(Box::new(CoupledQp::new(&settings, law)?)),
+            },
             settings,
             samples: vec![
                 RefSample {
@@ -61,8 +79,32 @@ impl FlMpc {
     }
 
     /// The QP of axis `i` (0 = x, 1 = y), as last updated.
+    ///
+    /// # Panics
+    ///
+    /// In `constraint_mode = "wheel"`, which has no per-axis QPs (see
+    /// [`Self::axes`] and [`Self::coupled`]).
     pub fn axis(&self, i: usize) -> &AxisQp {
-        &self.axes[i]
+        match self.axes() {
+            Some(axes) => &axes[i],
+            None => panic!("FlMpc::axis: constraint_mode = \"wheel\" has no per-axis QPs"),
+        }
+    }
+
+    /// The per-axis QPs (`constraint_mode = "box"`), as last updated.
+    pub fn axes(&self) -> Option<&[AxisQp; 2]> {
+        match &self.qps {
+            Qps::Box(axes) => Some(&**axes),
+            Qps::Wheel(_) => None,
+        }
+    }
+
+    /// The coupled QP (`constraint_mode = "wheel"`), as last updated.
+    pub fn coupled(&self) -> Option<&CoupledQp> {
+        match &self.qps {
+            Qps::Box(_) => None,
+            Qps::Wheel(qp) => Some(qp),
+        }
     }
 
     /// Commanded output acceleration `v` for `state` at `t` and the QP report.
@@ -76,6 +118,22 @@ impl FlMpc {
         for (j, s) in self.samples.iter_mut().enumerate() {
             *s = reference.sample(t + j as f64 * h);
         }
+        let axes = match &mut self.qps {
+            Qps::Box(axes) => axes,
+            Qps::Wheel(qp) => {
+                // The row update belongs to the QP's work of the step.
+                let start = Instant::now();
+                qp.update(t, state, &self.samples);
+                let (v, info) = qp.solve();
+                let report = QpReport {
+                    status: info.status,
+                    iterations: info.iterations,
+                    active_rows: info.active_rows,
+                    solve_us: start.elapsed().as_secs_f64() * 1e6,
+                };
+                return (v, report);
+            }
+        };
         let y = self.law.output(state);
         let y_dot = self.law.output_velocity(state);
         let mut v = Vector2::zeros();
@@ -85,7 +143,7 @@ impl FlMpc {
             active_rows: 0,
             solve_us: 0.0,
         };
-        for (i, axis) in self.axes.iter_mut().enumerate() {
+        for (i, axis) in axes.iter_mut().enumerate() {
             for (r, s) in self.refs.iter_mut().zip(&self.samples) {
                 *r = AxisRef {
                     p: s.position[i],
@@ -113,8 +171,9 @@ impl Controller for FlMpc {
 
     fn reset(&mut self) {
         // Rebuilding the backends would allocate; a cold start is enough.
-        for a in &mut self.axes {
-            a.reset();
+        match &mut self.qps {
+            Qps::Box(axes) => axes.iter_mut().for_each(AxisQp::reset),
+            Qps::Wheel(qp) => qp.reset(),
         }
         if let Some(o) = &mut self.observer {
             o.reset();

@@ -25,15 +25,24 @@
 //! input. Following a circle needs a centripetal acceleration all the time,
 //! which this cost penalizes; the robot settles on a smaller, lagging circle.
 //!
+//! **Wheel limits** (`constraint_mode = "wheel"`, not in the paper): instead
+//! of the per-axis boxes, one QP over the inputs of both axes with rows for
+//! the wheel torques (exact at the current step), wheel speeds, body speeds
+//! and body accelerations along the horizon; see [`limits`] and [`coupled`].
+//!
 //! The condensed form is in [`prediction`], the per-axis QP in [`axis`], the
-//! controller in [`FlMpc`].
+//! coupled QP in [`coupled`], the controller in [`FlMpc`].
 
 pub mod axis;
 mod controller;
+pub mod coupled;
+pub mod limits;
 pub mod observer;
 pub mod prediction;
 mod settings;
 
 pub use controller::FlMpc;
+pub use coupled::CoupledQp;
+pub use limits::{ConstraintMode, Limits};
 pub use observer::{Observer, ObserverSettings};
 pub use settings::{AxisBounds, Formulation, Interval, MpcSettings, SolverKind, MAX_HORIZON};

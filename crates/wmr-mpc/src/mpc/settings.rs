@@ -2,6 +2,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::limits::{ConstraintMode, Limits};
 use super::observer::ObserverSettings;
 use crate::error::{non_negative, positive, Error, Result};
 
@@ -72,7 +73,8 @@ impl AxisBounds {
 /// Defaults: `N = 20`, `h = 0.05 s`, `q_pos = 0.1`, `q_vel = 0`, `r = 1` (the
 /// paper's weights), terminal weight from the Riccati equation, the `error`
 /// formulation, `|v| <= 3 m/s^2` per axis, no output bounds, soft-row penalty
-/// `1e4 s + 1/2 10 s^2`, the dual active-set solver.
+/// `1e4 s + 1/2 10 s^2`, the dual active-set solver, `constraint_mode =
+/// "box"` with no wheel limits.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct MpcSettings {
@@ -107,6 +109,13 @@ pub struct MpcSettings {
     /// State and disturbance observer (not in the paper; see
     /// [`observer`](super::observer)). Default none.
     pub observer: Option<ObserverSettings>,
+    /// How the inputs are bounded: `box` (the paper's per-axis `a_max`) or
+    /// `wheel` (one coupled QP with the rows of `limits`; `a_max` is then not
+    /// used). Default `box`.
+    pub constraint_mode: ConstraintMode,
+    /// Wheel and body limits of `constraint_mode = "wheel"` (the table
+    /// `[controller.mpc.limits]`). Default none set.
+    pub limits: Limits,
 }
 
 /// Largest accepted horizon: the dense QP grows as `N^2` memory and `N^3` set-up.
@@ -129,11 +138,27 @@ impl Default for MpcSettings {
             soft_quadratic: 10.0,
             solver: SolverKind::DualActiveSet,
             observer: None,
+            constraint_mode: ConstraintMode::Box,
+            limits: Limits::default(),
         }
     }
 }
 
 impl MpcSettings {
+    /// The paper's controller with weights tuned on the bench's criterion
+    /// (summed IAE of the paper circle and a figure-eight with a 20 N m torque
+    /// limit, the criterion every baseline was tuned on; grid search
+    /// `tune_fl_mpc` in `tests/baselines.rs`): `q_pos = 3000, q_vel = 30`,
+    /// everything else as [`MpcSettings::default`]. Larger weights gain less
+    /// than 2 %: the bound `a_max` then decides the transient.
+    pub fn tuned() -> Self {
+        MpcSettings {
+            q_pos: 3000.0,
+            q_vel: 30.0,
+            ..MpcSettings::default()
+        }
+    }
+
     /// Checks every value; `prefix` is the settings path used in messages.
     pub fn validate(&self, prefix: &str) -> Result<()> {
         let f = |name: &str| format!("{prefix}.{name}");
@@ -160,6 +185,51 @@ impl MpcSettings {
         if let Some(o) = &self.observer {
             o.validate(&f("observer"))?;
         }
+        self.limits.validate(&f("limits"))?;
+        self.validate_mode(prefix)?;
         Ok(())
+    }
+}
+
+impl MpcSettings {
+    /// Checks that `constraint_mode` and the settings it uses fit together.
+    fn validate_mode(&self, prefix: &str) -> Result<()> {
+        let f = |names: &[&str]| {
+            names
+                .iter()
+                .map(|n| format!("{prefix}.{n}"))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let inconsistent = |names: &[&str], reason: &str| {
+            Err(Error::Inconsistent {
+                fields: f(names),
+                reason: reason.into(),
+            })
+        };
+        match self.constraint_mode {
+            ConstraintMode::Box if !self.limits.is_empty() => inconsistent(
+                &["constraint_mode", "limits"],
+                "limits are used only with constraint_mode = \"wheel\" (the mode is \"box\")",
+            ),
+            ConstraintMode::Wheel if self.limits.is_empty() => inconsistent(
+                &["constraint_mode", "limits"],
+                "constraint_mode = \"wheel\" needs at least one of limits.tau_max, omega_max, \
+                 v_max, w_max, acc_max, alpha_max",
+            ),
+            ConstraintMode::Wheel
+                if self.position_bounds.is_some() || self.velocity_bounds.is_some() =>
+            {
+                inconsistent(
+                    &["constraint_mode", "position_bounds", "velocity_bounds"],
+                    "the output boxes are not supported with constraint_mode = \"wheel\"",
+                )
+            }
+            ConstraintMode::Wheel if self.formulation != Formulation::Error => inconsistent(
+                &["constraint_mode", "formulation"],
+                "constraint_mode = \"wheel\" needs formulation = \"error\"",
+            ),
+            _ => Ok(()),
+        }
     }
 }

@@ -8,82 +8,63 @@ use crate::error::{finite, positive, Error, Result};
 
 /// A reference trajectory as a scenario names it (`kind = "circle"`, ...).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(tag = "kind", rename_all = "kebab-case", deny_unknown_fields)]
+#[serde(tag = "kind", rename_all = "kebab-case", try_from = "RawReference")]
 #[non_exhaustive]
 pub enum ReferenceSpec {
     /// [`Circle`]; the paper's is radius 2, rate 1, centre the origin.
     Circle {
         /// Centre (m). Default `[0, 0]`.
-        #[serde(default)]
         center: [f64; 2],
         /// Radius (m). Default 2.
-        #[serde(default = "two")]
         radius: f64,
         /// Angular rate (rad/s). Default 1.
-        #[serde(default = "one")]
         rate: f64,
         /// Angle at `t = 0` (rad). Default 0.
-        #[serde(default)]
         phase: f64,
     },
     /// [`FigureEight`].
     FigureEight {
         /// Centre (m). Default `[0, 0]`.
-        #[serde(default)]
         center: [f64; 2],
         /// Half width (m). Default 2.
-        #[serde(default = "two")]
         amplitude_x: f64,
         /// Loop height (m). Default 2.
-        #[serde(default = "two")]
         amplitude_y: f64,
         /// Rate (rad/s). Default 0.5.
-        #[serde(default = "half")]
         rate: f64,
     },
     /// [`Line`].
     Line {
         /// Position at `t = 0` (m). Default `[0, 0]`.
-        #[serde(default)]
         start: [f64; 2],
         /// Velocity (m/s). Default `[1, 0]`.
-        #[serde(default = "unit_x")]
         velocity: [f64; 2],
     },
     /// [`Lemniscate`] of Bernoulli.
     Lemniscate {
         /// Centre (m). Default `[0, 0]`.
-        #[serde(default)]
         center: [f64; 2],
         /// Half width (m). Default 2.5.
-        #[serde(default = "two_and_half")]
         amplitude: f64,
         /// Rate (rad/s). Default 0.5.
-        #[serde(default = "half")]
         rate: f64,
     },
     /// [`TwoCircles`]: figure-eight of two tangent circles.
     TwoCircles {
         /// Radius of each circle (m). Default 2.
-        #[serde(default = "two")]
         radius: f64,
         /// Angular rate (rad/s). Default 0.5.
-        #[serde(default = "half")]
         rate: f64,
     },
     /// [`RoundedSquare`].
     RoundedSquare {
         /// Centre (m). Default `[0, 0]`.
-        #[serde(default)]
         center: [f64; 2],
         /// Straight side length (m). Default 3.
-        #[serde(default = "three")]
         side: f64,
         /// Corner radius (m). Default 0.5.
-        #[serde(default = "half")]
         corner_radius: f64,
         /// Speed along the path (m/s). Default 1.
-        #[serde(default = "one")]
         speed: f64,
     },
 }
@@ -105,6 +86,127 @@ fn three() -> f64 {
 }
 fn unit_x() -> [f64; 2] {
     [1.0, 0.0]
+}
+
+/// The kinds of [`ReferenceSpec`], as the `kind` key names them.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+enum RawKind {
+    Circle,
+    FigureEight,
+    Line,
+    Lemniscate,
+    TwoCircles,
+    RoundedSquare,
+}
+
+/// The `[reference]` table as written: the keys of every kind. Read as a
+/// plain struct so that the TOML parser reports a wrong type or length at
+/// its key, with the key's line (an internally tagged enum loses the key);
+/// the conversion to [`ReferenceSpec`] refuses the keys the kind does not
+/// have and fills in the defaults.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawReference {
+    kind: RawKind,
+    center: Option<[f64; 2]>,
+    radius: Option<f64>,
+    rate: Option<f64>,
+    phase: Option<f64>,
+    amplitude_x: Option<f64>,
+    amplitude_y: Option<f64>,
+    start: Option<[f64; 2]>,
+    velocity: Option<[f64; 2]>,
+    amplitude: Option<f64>,
+    side: Option<f64>,
+    corner_radius: Option<f64>,
+    speed: Option<f64>,
+}
+
+impl RawReference {
+    /// The keys given besides `kind`, with their names.
+    fn given(&self) -> [(&'static str, bool); 12] {
+        [
+            ("center", self.center.is_some()),
+            ("radius", self.radius.is_some()),
+            ("rate", self.rate.is_some()),
+            ("phase", self.phase.is_some()),
+            ("amplitude_x", self.amplitude_x.is_some()),
+            ("amplitude_y", self.amplitude_y.is_some()),
+            ("start", self.start.is_some()),
+            ("velocity", self.velocity.is_some()),
+            ("amplitude", self.amplitude.is_some()),
+            ("side", self.side.is_some()),
+            ("corner_radius", self.corner_radius.is_some()),
+            ("speed", self.speed.is_some()),
+        ]
+    }
+}
+
+impl TryFrom<RawReference> for ReferenceSpec {
+    type Error = String;
+
+    fn try_from(raw: RawReference) -> std::result::Result<Self, String> {
+        let (name, keys): (&str, &[&str]) = match raw.kind {
+            RawKind::Circle => ("circle", &["center", "radius", "rate", "phase"]),
+            RawKind::FigureEight => (
+                "figure-eight",
+                &["center", "amplitude_x", "amplitude_y", "rate"],
+            ),
+            RawKind::Line => ("line", &["start", "velocity"]),
+            RawKind::Lemniscate => ("lemniscate", &["center", "amplitude", "rate"]),
+            RawKind::TwoCircles => ("two-circles", &["radius", "rate"]),
+            RawKind::RoundedSquare => (
+                "rounded-square",
+                &["center", "side", "corner_radius", "speed"],
+            ),
+        };
+        if let Some((key, _)) = raw
+            .given()
+            .into_iter()
+            .find(|&(key, given)| given && !keys.contains(&key))
+        {
+            let expected: Vec<String> = keys.iter().map(|k| format!("`{k}`")).collect();
+            return Err(format!(
+                "unknown field `{key}` for reference kind `{name}`, expected one of `kind`, {}",
+                expected.join(", ")
+            ));
+        }
+        let center = raw.center.unwrap_or_default();
+        Ok(match raw.kind {
+            RawKind::Circle => ReferenceSpec::Circle {
+                center,
+                radius: raw.radius.unwrap_or_else(two),
+                rate: raw.rate.unwrap_or_else(one),
+                phase: raw.phase.unwrap_or_default(),
+            },
+            RawKind::FigureEight => ReferenceSpec::FigureEight {
+                center,
+                amplitude_x: raw.amplitude_x.unwrap_or_else(two),
+                amplitude_y: raw.amplitude_y.unwrap_or_else(two),
+                rate: raw.rate.unwrap_or_else(half),
+            },
+            RawKind::Line => ReferenceSpec::Line {
+                start: raw.start.unwrap_or_default(),
+                velocity: raw.velocity.unwrap_or_else(unit_x),
+            },
+            RawKind::Lemniscate => ReferenceSpec::Lemniscate {
+                center,
+                amplitude: raw.amplitude.unwrap_or_else(two_and_half),
+                rate: raw.rate.unwrap_or_else(half),
+            },
+            RawKind::TwoCircles => ReferenceSpec::TwoCircles {
+                radius: raw.radius.unwrap_or_else(two),
+                rate: raw.rate.unwrap_or_else(half),
+            },
+            RawKind::RoundedSquare => ReferenceSpec::RoundedSquare {
+                center,
+                side: raw.side.unwrap_or_else(three),
+                corner_radius: raw.corner_radius.unwrap_or_else(half),
+                speed: raw.speed.unwrap_or_else(one),
+            },
+        })
+    }
 }
 
 impl Default for ReferenceSpec {

@@ -132,7 +132,7 @@ impl ClosedLoop<'_> {
             let start = std::time::Instant::now();
             let command = controller.compute(t, &measured, self.reference);
             let compute_us = start.elapsed().as_secs_f64() * 1e6;
-            let tau = self.plant.applied_torque(&command.tau);
+            let tau = self.plant.applied_torque(&command.tau, &plant.robot.nu);
             let record = StepRecord {
                 t,
                 state,

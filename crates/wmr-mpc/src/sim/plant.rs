@@ -20,6 +20,7 @@ use crate::model::{RobotModel, RobotState};
 pub struct Plant {
     model: RobotModel,
     torque_limit: Option<f64>,
+    wheel_speed_limit: Option<f64>,
     substeps: usize,
     motor_lag: Option<f64>,
     disturbances: Disturbances,
@@ -46,6 +47,7 @@ impl Plant {
         Plant {
             model,
             torque_limit,
+            wheel_speed_limit: None,
             substeps: substeps.max(1),
             motor_lag: None,
             disturbances: Disturbances::default(),
@@ -56,6 +58,16 @@ impl Plant {
     /// `time_constant` (s; `None` or a non-positive value: none).
     pub fn with_motor_lag(mut self, time_constant: Option<f64>) -> Self {
         self.motor_lag = time_constant.filter(|&t| t > 0.0);
+        self
+    }
+
+    /// The same plant with motors whose torque falls linearly with speed, as
+    /// a DC motor's does (back EMF): at wheel speed `nu` the motor can give
+    /// torques in `tau_max [-1 - nu/omega_max, 1 - nu/omega_max]`, clipped to
+    /// `[-tau_max, tau_max]`, so no torque can drive a wheel beyond
+    /// `omega_max` (rad/s). Needs a torque limit; `None`: no such limit.
+    pub fn with_wheel_speed_limit(mut self, omega_max: Option<f64>) -> Self {
+        self.wheel_speed_limit = omega_max;
         self
     }
 
@@ -70,12 +82,26 @@ impl Plant {
         &self.model
     }
 
-    /// The torque the motor drivers pass on for the command `tau` (saturated).
-    pub fn applied_torque(&self, tau: &Vector2<f64>) -> Vector2<f64> {
-        match self.torque_limit {
-            Some(l) => tau.map(|x| x.clamp(-l, l)),
-            None => *tau,
+    /// The torque the motor drivers pass on for the command `tau` at wheel
+    /// speeds `nu` (saturated; the speed-dependent limit of
+    /// [`with_wheel_speed_limit`](Self::with_wheel_speed_limit) is evaluated
+    /// at the start of the control period and held over it).
+    pub fn applied_torque(&self, tau: &Vector2<f64>, nu: &Vector2<f64>) -> Vector2<f64> {
+        let Some(l) = self.torque_limit else {
+            return *tau;
+        };
+        let mut out = *tau;
+        for i in 0..2 {
+            let (lo, hi) = match self.wheel_speed_limit {
+                Some(w) => {
+                    let ratio = nu[i] / w;
+                    ((-l * (1.0 + ratio)).max(-l), (l * (1.0 - ratio)).min(l))
+                }
+                None => (-l, l),
+            };
+            out[i] = tau[i].clamp(lo.min(hi), hi);
         }
+        out
     }
 
     /// The torque the motors deliver at the start of a step in `state` with

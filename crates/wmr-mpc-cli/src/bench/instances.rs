@@ -1,0 +1,147 @@
+//! QP instances of `wmr-mpc bench`, recorded from closed-loop runs of
+//! `fl-mpc` on the full dynamic model: after every control step the fixed
+//! data of each axis' QP (`AxisQp::problem`: `H`, `G`, soft rows) and the
+//! step's data (`AxisQp::data`: `f`, `lo`, `hi`) are kept, in the order the
+//! controller solved them, so a replay shows each backend the real
+//! sequence its warm start sees.
+//!
+//! This file depends on the library only: the criterion benchmark
+//! `crates/wmr-mpc/benches/qp_solve.rs` includes it too.
+
+use wmr_mpc::control::{Command, Controller};
+use wmr_mpc::feedback::OutputPoint;
+use wmr_mpc::model::{RobotModel, RobotState};
+use wmr_mpc::mpc::{AxisBounds, FlMpc, MpcSettings};
+use wmr_mpc::qp::QpProblem;
+use wmr_mpc::reference::Reference;
+use wmr_mpc::scenario::Scenario;
+
+/// The two instance classes of the bench.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Class {
+    /// (a) The paper circle with soft position bounds `|x|, |y| <= 2.3 m`
+    /// and soft velocity bounds `|x'|, |y'| <= 1.9 m/s` (the reference
+    /// speed is 2 m/s): output bounds active on part of the steps.
+    OutputBounds,
+    /// (b) The paper circle (centripetal acceleration 2 m/s^2) with
+    /// `a_max = 1`, i.e. `|v_i| <= 1 m/s^2`: the input saturates on most of
+    /// the horizon.
+    Saturation,
+}
+
+impl Class {
+    /// Both classes, in table order.
+    pub const ALL: [Class; 2] = [Class::OutputBounds, Class::Saturation];
+
+    /// Label used in tables and benchmark names.
+    pub fn label(self) -> &'static str {
+        match self {
+            Class::OutputBounds => "a: output bounds",
+            Class::Saturation => "b: input saturation",
+        }
+    }
+
+    /// Short name for benchmark ids.
+    pub fn id(self) -> &'static str {
+        match self {
+            Class::OutputBounds => "bounds",
+            Class::Saturation => "saturation",
+        }
+    }
+
+    /// The scenario of the class with horizon `n`, run for `duration` s.
+    pub fn scenario(self, n: usize, duration: f64) -> Scenario {
+        let mut s = Scenario::default();
+        s.duration = duration;
+        let mpc = &mut s.controller.mpc;
+        mpc.horizon = n;
+        match self {
+            Class::OutputBounds => {
+                mpc.position_bounds = Some(AxisBounds {
+                    x: [-2.3, 2.3],
+                    y: [-2.3, 2.3],
+                });
+                mpc.velocity_bounds = Some(AxisBounds {
+                    x: [-1.9, 1.9],
+                    y: [-1.9, 1.9],
+                });
+            }
+            Class::Saturation => mpc.a_max = 1.0,
+        }
+        s
+    }
+}
+
+/// The data of one solve.
+#[derive(Clone, Debug)]
+pub struct Instance {
+    /// Linear cost `f`.
+    pub f: Vec<f64>,
+    /// Lower bounds.
+    pub lo: Vec<f64>,
+    /// Upper bounds.
+    pub hi: Vec<f64>,
+}
+
+/// The recorded QPs of one closed-loop run.
+pub struct Recording {
+    /// The fixed QP of each axis (0 = x, 1 = y).
+    pub problems: [QpProblem; 2],
+    /// Solves in the order of the run: step `k`, axis `a` at `2 k + a`.
+    pub instances: Vec<Instance>,
+}
+
+impl Recording {
+    /// The fixed QP of instance `i`.
+    pub fn problem_of(&self, i: usize) -> &QpProblem {
+        &self.problems[i % 2]
+    }
+}
+
+/// `FlMpc` that copies each axis' QP data after every step.
+struct Recorder {
+    mpc: FlMpc,
+    instances: Vec<Instance>,
+}
+
+impl Controller for Recorder {
+    fn name(&self) -> &'static str {
+        "fl-mpc"
+    }
+
+    fn reset(&mut self) {
+        self.mpc.reset();
+    }
+
+    fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
+        let command = self.mpc.compute(t, state, reference);
+        for axis in 0..2 {
+            let (f, lo, hi) = self.mpc.axis(axis).data();
+            self.instances.push(Instance {
+                f: f.to_vec(),
+                lo: lo.to_vec(),
+                hi: hi.to_vec(),
+            });
+        }
+        command
+    }
+}
+
+/// Runs `scenario` in closed loop with `fl-mpc` and records its QPs.
+pub fn record(scenario: &Scenario) -> wmr_mpc::Result<Recording> {
+    let model = RobotModel::new(scenario.robot)?;
+    let point: OutputPoint = scenario.controller.output_point;
+    let settings: MpcSettings = scenario.controller.mpc;
+    let mpc = FlMpc::new(model, point, settings)?;
+    let problems = [mpc.axis(0).problem().clone(), mpc.axis(1).problem().clone()];
+    let mut recorder = Recorder {
+        mpc,
+        instances: Vec::with_capacity(2 * scenario.steps()),
+    };
+    let reference = scenario.build_reference()?;
+    scenario.closed_loop(reference.as_ref())?.run(&mut recorder);
+    Ok(Recording {
+        problems,
+        instances: recorder.instances,
+    })
+}

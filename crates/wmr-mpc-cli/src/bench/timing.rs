@@ -1,0 +1,250 @@
+//! Replaying a recorded instance sequence through a backend, timing every
+//! solve, and the exact solutions the answers are compared with.
+
+use std::time::Instant;
+
+use wmr_mpc::qp::{
+    kkt_residual, ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpError,
+    QpProblem, QpSolver, QpStatus,
+};
+
+use super::instances::Recording;
+
+/// KKT residual below which a dual active-set solution counts as exact.
+pub const EXACT_KKT: f64 = 1e-9;
+
+/// How often a sequence is replayed.
+#[derive(Clone, Copy, Debug)]
+pub struct Repeats {
+    /// At least this many replays.
+    pub min: usize,
+    /// At most this many.
+    pub max: usize,
+    /// Replays go on (up to `max`) until this much time was spent (s).
+    pub budget_s: f64,
+}
+
+/// A backend as the bench builds it, one per axis and per replay.
+pub type Builder = fn(&QpProblem) -> Result<Box<dyn QpSolver>, QpError>;
+
+/// The dual active-set solver as `fl-mpc` sets it up: warm start shifted
+/// by one stage within each block of `N` rows.
+pub fn dual_active_set_warm(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
+    let n = p.num_variables();
+    let settings = DualActiveSetSettings {
+        shift_stride: 1,
+        shift_block: n,
+        ..DualActiveSetSettings::default()
+    };
+    Ok(Box::new(DualActiveSet::new(p, settings)?))
+}
+
+/// The dual active-set solver started cold on every solve (seeded with
+/// the violated simple bounds, the default).
+pub fn dual_active_set_cold(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
+    let settings = DualActiveSetSettings {
+        warm_start: false,
+        ..DualActiveSetSettings::default()
+    };
+    Ok(Box::new(DualActiveSet::new(p, settings)?))
+}
+
+/// Clarabel at its default tolerance `1e-13` (the project's reference).
+pub fn clarabel(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
+    Ok(Box::new(ClarabelQp::new(p, ClarabelSettings::default())?))
+}
+
+/// What a replay measured.
+#[derive(Clone, Debug)]
+pub struct Measured {
+    /// Per instance, the fastest of the replays (ns).
+    pub times_ns: Vec<f64>,
+    /// Replays made.
+    pub repeats: usize,
+    /// Solves (of the first replay) whose status was not `Solved`.
+    pub not_solved: usize,
+    /// Largest `|u - u_exact|` over every instance and component (first replay).
+    pub max_error: f64,
+}
+
+impl Measured {
+    /// The `p`-quantile of the per-instance times (nearest rank), in us.
+    pub fn quantile_us(&self, p: f64) -> f64 {
+        quantile(&self.times_ns, p) * 1e-3
+    }
+}
+
+/// The `p`-quantile (nearest rank) of `values`.
+pub fn quantile(values: &[f64], p: f64) -> f64 {
+    let mut v = values.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+/// Replays `rec` in order through `build` (a fresh backend per axis for
+/// every replay, so each replay's warm starts see the recorded sequence).
+pub fn measure(
+    rec: &Recording,
+    build: Builder,
+    exact: &[Vec<f64>],
+    repeats: Repeats,
+) -> Result<Measured, QpError> {
+    let count = rec.instances.len();
+    let mut times = vec![f64::INFINITY; count];
+    let mut not_solved = 0;
+    let mut max_error: f64 = 0.0;
+    let start = Instant::now();
+    let mut done = 0;
+    let mut iters = vec![0u32; count];
+    while done < repeats.min
+        || (done < repeats.max && start.elapsed().as_secs_f64() < repeats.budget_s)
+    {
+        let mut solvers = [build(&rec.problems[0])?, build(&rec.problems[1])?];
+        for (i, inst) in rec.instances.iter().enumerate() {
+            let solver = &mut solvers[i % 2];
+            let t0 = Instant::now();
+            let info = solver.solve(&inst.f, &inst.lo, &inst.hi);
+            let ns = t0.elapsed().as_nanos() as f64;
+            times[i] = times[i].min(ns);
+            if done == 0 {
+                iters[i] = info.iterations;
+                not_solved += usize::from(info.status != QpStatus::Solved);
+                for (u, e) in solver.solution().iter().zip(&exact[i]) {
+                    max_error = max_error.max((u - e).abs());
+                }
+            }
+        }
+        done += 1;
+    }
+    if std::env::var("WMR_SPLIT").is_ok() {
+        let mut by: std::collections::BTreeMap<u32, Vec<f64>> = Default::default();
+        for i in 0..count {
+            by.entry(iters[i].min(6)).or_default().push(times[i]);
+        }
+        for (k, v) in by {
+            eprintln!(
+                "  iters {k}: {} solves, median {:.0} ns p90 {:.0}",
+                v.len(),
+                quantile(&v, 0.5),
+                quantile(&v, 0.9)
+            );
+        }
+    }
+    Ok(Measured {
+        times_ns: times,
+        repeats: done,
+        not_solved,
+        max_error,
+    })
+}
+
+/// The exact solutions of a recording and how they were obtained.
+pub struct Exact {
+    /// `u` of every instance.
+    pub u: Vec<Vec<f64>>,
+    /// Instances whose dual active-set solution (cold) passed the KKT check.
+    pub by_kkt: usize,
+    /// Instances that needed Clarabel at `1e-13` instead.
+    pub by_clarabel: usize,
+    /// Largest KKT residual of the accepted dual active-set solutions.
+    pub max_kkt: f64,
+    /// Instances (0 to 1) whose exact solution has an output-bound (soft) row
+    /// at a bound or a positive slack.
+    pub output_active: f64,
+    /// Instances (0 to 1) whose exact solution has an input bound active.
+    pub input_active: f64,
+    /// Mean number of input rows at a bound per instance.
+    pub mean_input_active: f64,
+}
+
+/// Solves every instance cold with the dual active-set solver and accepts
+/// it when its KKT residual ([`kkt_residual`]) is below [`EXACT_KKT`]; any
+/// other instance is solved by Clarabel at tolerance `1e-13`.
+pub fn exact_solutions(rec: &Recording) -> Result<Exact, QpError> {
+    let mut das = [
+        dual_active_set_cold(&rec.problems[0])?,
+        dual_active_set_cold(&rec.problems[1])?,
+    ];
+    let mut reference = [clarabel(&rec.problems[0])?, clarabel(&rec.problems[1])?];
+    let mut out = Exact {
+        u: Vec::with_capacity(rec.instances.len()),
+        by_kkt: 0,
+        by_clarabel: 0,
+        max_kkt: 0.0,
+        output_active: 0.0,
+        input_active: 0.0,
+        mean_input_active: 0.0,
+    };
+    let (mut output_active, mut input_active, mut input_rows) = (0usize, 0usize, 0usize);
+    for (i, inst) in rec.instances.iter().enumerate() {
+        let p = rec.problem_of(i);
+        let s = &mut das[i % 2];
+        let info = s.solve(&inst.f, &inst.lo, &inst.hi);
+        let r = kkt_residual(
+            p,
+            &inst.f,
+            &inst.lo,
+            &inst.hi,
+            s.solution(),
+            s.multipliers(),
+            s.slacks(),
+        );
+        let (u, slack) = if info.status.is_solved() && r < EXACT_KKT {
+            out.by_kkt += 1;
+            out.max_kkt = out.max_kkt.max(r);
+            (s.solution().to_vec(), s.slacks().to_vec())
+        } else {
+            out.by_clarabel += 1;
+            let c = &mut reference[i % 2];
+            c.solve(&inst.f, &inst.lo, &inst.hi);
+            (c.solution().to_vec(), c.slacks().to_vec())
+        };
+        let (inputs, outputs) = active_rows(p, &u, &slack, &inst.lo, &inst.hi);
+        output_active += usize::from(outputs > 0);
+        input_active += usize::from(inputs > 0);
+        input_rows += inputs;
+        out.u.push(u);
+    }
+    let count = rec.instances.len().max(1) as f64;
+    out.output_active = output_active as f64 / count;
+    out.input_active = input_active as f64 / count;
+    out.mean_input_active = input_rows as f64 / count;
+    Ok(out)
+}
+
+/// Active hard rows (the inputs) and active soft rows (the output bounds)
+/// at `u`: within `1e-9` (relative) of a bound or with a positive slack.
+fn active_rows(p: &QpProblem, u: &[f64], s: &[f64], lo: &[f64], hi: &[f64]) -> (usize, usize) {
+    let tol = 1e-9;
+    let (mut hard, mut soft) = (0, 0);
+    for i in 0..p.num_rows() {
+        let gu: f64 = (0..u.len()).map(|c| p.g[(i, c)] * u[c]).sum();
+        let near = |b: f64| b.is_finite() && (gu - b).abs() <= tol * (1.0 + b.abs());
+        if s[i] > tol || near(lo[i] - s[i]) || near(hi[i] + s[i]) {
+            if p.soft[i].is_some() {
+                soft += 1;
+            } else {
+                hard += 1;
+            }
+        }
+    }
+    (hard, soft)
+}
+
+/// The machine: `nproc` and the CPU model of `/proc/cpuinfo`.
+pub fn machine() -> String {
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    let model = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .find(|l| l.starts_with("model name"))
+                .and_then(|l| l.split(':').nth(1))
+                .map(|s| s.trim().to_string())
+        })
+        .unwrap_or_else(|| "unknown CPU".into());
+    format!("{cores} cores (nproc), {model}")
+}

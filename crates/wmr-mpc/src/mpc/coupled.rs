@@ -1,0 +1,490 @@
+//! The coupled QP of `constraint_mode = "wheel"`: both axes in one QP with
+//! the wheel and body limits of [`Limits`] as general rows.
+//!
+//! # Frame
+//!
+//! The cost of the error system is the same on both axes and the axes obey
+//! the same double integrator, so the QP does not change when all world
+//! vectors are rotated by one angle. Every step works in the frame of the
+//! current heading `phi_0` (world vectors rotated by `-phi_0`). There the
+//! torque map of the current state is `Mbar K^-1`, a constant, and the maps of a
+//! predicted step depend only on the heading change `delta_j = phi_j - phi_0`
+//! ([`super::limits`]). The variables are the stacked corrections
+//! `U = (u~x_0 .. u~x_{N-1}, u~y_0 .. u~y_{N-1})` in this frame (`u~ = v - y*''`),
+//! the cost `1/2 U' blockdiag(H, H) U + f' U` that of the two per-axis QPs.
+//!
+//! # Rows
+//!
+//! Step `j` of the horizon has, for each limit set, with `a` the matching
+//! row of the map at `delta_j` (input rows) or `delta_{j+1}` (state rows):
+//!
+//! ```text
+//! torque (2 rows)       | a . (u~_j + y*''_j) + q_tau(nu_j)_i | <= tau_max    hard for j = 0
+//! v', w' (1 row each)   | a . (u~_j + y*''_j) + q_acc(nu_j)_i | <= acc_max, alpha_max
+//! wheel speeds (2)      | a . y'_{j+1} | <= omega_max
+//! v, w (1 row each)     | a . y'_{j+1} | <= v_max, w_max
+//! y'_{j+1} = y'_0 + h sum_{i <= j} (u~_i + y*''_i)
+//! ```
+//!
+//! The torque rows of step 0 use the measured state: they are the
+//! linearizing law itself, `tau = offset + gain v` of
+//! [`TorqueMap`](crate::feedback::TorqueMap), hard, and the applied torque
+//! never exceeds `tau_max` (the solution is projected onto them if a solve
+//! fails). All other rows involve predicted states and are soft with the exact
+//! penalty `soft_linear s + 1/2 soft_quadratic s^2`, so the QP is always
+//! feasible (two hard rows on two variables with an invertible map). Rows
+//! are ordered step by step (`k` rows per step, the same kinds each step), so
+//! the warm start shifts by `k` rows.
+//!
+//! # Prediction of the heading and the wheel speeds
+//!
+//! `delta_j` and the wheel speeds `nu_j` of the velocity terms come from the
+//! **previous solution, shifted**: from the measured state, the output is
+//! driven by the last solution's accelerations (world frame, one step
+//! later; the feedforward `y*''` for the last step, or for all steps on the
+//! first solve), `y'_{j+1} = y'_j + h v_j`, and the heading follows its own
+//! (zero) dynamics `phi' = r/(2b) (nu_r - nu_l)` with `nu = Phi(phi)^-1 y'`
+//! (midpoint rule). This trajectory is physically consistent (the heading
+//! is the one the predicted velocities produce), and it is accurate far off
+//! the reference, where the limits bite, whereas the reference's heading is
+//! not. The velocity terms `q(nu_j)` enter the bounds; the rows depend only
+//! on `delta_j`. Rows of a time index are rebuilt (through
+//! [`QpSolver::update_rows`]) only when its `delta_j` has moved by more than
+//! `limits.heading_tolerance` from the value they were built with: on a
+//! steady turn `delta_j` does not change, and the QP is not refactored.
+
+use nalgebra::{DMatrix, Matrix2, Vector2};
+
+use super::limits::{Limits, RowKind, RowMaps};
+use super::prediction::{dare, Prediction};
+use super::settings::{MpcSettings, SolverKind};
+use crate::error::Result;
+use crate::feedback::FeedbackLinearization;
+use crate::model::RobotState;
+use crate::qp::{
+    ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver,
+    QpStatus, SoftPenalty, SolveInfo,
+};
+use crate::reference::RefSample;
+
+/// Rows of a predicted step are rebuilt only when one of them comes within
+/// this fraction of its limit on the predicted trajectory (module docs).
+pub const REFRESH_FRACTION: f64 = 0.5;
+
+/// Below this reference speed (m/s) its direction of motion is held.
+const MIN_SPEED: f64 = 1e-6;
+
+const TAU: f64 = std::f64::consts::TAU;
+
+/// The coupled two-axis QP with wheel and body rows: set up once, then
+/// [`update`](Self::update) and [`solve`](Self::solve) every step without
+/// allocating.
+pub struct CoupledQp {
+    n: usize,
+    dt: f64,
+    law: FeedbackLinearization,
+    maps: RowMaps,
+    limits: Limits,
+    rows: Rows,
+    /// `F = Theta' Qbar Psi` of one axis (N x 2).
+    cost_gain: DMatrix<f64>,
+    /// Torque map of step 0 in the current frame and its inverse.
+    gain0: Matrix2<f64>,
+    gain0_inv: Matrix2<f64>,
+    problem: QpProblem,
+    solver: Box<dyn QpSolver>,
+    f: Vec<f64>,
+    lo: Vec<f64>,
+    hi: Vec<f64>,
+    /// Heading change each time index's rows were built with (N + 1).
+    built: Vec<f64>,
+    /// Predicted heading changes `delta_j` (N + 1).
+    delta: Vec<f64>,
+    /// Predicted wheel speeds `nu_j` (N + 1), output velocities (N + 1) and
+    /// accelerations (N) of the previous solution shifted (world frame).
+    nu: Vec<Vector2<f64>>,
+    pred_vel: Vec<Vector2<f64>>,
+    pred_acc: Vec<Vector2<f64>>,
+    /// The last solution's output accelerations, world frame (N), and its time.
+    plan: Vec<Vector2<f64>>,
+    plan_t: Option<f64>,
+    /// Reference accelerations in the current frame (N).
+    acc: Vec<Vector2<f64>>,
+    /// `(cos phi_0, sin phi_0)` of the current frame.
+    rot: (f64, f64),
+    /// Velocity terms of the torque at the measured state (exact).
+    offset0: Vector2<f64>,
+    t: f64,
+    refreshed: usize,
+    rows_valid: bool,
+}
+
+impl CoupledQp {
+    /// Sets the QP up for `settings` (its `limits`; the weights, horizon,
+    /// period, soft penalty and solver as the per-axis QPs use them) and the
+    /// linearizing law `law`.
+    pub fn new(settings: &MpcSettings, law: FeedbackLinearization) -> Result<Self> {
+        let n = settings.horizon;
+        let q = Matrix2::new(settings.q_pos, 0.0, 0.0, settings.q_vel);
+        let (a, b) = crate::discrete::double_integrator(settings.dt);
+        let p = settings.terminal.then(|| dare(&a, &b, &q, settings.r));
+        let prediction = Prediction::new(n, settings.dt, q, settings.r, p);
+        let hessian = prediction.hessian();
+        let mut h = DMatrix::zeros(2 * n, 2 * n);
+        h.view_mut((0, 0), (n, n)).copy_from(&hessian);
+        h.view_mut((n, n), (n, n)).copy_from(&hessian);
+        let kinds = settings.limits.row_kinds();
+        let k = kinds.len();
+        let penalty = SoftPenalty {
+            linear: settings.soft_linear,
+            quadratic: settings.soft_quadratic,
+        };
+        let soft = (0..n * k)
+            .map(|row| {
+                let hard = row < k && matches!(kinds[row], RowKind::Torque { .. });
+                (!hard).then_some(penalty)
+            })
+            .collect();
+        let maps = RowMaps::new(&law);
+        let gain0 = maps.torque_gain(0.0);
+        let mut rows = Rows {
+            n,
+            dt: settings.dt,
+            kinds,
+            coef: vec![Vector2::zeros(); n * k],
+        };
+        let mut problem = QpProblem {
+            h,
+            g: DMatrix::zeros(n * k, 2 * n),
+            soft,
+        };
+        for index in 0..=n {
+            rows.write(&mut problem.g, &maps, index, 0.0);
+        }
+        let solver: Box<dyn QpSolver> = match settings.solver {
+            SolverKind::DualActiveSet => Box::new(DualActiveSet::new(
+                &problem,
+                DualActiveSetSettings {
+                    // Rows are step-major, k per step.
+                    shift_stride: k,
+                    shift_block: 0,
+                    ..DualActiveSetSettings::default()
+                },
+            )?),
+            SolverKind::Clarabel => {
+                Box::new(ClarabelQp::new(&problem, ClarabelSettings::default())?)
+            }
+        };
+        Ok(CoupledQp {
+            n,
+            dt: settings.dt,
+            law,
+            maps,
+            limits: settings.limits,
+            rows,
+            cost_gain: prediction.cost_gain(),
+            gain0,
+            gain0_inv: gain0.try_inverse().unwrap_or_else(Matrix2::zeros),
+            problem,
+            solver,
+            f: vec![0.0; 2 * n],
+            lo: vec![0.0; n * k],
+            hi: vec![0.0; n * k],
+            built: vec![0.0; n + 1],
+            delta: vec![0.0; n + 1],
+            nu: vec![Vector2::zeros(); n + 1],
+            pred_vel: vec![Vector2::zeros(); n + 1],
+            pred_acc: vec![Vector2::zeros(); n],
+            plan: vec![Vector2::zeros(); n],
+            plan_t: None,
+            acc: vec![Vector2::zeros(); n],
+            rot: (1.0, 0.0),
+            offset0: Vector2::zeros(),
+            t: 0.0,
+            refreshed: 0,
+            rows_valid: true,
+        })
+    }
+
+    /// Writes the QP data of the measured `state` at time `t` with the
+    /// reference `samples` (`samples[j]` at `t + j h`, `N + 1` of them):
+    /// predicts the heading, rebuilds the rows whose heading moved, and
+    /// forms the linear cost and the bounds.
+    pub fn update(&mut self, t: f64, state: &RobotState, samples: &[RefSample]) {
+        let (n, h) = (self.n, self.dt);
+        let phi0 = state.phi();
+        let (s, c) = phi0.sin_cos();
+        self.rot = (c, s);
+        self.t = t;
+        let local = |w: Vector2<f64>| Vector2::new(c * w[0] + s * w[1], c * w[1] - s * w[0]);
+        let y = self.law.output(state);
+        let y_dot = self.law.output_velocity(state);
+        let e_pos = local(y - samples[0].position);
+        let e_vel = local(y_dot - samples[0].velocity);
+        for i in 0..n {
+            let (g0, g1) = (self.cost_gain[(i, 0)], self.cost_gain[(i, 1)]);
+            self.f[i] = g0 * e_pos[0] + g1 * e_vel[0];
+            self.f[n + i] = g0 * e_pos[1] + g1 * e_vel[1];
+        }
+        for j in 0..n {
+            self.acc[j] = local(samples[j].acceleration);
+        }
+        self.predict(t, state, samples);
+        self.refreshed = 0;
+        for index in 1..=n {
+            let d = self.delta[index];
+            let moved = (d - self.built[index]).abs() > self.limits.heading_tolerance;
+            if d.is_finite() && moved && self.near_limit(index, d) {
+                self.built[index] = d;
+                self.refreshed += self.rows.write(&mut self.problem.g, &self.maps, index, d);
+            }
+        }
+        if self.refreshed > 0 {
+            self.rows_valid = self.solver.update_rows(&self.problem.g).is_ok();
+        }
+        self.offset0 = self.law.torque_map(state).offset;
+        let k = self.rows.kinds.len();
+        let mut vel = local(y_dot);
+        for j in 0..n {
+            let next = vel + self.acc[j] * h;
+            for (p, kind) in self.rows.kinds.iter().enumerate() {
+                let row = j * k + p;
+                let a = self.rows.coef[row];
+                let constant = match kind {
+                    RowKind::Torque { wheel, .. } if j == 0 => {
+                        self.offset0[*wheel] + a.dot(&self.acc[j])
+                    }
+                    _ if kind.is_input() => {
+                        self.maps.velocity_term(kind, &self.nu[j]) + a.dot(&self.acc[j])
+                    }
+                    _ => a.dot(&next),
+                };
+                self.lo[row] = -kind.max() - constant;
+                self.hi[row] = kind.max() - constant;
+            }
+            vel = next;
+        }
+    }
+
+    /// The predicted heading changes (from the reference) and the predicted
+    /// trajectory of the previous solution (module docs).
+    fn predict(&mut self, t: f64, state: &RobotState, samples: &[RefSample]) {
+        let (n, h) = (self.n, self.dt);
+        // The change of the reference's direction of motion, unwrapped; held
+        // where the reference (nearly) stops.
+        let mut direction = None::<f64>;
+        let mut change = 0.0;
+        for (d, sample) in self.delta.iter_mut().zip(samples) {
+            let v = sample.velocity;
+            if v.norm() > MIN_SPEED {
+                let now = v[1].atan2(v[0]);
+                if let Some(before) = direction {
+                    let step = now - before;
+                    change += step - TAU * (step / TAU).round();
+                }
+                direction = Some(now);
+            }
+            *d = change;
+        }
+        // The previous solution shifted, from the measured state.
+        let shifted = self
+            .plan_t
+            .is_some_and(|tp| ((t - tp) - h).abs() <= 1e-6 * h);
+        let law = &self.law;
+        let rate = |phi: f64, vel: &Vector2<f64>| {
+            law.model().heading_rate(&law.wheel_speeds_for(phi, vel))
+        };
+        let mut phi = state.phi();
+        let mut vel = law.output_velocity(state);
+        self.nu[0] = state.nu;
+        self.pred_vel[0] = vel;
+        for j in 0..n {
+            let a = if shifted && j + 1 < n {
+                self.plan[j + 1]
+            } else {
+                samples[j].acceleration
+            };
+            self.pred_acc[j] = a;
+            let k1 = rate(phi, &vel);
+            let k2 = rate(phi + 0.5 * h * k1, &(vel + a * (0.5 * h)));
+            phi += h * k2;
+            vel += a * h;
+            self.pred_vel[j + 1] = vel;
+            self.nu[j + 1] = law.wheel_speeds_for(phi, &vel);
+        }
+    }
+
+    /// Whether a row of time index `index` comes within [`REFRESH_FRACTION`]
+    /// of its limit on the predicted trajectory, with its current
+    /// coefficients or with those of heading change `delta`.
+    fn near_limit(&self, index: usize, delta: f64) -> bool {
+        let (n, k) = (self.n, self.rows.kinds.len());
+        let (c, s) = self.rot;
+        let local = |w: Vector2<f64>| Vector2::new(c * w[0] + s * w[1], c * w[1] - s * w[0]);
+        self.rows.kinds.iter().enumerate().any(|(p, kind)| {
+            let step = if kind.is_input() {
+                index
+            } else {
+                index.wrapping_sub(1)
+            };
+            if step >= n {
+                return false;
+            }
+            let (z, drift) = if kind.is_input() {
+                let drift = self.maps.velocity_term(kind, &self.nu[step]);
+                (local(self.pred_acc[step]), drift)
+            } else {
+                (local(self.pred_vel[step + 1]), 0.0)
+            };
+            let old = self.rows.coef[step * k + p].dot(&z) + drift;
+            let new = self.maps.coefficients(kind, delta).dot(&z) + drift;
+            old.abs().max(new.abs()) >= REFRESH_FRACTION * kind.max()
+        })
+    }
+
+    /// Solves the QP of the last [`update`](Self::update); returns the output
+    /// acceleration to apply now (world frame) and the solve report. The
+    /// torque of that acceleration at the measured state never exceeds
+    /// `tau_max`: if the solution violates the hard rows (a failed solve,
+    /// or rounding), the torque is clipped to them and the acceleration
+    /// recomputed from it.
+    pub fn solve(&mut self) -> (Vector2<f64>, SolveInfo) {
+        let n = self.n;
+        let info = if self.rows_valid {
+            self.solver.solve(&self.f, &self.lo, &self.hi)
+        } else {
+            SolveInfo {
+                status: QpStatus::InvalidData,
+                iterations: 0,
+                active_rows: 0,
+            }
+        };
+        let sol = self.solver.solution();
+        let finite = info.status != QpStatus::InvalidData && sol.iter().all(|x| x.is_finite());
+        let (c, s) = self.rot;
+        let world = |w: Vector2<f64>| Vector2::new(c * w[0] - s * w[1], s * w[0] + c * w[1]);
+        for j in 0..n {
+            let u = if finite {
+                Vector2::new(sol[j], sol[n + j])
+            } else {
+                Vector2::zeros()
+            };
+            self.plan[j] = world(u + self.acc[j]);
+        }
+        let mut v0 = self.acc[0]
+            + if finite {
+                Vector2::new(sol[0], sol[n])
+            } else {
+                Vector2::zeros()
+            };
+        if let Some(max) = self.limits.tau_max {
+            let tau = self.gain0 * v0 + self.offset0;
+            if tau.amax() > max {
+                let clipped = tau.map(|x| x.clamp(-max, max));
+                v0 = self.gain0_inv * (clipped - self.offset0);
+            }
+        }
+        let v = world(v0);
+        self.plan[0] = v;
+        self.plan_t = Some(self.t);
+        (v, info)
+    }
+
+    /// The output acceleration (world frame) that the stacked input `u`
+    /// (length 2N, in the frame of the last update) commands now:
+    /// `R(phi_0) (u~_0 + y*''_0)`, without the torque clip of [`solve`](Self::solve).
+    pub fn acceleration_of(&self, u: &[f64]) -> Vector2<f64> {
+        let (c, s) = self.rot;
+        let w = self.acc[0] + Vector2::new(u[0], u[self.n]);
+        Vector2::new(c * w[0] - s * w[1], s * w[0] + c * w[1])
+    }
+
+    /// Forgets the warm start and the previous solution.
+    pub fn reset(&mut self) {
+        self.solver.reset();
+        self.plan_t = None;
+    }
+
+    /// The QP data as last updated (Hessian, rows, soft flags).
+    pub fn problem(&self) -> &QpProblem {
+        &self.problem
+    }
+
+    /// Linear cost, lower and upper bounds of the last update.
+    pub fn data(&self) -> (&[f64], &[f64], &[f64]) {
+        (&self.f, &self.lo, &self.hi)
+    }
+
+    /// The backend.
+    pub fn solver(&self) -> &dyn QpSolver {
+        self.solver.as_ref()
+    }
+
+    /// Horizon `N`.
+    pub fn horizon(&self) -> usize {
+        self.n
+    }
+
+    /// The row kinds of one step; row `j k + p` is kind `p` of step `j`.
+    pub fn row_kinds(&self) -> &[RowKind] {
+        &self.rows.kinds
+    }
+
+    /// Predicted heading changes `delta_0 = 0, ..., delta_N` of the last update (rad).
+    pub fn heading_changes(&self) -> &[f64] {
+        &self.delta
+    }
+
+    /// Rows rebuilt by the last update.
+    pub fn refreshed_rows(&self) -> usize {
+        self.refreshed
+    }
+
+    /// Largest slack of a soft row at the last solution, in the row's units.
+    pub fn max_slack(&self) -> f64 {
+        self.solver.slacks().iter().copied().fold(0.0, f64::max)
+    }
+}
+
+/// The row kinds and their coefficients in the current frame.
+struct Rows {
+    n: usize,
+    dt: f64,
+    kinds: Vec<RowKind>,
+    /// Coefficients `a` of each row (module docs).
+    coef: Vec<Vector2<f64>>,
+}
+
+impl Rows {
+    /// Writes into `g` the rows that depend on the heading of time index
+    /// `index` (input rows of step `index`, state rows of step `index - 1`)
+    /// at heading change `delta`; returns how many.
+    fn write(&mut self, g: &mut DMatrix<f64>, maps: &RowMaps, index: usize, delta: f64) -> usize {
+        let (n, k, h) = (self.n, self.kinds.len(), self.dt);
+        let mut count = 0;
+        for (p, kind) in self.kinds.iter().enumerate() {
+            let step = if kind.is_input() {
+                index
+            } else {
+                index.wrapping_sub(1)
+            };
+            if step >= n {
+                continue;
+            }
+            let row = step * k + p;
+            let a = maps.coefficients(kind, delta);
+            self.coef[row] = a;
+            if kind.is_input() {
+                g[(row, step)] = a[0];
+                g[(row, n + step)] = a[1];
+            } else {
+                for i in 0..=step {
+                    g[(row, i)] = h * a[0];
+                    g[(row, n + i)] = h * a[1];
+                }
+            }
+            count += 1;
+        }
+        count
+    }
+}

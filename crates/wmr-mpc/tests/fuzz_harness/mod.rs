@@ -1,0 +1,322 @@
+//! What the fuzz targets (`fuzz/fuzz_targets/*.rs`, by `#[path]`) and the
+//! property tests (`tests/fuzz_properties.rs`) run on one input. Every
+//! function here must never panic for any input; a panic with a message
+//! starting `finding:` is a property that failed (a real bug).
+
+#![allow(dead_code)]
+
+use nalgebra::DMatrix;
+use wmr_mpc::qp::{
+    kkt_residual, ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpProblem,
+    QpSolver, QpStatus, SoftPenalty,
+};
+use wmr_mpc::scenario::Scenario;
+
+/// Most control steps a scenario input runs.
+pub const MAX_STEPS: f64 = 5.0;
+
+/// Parses `text` as a scenario; if it is valid, builds its reference,
+/// controller and closed loop and runs at most [`MAX_STEPS`] control steps
+/// (`duration` is cut to `min(duration, 5 dt)`). Returns the steps run, or
+/// the error of parsing, validation or set-up.
+pub fn run_scenario(text: &str) -> Result<usize, wmr_mpc::Error> {
+    let mut scenario = Scenario::from_toml(text)?;
+    let dt = scenario.controller.mpc.dt;
+    scenario.duration = scenario.duration.min(MAX_STEPS * dt);
+    let reference = scenario.build_reference()?;
+    let mut controller = scenario.controller()?;
+    let closed_loop = scenario.closed_loop(reference.as_ref())?;
+    let sim = closed_loop.run(controller.as_mut());
+    Ok(sim.records.len())
+}
+
+/// Reads fuzz bytes as small choices; past the end every read is 0.
+pub struct Bytes<'a> {
+    data: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Bytes<'a> {
+    /// A reader of `data`.
+    pub fn new(data: &'a [u8]) -> Self {
+        Bytes { data, pos: 0 }
+    }
+
+    /// The next byte (0 past the end).
+    pub fn byte(&mut self) -> u8 {
+        let b = self.data.get(self.pos).copied().unwrap_or(0);
+        self.pos += 1;
+        b
+    }
+
+    /// A number in `0..n` (`n > 0`).
+    pub fn below(&mut self, n: usize) -> usize {
+        self.byte() as usize % n
+    }
+
+    /// One of `items`.
+    pub fn pick<T: Copy>(&mut self, items: &[T]) -> T {
+        items[self.below(items.len())]
+    }
+
+    /// A coefficient: 0 with probability 1/8, else a multiple of 1/16 in
+    /// `[-8, 8)`.
+    pub fn coef(&mut self) -> f64 {
+        let b = self.byte();
+        if b < 32 {
+            0.0
+        } else {
+            (b as i8) as f64 / 16.0
+        }
+    }
+}
+
+/// What one QP input did (for statistics).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct QpOutcome {
+    /// Solves with each status: solved, max iterations, infeasible,
+    /// numerical error, invalid data.
+    pub statuses: [u32; 5],
+    /// Largest KKT residual of a `Solved` solve.
+    pub worst_residual: f64,
+    /// Largest ratio of the KKT residual to its threshold.
+    pub worst_ratio: f64,
+    /// Condition number of `H`.
+    pub condition: f64,
+}
+
+fn status_index(s: QpStatus) -> usize {
+    match s {
+        QpStatus::Solved => 0,
+        QpStatus::MaxIterations => 1,
+        QpStatus::Infeasible => 2,
+        QpStatus::NumericalError => 3,
+        _ => 4,
+    }
+}
+
+/// The KKT threshold for `H` of condition number `condition` with `n`
+/// variables: `max(1e-9, 1e-13 n cond(H))`. The residual of
+/// [`kkt_residual`] is relative (each entry scaled by `1 + |data|`); a
+/// backward-stable solve leaves stationarity at a few `n u` (`u = 1.1e-16`)
+/// and the row values `G u` of the working rows off by about
+/// `cond(H) n u` relative. `1e-13` is that with a safety factor of about
+/// 1000 for the dual step's own rounding and the complementarity products;
+/// the floor `1e-9` is what the solver's tests demand of well-conditioned
+/// problems.
+pub fn kkt_threshold(n: usize, condition: f64) -> f64 {
+    (1e-13 * n as f64 * condition).max(1e-9)
+}
+
+/// One QP input: a small problem made from `data` (n in 1..=12 variables,
+/// m in 0..=30 rows, `H = L L' + eps I`, rows random, unit, zero, copies,
+/// negated or scaled copies and sums of earlier rows, hard or soft), set up
+/// with settings from `data`, then solved up to 6 times with new costs and
+/// bounds (finite, one-sided, infinite, equal, reversed; now and then a NaN)
+/// and now and then new rows. Panics with `finding: ...` when a `Solved`
+/// solve has a KKT residual above [`kkt_threshold`], when a problem without
+/// hard rows is called infeasible, when an `Infeasible` verdict is
+/// contradicted by a Clarabel solution that passes the KKT check, or when a
+/// NaN in the data is not reported as invalid.
+pub fn run_qp(data: &[u8]) -> QpOutcome {
+    let mut r = Bytes::new(data);
+    let n = 1 + r.below(12);
+    let m = r.below(31);
+    // H = L L' + eps I with eps relative to the size of L L'.
+    let mut l = DMatrix::zeros(n, n);
+    for i in 0..n {
+        for j in 0..=i {
+            l[(i, j)] = r.coef();
+        }
+    }
+    let llt = &l * l.transpose();
+    let scale = 1.0 + (0..n).map(|i| llt[(i, i)]).fold(0.0, f64::max);
+    let eps = scale * r.pick(&[1.0, 1e-2, 1e-4, 1e-6]);
+    let mut h = llt + DMatrix::identity(n, n) * eps;
+    h = (&h + h.transpose()) * 0.5;
+    let eig = nalgebra::SymmetricEigen::new(h.clone()).eigenvalues;
+    let condition = eig.max() / eig.min();
+    let mut g = DMatrix::zeros(m, n);
+    let soft: Vec<Option<SoftPenalty>> = (0..m)
+        .map(|_| {
+            if r.byte() < 160 {
+                None
+            } else {
+                Some(SoftPenalty {
+                    linear: r.pick(&[1e-2, 1.0, 1e2, 1e4]),
+                    quadratic: r.pick(&[0.0, 0.0, 1.0, 10.0]),
+                })
+            }
+        })
+        .collect();
+    for i in 0..m {
+        fill_row(&mut r, &mut g, i);
+    }
+    let mut problem = QpProblem { h, g, soft };
+    let settings = DualActiveSetSettings {
+        warm_start: r.byte() % 4 != 0,
+        seed_simple_bounds: r.byte() % 2 == 0,
+        shift_stride: r.pick(&[0, 0, 1, 2]),
+        shift_block: r.pick(&[0, 0, 3, 5]),
+        ..DualActiveSetSettings::default()
+    };
+    let mut solver = match DualActiveSet::new(&problem, settings) {
+        Ok(s) => s,
+        // H is positive definite by construction; only a failed Cholesky
+        // of a badly scaled H may refuse it.
+        Err(_) => return QpOutcome::default(),
+    };
+    let any_hard = problem.soft.iter().any(Option::is_none);
+    let tol = kkt_threshold(n, condition);
+    let mut out = QpOutcome {
+        condition,
+        ..QpOutcome::default()
+    };
+    let solves = 1 + r.below(6);
+    let mut f = vec![0.0; n];
+    let mut lo = vec![0.0; m];
+    let mut hi = vec![0.0; m];
+    for k in 1..=solves {
+        if m > 0 && r.byte() < 40 {
+            // New values of a few rows, the same soft pattern.
+            for _ in 0..1 + r.below(3) {
+                let i = r.below(m);
+                fill_row(&mut r, &mut problem.g, i);
+            }
+            if solver.update_rows(&problem.g).is_err() {
+                panic!("finding: update_rows refused finite rows of the right shape");
+            }
+        }
+        let f_scale = r.pick(&[1.0, 10.0, 100.0, 0.1]);
+        for x in f.iter_mut() {
+            *x = f_scale * r.coef();
+        }
+        let mut nan = false;
+        for i in 0..m {
+            let (a, b) = (4.0 * r.coef(), 4.0 * r.coef());
+            let (l_i, h_i) = match r.below(9) {
+                0 => (f64::NEG_INFINITY, f64::INFINITY),
+                1 => (a, f64::INFINITY),
+                2 => (f64::NEG_INFINITY, a),
+                3 => (a, a),
+                4 | 5 => (a.min(b), a.max(b)),
+                6 => (a.max(b), a.min(b)),
+                7 => (a, a + 1e-12),
+                _ => (a.min(b) - 10.0, a.max(b) + 10.0),
+            };
+            lo[i] = l_i;
+            hi[i] = h_i;
+        }
+        if m > 0 && r.byte() == 255 {
+            lo[r.below(m)] = f64::NAN;
+            nan = true;
+        }
+        let info = solver.solve(&f, &lo, &hi);
+        out.statuses[status_index(info.status)] += 1;
+        if nan {
+            assert_eq!(
+                info.status,
+                QpStatus::InvalidData,
+                "finding: a NaN bound gave {:?}",
+                info.status
+            );
+            continue;
+        }
+        let (u, y, s) = (solver.solution(), solver.multipliers(), solver.slacks());
+        match info.status {
+            QpStatus::Solved => {
+                let res = kkt_residual(&problem, &f, &lo, &hi, u, y, s);
+                out.worst_residual = out.worst_residual.max(res);
+                out.worst_ratio = out.worst_ratio.max(res / tol);
+                assert!(
+                    res <= tol,
+                    "finding: KKT residual {res:e} > {tol:e} (cond(H) = {condition:e}), \
+                     solve {k} of {solves}\n{}",
+                    describe(&problem, solver.settings(), &f, &lo, &hi, u, y, s)
+                );
+            }
+            QpStatus::Infeasible => {
+                assert!(any_hard, "finding: infeasible without hard rows");
+                // A Clarabel solution that passes the KKT check proves the
+                // problem feasible.
+                if let Ok(mut reference) = ClarabelQp::new(&problem, ClarabelSettings::default()) {
+                    if reference.solve(&f, &lo, &hi).status == QpStatus::Solved {
+                        let res = kkt_residual(
+                            &problem,
+                            &f,
+                            &lo,
+                            &hi,
+                            reference.solution(),
+                            reference.multipliers(),
+                            reference.slacks(),
+                        );
+                        assert!(
+                            res > 1e-7,
+                            "finding: infeasible, but Clarabel solves it (KKT {res:e})"
+                        );
+                    }
+                }
+            }
+            QpStatus::InvalidData => panic!("finding: invalid data reported for finite data"),
+            _ => {}
+        }
+    }
+    out
+}
+
+/// Row `i` of `g` from the bytes: random, unit, zero, or made of earlier rows.
+fn fill_row(r: &mut Bytes, g: &mut DMatrix<f64>, i: usize) {
+    let n = g.ncols();
+    let kind = r.below(8);
+    let (a, b) = (r.below(i.max(1)), r.below(i.max(1)));
+    for c in 0..n {
+        g[(i, c)] = 0.0;
+    }
+    match kind {
+        0..=2 => {
+            for c in 0..n {
+                g[(i, c)] = r.coef();
+            }
+        }
+        3 => g[(i, r.below(n))] = r.pick(&[1.0, -1.0, 2.0, 0.5]),
+        4 => {}
+        5 | 6 if i > 0 => {
+            let k = r.pick(&[1.0, -1.0, 2.0, -0.5, 3.0]);
+            for c in 0..n {
+                g[(i, c)] = k * g[(a, c)];
+            }
+        }
+        7 if i > 0 => {
+            for c in 0..n {
+                g[(i, c)] = g[(a, c)] + g[(b, c)];
+            }
+        }
+        _ => g[(i, r.below(n))] = 1.0,
+    }
+}
+
+/// The data of a solve, for a reproducer.
+#[allow(clippy::too_many_arguments)]
+pub fn describe(
+    problem: &QpProblem,
+    settings: &DualActiveSetSettings,
+    f: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    u: &[f64],
+    y: &[f64],
+    s: &[f64],
+) -> String {
+    let rows = |m: &DMatrix<f64>| -> Vec<Vec<f64>> {
+        (0..m.nrows())
+            .map(|i| (0..m.ncols()).map(|j| m[(i, j)]).collect())
+            .collect()
+    };
+    format!(
+        "settings = {settings:?}\nH = {:?}\nG = {:?}\nsoft = {:?}\nf = {f:?}\nlo = {lo:?}\nhi = {hi:?}\n\
+         u = {u:?}\ny = {y:?}\ns = {s:?}",
+        rows(&problem.h),
+        rows(&problem.g),
+        problem.soft
+    )
+}
