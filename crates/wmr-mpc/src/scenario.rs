@@ -288,7 +288,17 @@ impl Default for Scenario {
     }
 }
 
-/// Names of the built-in scenarios: the suite shipped in `scenarios/`.
+/// The bench's scenario suite (what `wmr-mpc compare` runs by default).
+pub const SUITE: &[&str] = &[
+    "paper-circle",
+    "figure-eight",
+    "line-offset",
+    "fast-circle",
+    "lemniscate",
+    "rounded-square",
+];
+
+/// Names of every built-in scenario (the files shipped in `scenarios/`).
 pub const PRESETS: &[&str] = &[
     "paper-circle",
     "figure-eight",
@@ -296,6 +306,8 @@ pub const PRESETS: &[&str] = &[
     "fast-circle",
     "lemniscate",
     "rounded-square",
+    "paper-circle-robust",
+    "paper-circle-robust-plain",
 ];
 
 /// The text of a shipped scenario file, embedded at build time.
@@ -307,6 +319,10 @@ fn shipped_text(name: &str) -> Option<&'static str> {
         "fast-circle" => include_str!("../../../scenarios/fast-circle.toml"),
         "lemniscate" => include_str!("../../../scenarios/lemniscate.toml"),
         "rounded-square" => include_str!("../../../scenarios/rounded-square.toml"),
+        "paper-circle-robust" => include_str!("../../../scenarios/paper-circle-robust.toml"),
+        "paper-circle-robust-plain" => {
+            include_str!("../../../scenarios/paper-circle-robust-plain.toml")
+        }
         _ => return None,
     })
 }
