@@ -308,6 +308,8 @@ pub const PRESETS: &[&str] = &[
     "rounded-square",
     "paper-circle-robust",
     "paper-circle-robust-plain",
+    "fast-circle-wheel",
+    "rounded-square-wheel",
 ];
 
 /// The text of a shipped scenario file, embedded at build time.
@@ -320,6 +322,8 @@ fn shipped_text(name: &str) -> Option<&'static str> {
         "lemniscate" => include_str!("../../../scenarios/lemniscate.toml"),
         "rounded-square" => include_str!("../../../scenarios/rounded-square.toml"),
         "paper-circle-robust" => include_str!("../../../scenarios/paper-circle-robust.toml"),
+        "fast-circle-wheel" => include_str!("../../../scenarios/fast-circle-wheel.toml"),
+        "rounded-square-wheel" => include_str!("../../../scenarios/rounded-square-wheel.toml"),
         "paper-circle-robust-plain" => {
             include_str!("../../../scenarios/paper-circle-robust-plain.toml")
         }

@@ -34,13 +34,35 @@ pub const NORMAL_TRUNCATION: f64 = 3.0;
 
 /// A distribution of one scalar.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[serde(rename_all = "kebab-case", try_from = "RawDistribution")]
 pub enum Distribution {
     /// Uniform on `[low, high]`: `{ uniform = [low, high] }`.
     Uniform([f64; 2]),
     /// Normal `[mean, std]`, truncated to `mean +- 3 std` by rejection:
     /// `{ normal = [mean, std] }`.
     Normal([f64; 2]),
+}
+
+/// A distribution as written, read as a plain table so that an unknown or
+/// a second key is reported by name (an externally tagged enum only says
+/// "wanted exactly 1 element").
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawDistribution {
+    uniform: Option<[f64; 2]>,
+    normal: Option<[f64; 2]>,
+}
+
+impl TryFrom<RawDistribution> for Distribution {
+    type Error = &'static str;
+
+    fn try_from(raw: RawDistribution) -> Result<Self, Self::Error> {
+        match (raw.uniform, raw.normal) {
+            (Some(u), None) => Ok(Distribution::Uniform(u)),
+            (None, Some(n)) => Ok(Distribution::Normal(n)),
+            _ => Err("a distribution is one of `uniform = [low, high]` or `normal = [mean, std]`"),
+        }
+    }
 }
 
 impl Distribution {

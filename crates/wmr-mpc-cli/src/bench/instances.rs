@@ -51,8 +51,10 @@ impl Class {
 
     /// The scenario of the class with horizon `n`, run for `duration` s.
     pub fn scenario(self, n: usize, duration: f64) -> Scenario {
-        let mut s = Scenario::default();
-        s.duration = duration;
+        let mut s = Scenario {
+            duration,
+            ..Scenario::default()
+        };
         let mpc = &mut s.controller.mpc;
         mpc.horizon = n;
         match self {

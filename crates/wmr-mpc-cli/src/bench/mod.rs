@@ -158,11 +158,11 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
                     m.quantile_us(0.99),
                     median / warm_median,
                     m.max_error,
-                    m.not_solved,
+                    m.not_solved_text(),
                     m.repeats
                 )?;
             }
-            eprintln!("bench: {} N={n} done", class.label());
+            eprintln!("bench: class {} N={n} done", class.id());
         }
     }
     writeln!(

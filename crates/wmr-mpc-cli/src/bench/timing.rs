@@ -1,6 +1,7 @@
 //! Replaying a recorded instance sequence through a backend, timing every
 //! solve, and the exact solutions the answers are compared with.
 
+use std::collections::BTreeMap;
 use std::time::Instant;
 
 use wmr_mpc::qp::{
@@ -61,13 +62,27 @@ pub struct Measured {
     pub times_ns: Vec<f64>,
     /// Replays made.
     pub repeats: usize,
-    /// Solves (of the first replay) whose status was not `Solved`.
-    pub not_solved: usize,
+    /// Solves (of the first replay) whose status was not `Solved`, by status.
+    pub not_solved: BTreeMap<QpStatus, usize>,
     /// Largest `|u - u_exact|` over every instance and component (first replay).
     pub max_error: f64,
 }
 
 impl Measured {
+    /// The unsolved count with its statuses, e.g. `3 (max_iterations 3)`.
+    pub fn not_solved_text(&self) -> String {
+        let total: usize = self.not_solved.values().sum();
+        if total == 0 {
+            return "0".into();
+        }
+        let parts: Vec<String> = self
+            .not_solved
+            .iter()
+            .map(|(s, c)| format!("{} {c}", s.as_str()))
+            .collect();
+        format!("{total} ({})", parts.join(", "))
+    }
+
     /// The `p`-quantile of the per-instance times (nearest rank), in us.
     pub fn quantile_us(&self, p: f64) -> f64 {
         quantile(&self.times_ns, p) * 1e-3
@@ -94,11 +109,10 @@ pub fn measure(
 ) -> Result<Measured, QpError> {
     let count = rec.instances.len();
     let mut times = vec![f64::INFINITY; count];
-    let mut not_solved = 0;
+    let mut not_solved = BTreeMap::new();
     let mut max_error: f64 = 0.0;
     let start = Instant::now();
     let mut done = 0;
-    let mut iters = vec![0u32; count];
     while done < repeats.min
         || (done < repeats.max && start.elapsed().as_secs_f64() < repeats.budget_s)
     {
@@ -110,28 +124,15 @@ pub fn measure(
             let ns = t0.elapsed().as_nanos() as f64;
             times[i] = times[i].min(ns);
             if done == 0 {
-                iters[i] = info.iterations;
-                not_solved += usize::from(info.status != QpStatus::Solved);
+                if info.status != QpStatus::Solved {
+                    *not_solved.entry(info.status).or_insert(0) += 1;
+                }
                 for (u, e) in solver.solution().iter().zip(&exact[i]) {
                     max_error = max_error.max((u - e).abs());
                 }
             }
         }
         done += 1;
-    }
-    if std::env::var("WMR_SPLIT").is_ok() {
-        let mut by: std::collections::BTreeMap<u32, Vec<f64>> = Default::default();
-        for i in 0..count {
-            by.entry(iters[i].min(6)).or_default().push(times[i]);
-        }
-        for (k, v) in by {
-            eprintln!(
-                "  iters {k}: {} solves, median {:.0} ns p90 {:.0}",
-                v.len(),
-                quantile(&v, 0.5),
-                quantile(&v, 0.9)
-            );
-        }
     }
     Ok(Measured {
         times_ns: times,

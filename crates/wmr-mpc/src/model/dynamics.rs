@@ -57,8 +57,7 @@ impl RobotModel {
     /// Builds the model after checking the parameters.
     pub fn new(params: RobotParams) -> Result<Self> {
         params.validate("robot")?;
-        let s = Self::null_space_of(&params, 0.0);
-        let reduced_mass = s.transpose() * Self::inertia_of(&params, 0.0) * s;
+        let reduced_mass = Self::reduced_mass_of(&params);
         let reduced_mass_inv = reduced_mass
             .try_inverse()
             .expect("S'MS is positive definite once the parameters are valid");
@@ -67,6 +66,13 @@ impl RobotModel {
             reduced_mass,
             reduced_mass_inv,
         })
+    }
+
+    /// `S' M S` of `params` (constant in `q`); [`RobotParams::validate`]
+    /// checks that it can be inverted.
+    pub(crate) fn reduced_mass_of(params: &RobotParams) -> Matrix2<f64> {
+        let s = Self::null_space_of(params, 0.0);
+        s.transpose() * Self::inertia_of(params, 0.0) * s
     }
 
     /// The parameters.

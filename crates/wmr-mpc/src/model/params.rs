@@ -111,11 +111,34 @@ impl RobotParams {
         let kappa = self.coupling_coefficient();
         if self.inertia() <= kappa * kappa / self.mass() {
             return Err(Error::Inconsistent {
-                fields: format!("{prefix}.i_c, {prefix}.d, {prefix}.coupling"),
+                // Every parameter of I, kappa and m: any of them can break it.
+                fields: ["m_c", "m_w", "i_c", "i_m", "b", "d", "coupling"]
+                    .map(|k| format!("{prefix}.{k}"))
+                    .join(", "),
                 reason: format!(
                     "inertia matrix M is not positive definite (I = {} <= kappa^2/m = {})",
                     self.inertia(),
                     kappa * kappa / self.mass()
+                ),
+            });
+        }
+        // Positive definite in exact arithmetic is not enough: with values
+        // far apart in scale `S'MS` rounds to a singular (or overflowing)
+        // matrix, and the model cannot be inverted.
+        let mbar = super::RobotModel::reduced_mass_of(self);
+        let det = mbar[(0, 0)] * mbar[(1, 1)] - mbar[(0, 1)] * mbar[(1, 0)];
+        let inverse_ok = mbar
+            .try_inverse()
+            .is_some_and(|inv| inv.iter().all(|x| x.is_finite()));
+        if !(inverse_ok && det > 1e-12 * mbar[(0, 0)] * mbar[(1, 1)]) {
+            return Err(Error::Inconsistent {
+                fields: ["m_c", "m_w", "i_c", "i_w", "i_m", "b", "r", "d", "coupling"]
+                    .map(|k| format!("{prefix}.{k}"))
+                    .join(", "),
+                reason: format!(
+                    "the reduced inertia matrix S'MS = {:?} is singular in floating point \
+                     (the parameters differ too much in scale)",
+                    [[mbar[(0, 0)], mbar[(0, 1)]], [mbar[(1, 0)], mbar[(1, 1)]]]
                 ),
             });
         }

@@ -19,39 +19,70 @@
 //! row of the map at `delta_j` (input rows) or `delta_{j+1}` (state rows):
 //!
 //! ```text
-//! torque (2 rows)       | a . (u~_j + y*''_j) + q_tau(nu_j)_i | <= tau_max    hard for j = 0
+//! torque (2 rows)       | a . (u~_j + y*''_j) + q_tau(nu_j)_i | <= tau_max   hard for j = 0
+//! motor envelope (2)    | a . (u~_j + y*''_j) + q_tau(nu_j)_i + b . y'_j | <= tau_max
 //! v', w' (1 row each)   | a . (u~_j + y*''_j) + q_acc(nu_j)_i | <= acc_max, alpha_max
 //! wheel speeds (2)      | a . y'_{j+1} | <= omega_max
 //! v, w (1 row each)     | a . y'_{j+1} | <= v_max, w_max
 //! y'_{j+1} = y'_0 + h sum_{i <= j} (u~_i + y*''_i)
 //! ```
 //!
-//! The torque rows of step 0 use the measured state: they are the
-//! linearizing law itself, `tau = offset + gain v` of
-//! [`TorqueMap`](crate::feedback::TorqueMap), hard, and the applied torque
-//! never exceeds `tau_max` (the solution is projected onto them if a solve
-//! fails). All other rows involve predicted states and are soft with the exact
-//! penalty `soft_linear s + 1/2 soft_quadratic s^2`, so the QP is always
+//! (`b = (tau_max / omega_0)` times the wheel-speed row: the DC-motor
+//! envelope of `limits.no_load_speed`.) The torque rows of step 0 use the
+//! measured state: they are the linearizing law itself, `tau = offset + gain v`
+//! of [`TorqueMap`](crate::feedback::TorqueMap), hard, bounded by the torques
+//! the plant gives at the measured wheel speeds (`|tau_i| <= tau_max` and,
+//! with `no_load_speed`, the envelope; the envelope rows of step 0 are then
+//! unbounded). The applied torque never leaves that interval (the solution is
+//! projected onto it if a solve fails). All other rows involve predicted
+//! states and are soft with the exact penalty
+//! `soft_linear s + 1/2 soft_quadratic s^2`, so the QP is always
 //! feasible (two hard rows on two variables with an invertible map). Rows
-//! are ordered step by step (`k` rows per step, the same kinds each step), so
-//! the warm start shifts by `k` rows.
+//! are ordered step by step (`k` rows per step, the same kinds each step);
+//! the warm start is the previous working set, not shifted.
 //!
-//! # Prediction of the heading and the wheel speeds
+//! # Prediction along the horizon
 //!
-//! `delta_j` and the wheel speeds `nu_j` of the velocity terms come from the
-//! **previous solution, shifted**: from the measured state, the output is
-//! driven by the last solution's accelerations (world frame, one step
-//! later; the feedforward `y*''` for the last step, or for all steps on the
-//! first solve), `y'_{j+1} = y'_j + h v_j`, and the heading follows its own
-//! (zero) dynamics `phi' = r/(2b) (nu_r - nu_l)` with `nu = Phi(phi)^-1 y'`
-//! (midpoint rule). This trajectory is physically consistent (the heading
-//! is the one the predicted velocities produce), and it is accurate far off
-//! the reference, where the limits bite, whereas the reference's heading is
-//! not. The velocity terms `q(nu_j)` enter the bounds; the rows depend only
-//! on `delta_j`. Rows of a time index are rebuilt (through
-//! [`QpSolver::update_rows`]) only when its `delta_j` has moved by more than
-//! `limits.heading_tolerance` from the value they were built with: on a
-//! steady turn `delta_j` does not change, and the QP is not refactored.
+//! Two quantities of the predicted states are not linear in `U`: the
+//! heading (it sets the directions of the rows) and the wheel speeds in the
+//! velocity terms `q(nu_j)` (they shift the bounds). Step 0 needs neither:
+//! its rows use the measured state.
+//!
+//! * **Heading: from the reference.** `delta_j` is the change of the
+//!   reference's direction of motion `atan2(y*'_y, y*'_x)` from `t` to
+//!   `t + j h` (unwrapped; held where the reference stops), i.e. the robot
+//!   is predicted to turn as the reference turns. This is exact on a steady
+//!   turn (the heading then lags the direction of motion by a constant
+//!   angle) and on straight lines; it is poor far off the reference, but
+//!   those rows are soft and the applied step is exact. The reason for the
+//!   reference rather than the previous solution: the rows then do not
+//!   depend on the solution. Rows built from the last solution's heading
+//!   feed each solution back into the next step's constraint directions (a
+//!   one-iteration SQP without damping, which can limit-cycle when stiff
+//!   weights make the plans bang-bang), and its rows change at almost
+//!   every step (a rebuild costs some 10 to 100 us at `N = 20`, a solve a
+//!   few us), whereas on circles and lines the reference's heading changes
+//!   never move and the QP is never refactored.
+//! * **Wheel speeds: from the previous solution, shifted.** From the
+//!   measured state the output is driven by the last solution's
+//!   accelerations (world frame, one step later, the last one repeated; on
+//!   the first solve, or after a reset or a jump in time, zero: the output
+//!   keeps its velocity),
+//!   `y'_{j+1} = y'_j + h v_j`, the heading by its own (zero) dynamics
+//!   `phi' = r/(2b) (nu_r - nu_l)`, `nu = Phi(phi)^-1 y'` (midpoint rule),
+//!   and `nu_j = Phi(phi_j)^-1 y'_j`. The velocity terms grow with the
+//!   square of the speed, so evaluating them at the reference's speed would
+//!   be badly wrong whenever the robot is slower or faster than the
+//!   reference (start-up from rest); they enter only the bounds, so this
+//!   costs nothing.
+//!
+//! Rows of time index `j` are rebuilt (through [`QpSolver::update_rows`])
+//! when `delta_j` has moved by more than `limits.heading_tolerance` from the
+//! value they were built with *and* one of them, with its old or its new
+//! coefficients, comes within [`REFRESH_FRACTION`] of its limit on the
+//! predicted trajectory. A row far from its limit does not shape the
+//! solution; rebuilding it would only cost time. If the solution moves
+//! towards such a stale row, the next step's prediction catches it.
 
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
@@ -112,8 +143,10 @@ pub struct CoupledQp {
     acc: Vec<Vector2<f64>>,
     /// `(cos phi_0, sin phi_0)` of the current frame.
     rot: (f64, f64),
-    /// Velocity terms of the torque at the measured state (exact).
+    /// Velocity terms of the torque at the measured state (exact), and the
+    /// torques the plant gives there (lower, upper).
     offset0: Vector2<f64>,
+    torque0: (Vector2<f64>, Vector2<f64>),
     t: f64,
     refreshed: usize,
     rows_valid: bool,
@@ -141,7 +174,11 @@ impl CoupledQp {
         };
         let soft = (0..n * k)
             .map(|row| {
-                let hard = row < k && matches!(kinds[row], RowKind::Torque { .. });
+                let hard = row < k
+                    && matches!(
+                        kinds[row],
+                        RowKind::Torque { .. } | RowKind::MotorEnvelope { .. }
+                    );
                 (!hard).then_some(penalty)
             })
             .collect();
@@ -152,6 +189,7 @@ impl CoupledQp {
             dt: settings.dt,
             kinds,
             coef: vec![Vector2::zeros(); n * k],
+            coef_state: vec![Vector2::zeros(); n * k],
         };
         let mut problem = QpProblem {
             h,
@@ -165,9 +203,11 @@ impl CoupledQp {
             SolverKind::DualActiveSet => Box::new(DualActiveSet::new(
                 &problem,
                 DualActiveSetSettings {
-                    // Rows are step-major, k per step.
-                    shift_stride: k,
-                    shift_block: 0,
+                    // No shift of the warm start: measured on fast-circle-wheel
+                    // (the torque rows active along the whole horizon), the
+                    // unshifted working set needs 3 (p50) to 7 (p90) changes
+                    // per step, the one shifted by a step 17 to 80.
+                    shift_stride: 0,
                     ..DualActiveSetSettings::default()
                 },
             )?),
@@ -200,6 +240,7 @@ impl CoupledQp {
             acc: vec![Vector2::zeros(); n],
             rot: (1.0, 0.0),
             offset0: Vector2::zeros(),
+            torque0: (Vector2::zeros(), Vector2::zeros()),
             t: 0.0,
             refreshed: 0,
             rows_valid: true,
@@ -210,6 +251,10 @@ impl CoupledQp {
     /// reference `samples` (`samples[j]` at `t + j h`, `N + 1` of them):
     /// predicts the heading, rebuilds the rows whose heading moved, and
     /// forms the linear cost and the bounds.
+    ///
+    /// # Panics
+    ///
+    /// If `samples` holds fewer than `N + 1` entries.
     pub fn update(&mut self, t: f64, state: &RobotState, samples: &[RefSample]) {
         let (n, h) = (self.n, self.dt);
         let phi0 = state.phi();
@@ -243,27 +288,56 @@ impl CoupledQp {
             self.rows_valid = self.solver.update_rows(&self.problem.g).is_ok();
         }
         self.offset0 = self.law.torque_map(state).offset;
+        self.torque0 = self.torque_interval(&state.nu);
         let k = self.rows.kinds.len();
         let mut vel = local(y_dot);
         for j in 0..n {
             let next = vel + self.acc[j] * h;
             for (p, kind) in self.rows.kinds.iter().enumerate() {
                 let row = j * k + p;
-                let a = self.rows.coef[row];
-                let constant = match kind {
+                let (a, b) = (self.rows.coef[row], self.rows.coef_state[row]);
+                let (lo, hi) = match *kind {
+                    // Step 0: the measured state, the plant's own envelope.
                     RowKind::Torque { wheel, .. } if j == 0 => {
-                        self.offset0[*wheel] + a.dot(&self.acc[j])
+                        let c = self.offset0[wheel] + a.dot(&self.acc[0]);
+                        (self.torque0.0[wheel] - c, self.torque0.1[wheel] - c)
                     }
-                    _ if kind.is_input() => {
-                        self.maps.velocity_term(kind, &self.nu[j]) + a.dot(&self.acc[j])
+                    RowKind::MotorEnvelope { .. } if j == 0 => (f64::NEG_INFINITY, f64::INFINITY),
+                    _ => {
+                        let c = if kind.is_input() {
+                            self.maps.velocity_term(kind, &self.nu[j])
+                                + a.dot(&self.acc[j])
+                                + b.dot(&vel)
+                        } else {
+                            a.dot(&next)
+                        };
+                        (-kind.max() - c, kind.max() - c)
                     }
-                    _ => a.dot(&next),
                 };
-                self.lo[row] = -kind.max() - constant;
-                self.hi[row] = kind.max() - constant;
+                self.lo[row] = lo;
+                self.hi[row] = hi;
             }
             vel = next;
         }
+    }
+
+    /// The torques the plant gives at wheel speeds `nu`: `|tau_i| <= tau_max`
+    /// and, with `no_load_speed`, the motor envelope (a single torque where
+    /// the envelope is empty, as the plant clamps). Unbounded without `tau_max`.
+    fn torque_interval(&self, nu: &Vector2<f64>) -> (Vector2<f64>, Vector2<f64>) {
+        let Some(l) = self.limits.tau_max else {
+            let inf = Vector2::repeat(f64::INFINITY);
+            return (-inf, inf);
+        };
+        let (mut lo, mut hi) = (Vector2::repeat(-l), Vector2::repeat(l));
+        if let Some(w) = self.limits.no_load_speed {
+            for i in 0..2 {
+                lo[i] = lo[i].max(-l - l * nu[i] / w);
+                hi[i] = hi[i].min(l - l * nu[i] / w);
+                lo[i] = lo[i].min(hi[i]);
+            }
+        }
+        (lo, hi)
     }
 
     /// The predicted heading changes (from the reference) and the predicted
@@ -299,10 +373,10 @@ impl CoupledQp {
         self.nu[0] = state.nu;
         self.pred_vel[0] = vel;
         for j in 0..n {
-            let a = if shifted && j + 1 < n {
-                self.plan[j + 1]
+            let a = if shifted {
+                self.plan[(j + 1).min(n - 1)]
             } else {
-                samples[j].acceleration
+                Vector2::zeros()
             };
             self.pred_acc[j] = a;
             let k1 = rate(phi, &vel);
@@ -330,14 +404,26 @@ impl CoupledQp {
             if step >= n {
                 return false;
             }
-            let (z, drift) = if kind.is_input() {
+            let row = step * k + p;
+            let (old, new) = if kind.is_input() {
                 let drift = self.maps.velocity_term(kind, &self.nu[step]);
-                (local(self.pred_acc[step]), drift)
+                let (z, y) = (local(self.pred_acc[step]), local(self.pred_vel[step]));
+                let (a, b) = (self.rows.coef[row], self.rows.coef_state[row]);
+                let (a2, b2) = (
+                    self.maps.coefficients(kind, delta),
+                    self.maps.state_coefficients(kind, delta),
+                );
+                (
+                    a.dot(&z) + b.dot(&y) + drift,
+                    a2.dot(&z) + b2.dot(&y) + drift,
+                )
             } else {
-                (local(self.pred_vel[step + 1]), 0.0)
+                let z = local(self.pred_vel[step + 1]);
+                (
+                    self.rows.coef[row].dot(&z),
+                    self.maps.coefficients(kind, delta).dot(&z),
+                )
             };
-            let old = self.rows.coef[step * k + p].dot(&z) + drift;
-            let new = self.maps.coefficients(kind, delta).dot(&z) + drift;
             old.abs().max(new.abs()) >= REFRESH_FRACTION * kind.max()
         })
     }
@@ -377,12 +463,11 @@ impl CoupledQp {
             } else {
                 Vector2::zeros()
             };
-        if let Some(max) = self.limits.tau_max {
-            let tau = self.gain0 * v0 + self.offset0;
-            if tau.amax() > max {
-                let clipped = tau.map(|x| x.clamp(-max, max));
-                v0 = self.gain0_inv * (clipped - self.offset0);
-            }
+        let tau = self.gain0 * v0 + self.offset0;
+        let (lo, hi) = self.torque0;
+        if (0..2).any(|i| tau[i] < lo[i] || tau[i] > hi[i]) {
+            let clipped = Vector2::new(tau[0].clamp(lo[0], hi[0]), tau[1].clamp(lo[1], hi[1]));
+            v0 = self.gain0_inv * (clipped - self.offset0);
         }
         let v = world(v0);
         self.plan[0] = v;
@@ -451,8 +536,10 @@ struct Rows {
     n: usize,
     dt: f64,
     kinds: Vec<RowKind>,
-    /// Coefficients `a` of each row (module docs).
+    /// Coefficients `a` of each row (module docs), and `b` of an input
+    /// row's part on the velocity of its own step (motor envelope).
     coef: Vec<Vector2<f64>>,
+    coef_state: Vec<Vector2<f64>>,
 }
 
 impl Rows {
@@ -473,8 +560,14 @@ impl Rows {
             }
             let row = step * k + p;
             let a = maps.coefficients(kind, delta);
+            let b = maps.state_coefficients(kind, delta);
             self.coef[row] = a;
+            self.coef_state[row] = b;
             if kind.is_input() {
+                for i in 0..step {
+                    g[(row, i)] = h * b[0];
+                    g[(row, n + i)] = h * b[1];
+                }
                 g[(row, step)] = a[0];
                 g[(row, n + step)] = a[1];
             } else {

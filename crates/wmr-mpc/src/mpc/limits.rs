@@ -23,6 +23,13 @@
 //! so [`RowMaps`] stores each as three vectors found by polarization at set-up:
 //! `q(nu) = nu_1^2 q(e_1) + nu_2^2 q(e_2) + nu_1 nu_2 (q(e_1 + e_2) - q(e_1) - q(e_2))`.
 //!
+//! A DC motor's torque falls with its speed (back EMF): with the no-load
+//! speed `omega_0` the motor gives `tau_i` in
+//! `[-tau_max (1 + nu_i/omega_0), tau_max (1 - nu_i/omega_0)]`, i.e.
+//! `|tau_i + (tau_max/omega_0) nu_i| <= tau_max` besides `|tau_i| <= tau_max`
+//! (the plant's `wheel_speed_limit`). Torque and wheel speed being affine in
+//! `v` and linear in `y'`, this envelope is one more linear row per wheel.
+//!
 //! Expressed in the frame of the current heading `phi_0` (world vectors
 //! rotated by `-phi_0`), every map above depends on the heading only through
 //! the change `delta = phi - phi_0`: `K^-1 R(-delta)`. The coupled QP
@@ -32,7 +39,7 @@
 use nalgebra::{Matrix2, Vector2, Vector5};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{non_negative, positive, Result};
+use crate::error::{non_negative, positive, Error, Result};
 use crate::feedback::FeedbackLinearization;
 use crate::model::RobotState;
 
@@ -60,6 +67,11 @@ pub struct Limits {
     /// Wheel torque `|tau_i|` (N m). Hard at the current step (exact there),
     /// soft along the horizon. Default none.
     pub tau_max: Option<f64>,
+    /// No-load wheel speed of the motors `omega_0` (rad/s): adds the DC-motor
+    /// envelope `|tau_i + tau_max nu_i / omega_0| <= tau_max` to the torque
+    /// rows (set it to the plant's `wheel_speed_limit`). Needs `tau_max`.
+    /// Default none.
+    pub no_load_speed: Option<f64>,
     /// Wheel speed `|nu_i|` (rad/s), soft on the predicted states. Default none.
     pub omega_max: Option<f64>,
     /// Forward speed of the axle midpoint `|v|` (m/s), soft on the predicted
@@ -82,6 +94,7 @@ impl Default for Limits {
     fn default() -> Self {
         Limits {
             tau_max: None,
+            no_load_speed: None,
             omega_max: None,
             v_max: None,
             w_max: None,
@@ -94,9 +107,10 @@ impl Default for Limits {
 
 impl Limits {
     /// The limits in row order with their field names.
-    fn named(&self) -> [(&'static str, Option<f64>); 6] {
+    fn named(&self) -> [(&'static str, Option<f64>); 7] {
         [
             ("tau_max", self.tau_max),
+            ("no_load_speed", self.no_load_speed),
             ("omega_max", self.omega_max),
             ("v_max", self.v_max),
             ("w_max", self.w_max),
@@ -118,6 +132,12 @@ impl Limits {
                 positive(&format!("{prefix}.{name}"), x)?;
             }
         }
+        if self.no_load_speed.is_some() && self.tau_max.is_none() {
+            return Err(Error::Inconsistent {
+                fields: format!("{prefix}.no_load_speed, {prefix}.tau_max"),
+                reason: "the motor envelope of no_load_speed needs tau_max".into(),
+            });
+        }
         non_negative(
             &format!("{prefix}.heading_tolerance"),
             self.heading_tolerance,
@@ -130,6 +150,15 @@ impl Limits {
         if let Some(x) = self.tau_max {
             kinds.push(RowKind::Torque { wheel: 0, max: x });
             kinds.push(RowKind::Torque { wheel: 1, max: x });
+            if let Some(w) = self.no_load_speed {
+                for wheel in 0..2 {
+                    kinds.push(RowKind::MotorEnvelope {
+                        wheel,
+                        max: x,
+                        slope: x / w,
+                    });
+                }
+            }
         }
         if let Some(x) = self.acc_max {
             kinds.push(RowKind::BodyAcceleration { which: 0, max: x });
@@ -162,6 +191,16 @@ pub enum RowKind {
         /// The limit (N m).
         max: f64,
     },
+    /// `|tau_wheel + slope nu_wheel| <= max` (input row with a part on the
+    /// state `x_j`; wheel 0 right, 1 left).
+    MotorEnvelope {
+        /// 0 right, 1 left.
+        wheel: usize,
+        /// The torque limit (N m).
+        max: f64,
+        /// `tau_max / omega_0` (N m s/rad).
+        slope: f64,
+    },
     /// `|v'| <= max` (`which = 0`) or `|w'| <= max` (`which = 1`) (input row).
     BodyAcceleration {
         /// 0 forward, 1 yaw.
@@ -190,7 +229,9 @@ impl RowKind {
     pub fn is_input(&self) -> bool {
         matches!(
             self,
-            RowKind::Torque { .. } | RowKind::BodyAcceleration { .. }
+            RowKind::Torque { .. }
+                | RowKind::MotorEnvelope { .. }
+                | RowKind::BodyAcceleration { .. }
         )
     }
 
@@ -198,6 +239,7 @@ impl RowKind {
     pub fn max(&self) -> f64 {
         match *self {
             RowKind::Torque { max, .. }
+            | RowKind::MotorEnvelope { max, .. }
             | RowKind::BodyAcceleration { max, .. }
             | RowKind::WheelSpeed { max, .. }
             | RowKind::BodySpeed { max, .. } => max,
@@ -301,7 +343,9 @@ impl RowMaps {
     /// rows) in the frame of the current heading.
     pub fn coefficients(&self, kind: &RowKind, delta: f64) -> Vector2<f64> {
         let (m, i) = match *kind {
-            RowKind::Torque { wheel, .. } => (self.torque_gain(delta), wheel),
+            RowKind::Torque { wheel, .. } | RowKind::MotorEnvelope { wheel, .. } => {
+                (self.torque_gain(delta), wheel)
+            }
             RowKind::BodyAcceleration { which, .. } => (self.body_gain(delta), which),
             RowKind::WheelSpeed { wheel, .. } => (self.wheel_speed_gain(delta), wheel),
             RowKind::BodySpeed { which, .. } => (self.body_gain(delta), which),
@@ -309,11 +353,25 @@ impl RowMaps {
         Vector2::new(m[(i, 0)], m[(i, 1)])
     }
 
+    /// The coefficients `b` of the part of row `kind` on the output velocity
+    /// `y'_j` of its own step (nonzero for the motor envelope only).
+    pub fn state_coefficients(&self, kind: &RowKind, delta: f64) -> Vector2<f64> {
+        match *kind {
+            RowKind::MotorEnvelope { wheel, slope, .. } => {
+                let m = self.wheel_speed_gain(delta);
+                Vector2::new(m[(wheel, 0)], m[(wheel, 1)]) * slope
+            }
+            _ => Vector2::zeros(),
+        }
+    }
+
     /// The velocity term of an input row at wheel speeds `nu` (zero for
     /// state rows, which are linear).
     pub fn velocity_term(&self, kind: &RowKind, nu: &Vector2<f64>) -> f64 {
         match *kind {
-            RowKind::Torque { wheel, .. } => self.torque_terms(nu)[wheel],
+            RowKind::Torque { wheel, .. } | RowKind::MotorEnvelope { wheel, .. } => {
+                self.torque_terms(nu)[wheel]
+            }
             RowKind::BodyAcceleration { which, .. } => self.acceleration_terms(nu)[which],
             _ => 0.0,
         }

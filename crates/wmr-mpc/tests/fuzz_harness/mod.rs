@@ -95,17 +95,42 @@ fn status_index(s: QpStatus) -> usize {
     }
 }
 
-/// The KKT threshold for `H` of condition number `condition` with `n`
-/// variables: `max(1e-9, 1e-13 n cond(H))`. The residual of
-/// [`kkt_residual`] is relative (each entry scaled by `1 + |data|`); a
-/// backward-stable solve leaves stationarity at a few `n u` (`u = 1.1e-16`)
-/// and the row values `G u` of the working rows off by about
-/// `cond(H) n u` relative. `1e-13` is that with a safety factor of about
-/// 1000 for the dual step's own rounding and the complementarity products;
-/// the floor `1e-9` is what the solver's tests demand of well-conditioned
-/// problems.
-pub fn kkt_threshold(n: usize, condition: f64) -> f64 {
-    (1e-13 * n as f64 * condition).max(1e-9)
+/// The KKT threshold of a solve: `max(1e-9, 1e-13 cond(H) A Y)` with the
+/// cancellation factor `A = max(1, max_j (1 + |u0_j| + c) / (1 + |u_j|))` and the
+/// multiplier factor `Y = max(1, |y|)`, where `u0 = -H^-1 f` is the
+/// unconstrained minimiser, `u` the solution, `y` the multipliers,
+/// `c = sum_i |y_i| |G_i| / lambda_min(H)` bounds the terms of
+/// `H^-1 G' y`, and `|.|` are max norms (`|G_i|` the row's 2-norm).
+///
+/// [`kkt_residual`] is relative (each entry scaled by `1 + |data|`). A
+/// backward-stable solve leaves it at a few `u_r` (`u_r = 1.1e-16`) for
+/// stationarity, and at about `u_r cond(H)` for the row values `G u` of
+/// the working rows. A dual method forms `u = u0 - H^-1 G' y`: when the
+/// solution is much smaller than the terms of that sum (a far unconstrained
+/// minimiser, large multipliers), the sum cancels and their rounding is
+/// left in `u` as an absolute error, amplified by `A` against the scale
+/// the residual is measured in. The complementarity term of the residual,
+/// `|G_i u - b_i| |y_i| / (2 + |G_i u|)`, multiplies that rounding by the
+/// multiplier itself: `Y`. `1e-13` is `u_r` with a safety factor of about
+/// 1000 for the dimension (n <= 12), the dual steps and the refinement (the
+/// worst case seen, an H = 1e-6 problem, needs 160); the floor `1e-9` is what
+/// the solver's own tests demand of well-conditioned problems. A wrong
+/// active set or a wrong multiplier gives residuals of order one, far above.
+pub fn kkt_threshold(problem: &QpProblem, condition: f64, u0: &[f64], u: &[f64], y: &[f64]) -> f64 {
+    let max = |v: &[f64]| v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    let h = &problem.h;
+    let lambda_min = nalgebra::SymmetricEigen::new(h.clone()).eigenvalues.min();
+    let c: f64 = (0..problem.num_rows())
+        .map(|i| y[i].abs() * problem.g.row(i).norm())
+        .sum::<f64>()
+        / lambda_min;
+    let amplification = u0
+        .iter()
+        .zip(u)
+        .map(|(a, b)| (1.0 + a.abs() + c) / (1.0 + b.abs()))
+        .fold(1.0, f64::max);
+    let multipliers = max(y).max(1.0);
+    (1e-13 * condition * amplification * multipliers).max(1e-9)
 }
 
 /// One QP input: a small problem made from `data` (n in 1..=12 variables,
@@ -167,7 +192,7 @@ pub fn run_qp(data: &[u8]) -> QpOutcome {
         Err(_) => return QpOutcome::default(),
     };
     let any_hard = problem.soft.iter().any(Option::is_none);
-    let tol = kkt_threshold(n, condition);
+    let chol = nalgebra::Cholesky::new(problem.h.clone());
     let mut out = QpOutcome {
         condition,
         ..QpOutcome::default()
@@ -225,7 +250,16 @@ pub fn run_qp(data: &[u8]) -> QpOutcome {
         let (u, y, s) = (solver.solution(), solver.multipliers(), solver.slacks());
         match info.status {
             QpStatus::Solved => {
-                let res = kkt_residual(&problem, &f, &lo, &hi, u, y, s);
+                let u0: Vec<f64> = match &chol {
+                    Some(c) => c
+                        .solve(&nalgebra::DVector::from_column_slice(&f))
+                        .iter()
+                        .map(|x| -x)
+                        .collect(),
+                    None => vec![0.0; n],
+                };
+                let tol = kkt_threshold(&problem, condition, &u0, u, y);
+                let res = kkt(&problem, &f, &lo, &hi, u, y, s);
                 out.worst_residual = out.worst_residual.max(res);
                 out.worst_ratio = out.worst_ratio.max(res / tol);
                 assert!(
@@ -241,7 +275,7 @@ pub fn run_qp(data: &[u8]) -> QpOutcome {
                 // problem feasible.
                 if let Ok(mut reference) = ClarabelQp::new(&problem, ClarabelSettings::default()) {
                     if reference.solve(&f, &lo, &hi).status == QpStatus::Solved {
-                        let res = kkt_residual(
+                        let res = kkt(
                             &problem,
                             &f,
                             &lo,
@@ -252,7 +286,10 @@ pub fn run_qp(data: &[u8]) -> QpOutcome {
                         );
                         assert!(
                             res > 1e-7,
-                            "finding: infeasible, but Clarabel solves it (KKT {res:e})"
+                            "finding: infeasible, but Clarabel solves it (KKT {res:e}), \
+                             solve {k} of {solves}\n{}\nClarabel: u = {:?}",
+                            describe(&problem, solver.settings(), &f, &lo, &hi, u, y, s),
+                            reference.solution()
                         );
                     }
                 }
@@ -262,6 +299,44 @@ pub fn run_qp(data: &[u8]) -> QpOutcome {
         }
     }
     out
+}
+
+/// [`kkt_residual`], with every soft row whose bounds are reversed
+/// (`lo > hi`) first written as the equivalent soft equality row.
+///
+/// Such a row's one slack covers both sides, so `s >= d = (lo - hi) / 2`;
+/// with `s = d + s'` its cost is `const + (rho1 + rho2 d) s' + 1/2 rho2 s'^2`
+/// on the row `mid - s' <= G_i u <= mid + s'`, `mid = (lo + hi) / 2`. At
+/// `s' = 0` both sides are active and the KKT conditions only ask
+/// `|y| <= rho1 + rho2 d`, while `kkt_residual` on the original row asks
+/// `|y| = rho1 + rho2 s` whenever `s > 0` (a false alarm on correct
+/// solutions).
+pub fn kkt(
+    problem: &QpProblem,
+    f: &[f64],
+    lo: &[f64],
+    hi: &[f64],
+    u: &[f64],
+    y: &[f64],
+    s: &[f64],
+) -> f64 {
+    let reversed = |i: usize| problem.soft[i].is_some() && lo[i] > hi[i];
+    if !(0..lo.len()).any(reversed) {
+        return kkt_residual(problem, f, lo, hi, u, y, s);
+    }
+    let mut p = problem.clone();
+    let (mut lo2, mut hi2, mut s2) = (lo.to_vec(), hi.to_vec(), s.to_vec());
+    for i in (0..lo.len()).filter(|&i| reversed(i)) {
+        let d = 0.5 * (lo[i] - hi[i]);
+        let mid = 0.5 * (lo[i] + hi[i]);
+        if let Some(pen) = p.soft[i].as_mut() {
+            pen.linear += pen.quadratic * d;
+        }
+        lo2[i] = mid;
+        hi2[i] = mid;
+        s2[i] = s[i] - d;
+    }
+    kkt_residual(&p, f, &lo2, &hi2, u, y, &s2)
 }
 
 /// Row `i` of `g` from the bytes: random, unit, zero, or made of earlier rows.

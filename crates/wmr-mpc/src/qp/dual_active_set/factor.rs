@@ -35,6 +35,27 @@ impl CholeskyFactor {
         }
     }
 
+    /// Writes `H^{-1} = L'^{-1} L^{-1}` into `out` (n x n, row-major; it
+    /// is symmetric). O(n^3), for set-up.
+    pub(super) fn inverse(&self, out: &mut [f64]) {
+        let n = self.n;
+        for c in 0..n {
+            let col = &mut out[c * n..(c + 1) * n];
+            col.fill(0.0);
+            col[c] = 1.0;
+            self.solve_lower(col);
+            self.solve_upper(col);
+        }
+        // Exactly symmetric, so that rows and columns are interchangeable.
+        for r in 0..n {
+            for c in 0..r {
+                let v = 0.5 * (out[r * n + c] + out[c * n + r]);
+                out[r * n + c] = v;
+                out[c * n + r] = v;
+            }
+        }
+    }
+
     /// Overwrites `x` with `L'^{-1} x`.
     pub(super) fn solve_upper(&self, x: &mut [f64]) {
         let n = self.n;

@@ -65,13 +65,19 @@
 //! midpoint with `rho1` raised by `rho2 (lo - hi) / 2`; a row with `G_i = 0`
 //! only checks `lo <= 0 <= hi` (a soft one gets its slack directly).
 //!
-//! **Cost.** Set-up: O(n^3 + m n^2 + m^2 n) (the products `L^{-1} G'`,
-//! `H^{-1} G'` and the Gram matrix); [`QpSolver::update_rows`]: O(m n) to
-//! find the changed rows plus O(c n^2 + c m n) for c changed rows. A solve: O(n^2 +
-//! m n) for the unconstrained point and its check, then per working-set
-//! change O(k^2) for the factor and the dual step, plus O(m n) for the
-//! primal check after each full step (rows are stored with their nonzero
-//! span, so simple bounds cost O(1) there).
+//! **Cost.** Set-up: O(n^3 + m n^2 + m^2 n) (`H^{-1}`, the products
+//! `L^{-1} G'`, `H^{-1} G'` and the Gram matrix); [`QpSolver::update_rows`]:
+//! O(m n) to find the changed rows plus O(c n^2 + c m n) for c changed rows.
+//! A solve: O(n^2 + nnz(G)) for the unconstrained point `u0 = -H^{-1} f`
+//! (a product with the stored `H^{-1}`) and its row values, then per
+//! working-set change O(k^2) for the factor and the dual step, plus
+//! O(nnz(G)) for the primal check after each full step. The normalised rows
+//! are stored column by column with the runs of nonzero rows of each column
+//! (`row_matrix`), so `Gh x` is a sum of contiguous vectorised `axpy`s that
+//! skip the zero blocks; the per-row scans (scaling the bounds, the
+//! feasibility test, the outputs) are branch-free, divisions are replaced
+//! by stored reciprocals, and rows that need more (zero rows, soft rows
+//! with `lo > hi`) are handled from short lists.
 //!
 //! **Warm start.** The working set (rows, sides, pieces) of the previous
 //! solve, optionally shifted by one stage
@@ -90,11 +96,13 @@ use nalgebra::DMatrix;
 use super::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
 mod factor;
+mod row_matrix;
 #[cfg(test)]
 mod tests;
 mod working_set;
 
-use factor::{dot, CholeskyFactor, GramFactor};
+use factor::{axpy, dot, CholeskyFactor, GramFactor};
+use row_matrix::RowMatrix;
 
 /// Settings of [`DualActiveSet`].
 #[derive(Clone, Debug, PartialEq)]
@@ -225,8 +233,12 @@ pub struct DualActiveSet {
     g_raw: Vec<f64>,
     /// `nu_i`, zero for a zero row.
     norm: Vec<f64>,
-    /// Normalised rows `G_i / nu_i` (row-major m x n).
-    gh: Vec<f64>,
+    /// `1 / nu_i`, zero for a zero row.
+    inv_norm: Vec<f64>,
+    /// `H^{-1}` (n x n, symmetric), for the unconstrained minimiser.
+    h_inv: Vec<f64>,
+    /// Normalised rows `G_i / nu_i`, stored for products `Gh x`.
+    gh: RowMatrix,
     /// Columns `first..last` holding the nonzeros of each row of `G`.
     span: Vec<(usize, usize)>,
     /// Normalised rows of `L^{-1} G'` (row-major m x n).
@@ -239,12 +251,22 @@ pub struct DualActiveSet {
     /// Normalised bounds `lo_i / nu_i`, `hi_i / nu_i`.
     lo_s: Vec<f64>,
     hi_s: Vec<f64>,
-    /// Normalised `rho1h = nu_i rho1_i` (infinite for hard rows).
+    /// Normalised `rho1h = nu_i rho1_i` (infinite for hard rows) of this
+    /// solve, and as set up (a soft row with `lo > hi` raises it).
     r1: Vec<f64>,
-    /// `1 / rho2h = 1 / (nu_i^2 rho2_i)`, zero if `rho2_i = 0`.
+    r1_base: Vec<f64>,
+    /// `rho2h = nu_i^2 rho2_i`.
+    rho2h: Vec<f64>,
+    /// `1 / rho2h`, zero if `rho2_i = 0`.
     cq: Vec<f64>,
-    /// Whether `lo_s == hi_s` (the multiplier may take either sign).
-    eq: Vec<bool>,
+    /// Whether a row is hard (`kind == Hard`), for branch-free scans.
+    hard: Vec<bool>,
+    /// Soft rows and zero rows (`G_i = 0`): the rows that need more than
+    /// the scaled bounds in `prepare` and `finish`.
+    soft_rows: Vec<usize>,
+    zero_rows: Vec<usize>,
+    /// Whether this solve has a soft row with `lo > hi` or a zero row.
+    special: bool,
     /// Normalised row values at the unconstrained minimiser and at `u`.
     w0: Vec<f64>,
     w: Vec<f64>,
@@ -313,17 +335,22 @@ impl DualActiveSet {
         }
         let n_quad = kind.iter().filter(|k| **k == Kind::SoftQuad).count();
         let cap = m.min(n + n_quad);
+        let chol = CholeskyFactor::from_lower(&l);
+        let mut h_inv = vec![0.0; n * n];
+        chol.inverse(&mut h_inv);
         let mut solver = Self {
             n,
             m,
             settings,
-            chol: CholeskyFactor::from_lower(&l),
+            chol,
             kind,
             rho1,
             rho2,
             g_raw: vec![0.0; m * n],
             norm: vec![0.0; m],
-            gh: vec![0.0; m * n],
+            inv_norm: vec![0.0; m],
+            h_inv,
+            gh: RowMatrix::new(m, n),
             span: vec![(0, 0); m],
             mh: vec![0.0; m * n],
             zc: vec![0.0; m * n],
@@ -331,8 +358,13 @@ impl DualActiveSet {
             lo_s: vec![0.0; m],
             hi_s: vec![0.0; m],
             r1: vec![0.0; m],
+            r1_base: vec![0.0; m],
+            rho2h: vec![0.0; m],
             cq: vec![0.0; m],
-            eq: vec![false; m],
+            hard: Vec::with_capacity(m),
+            soft_rows: Vec::with_capacity(m),
+            zero_rows: Vec::with_capacity(m),
+            special: false,
             w0: vec![0.0; m],
             w: vec![0.0; m],
             u0: vec![0.0; n],
@@ -353,6 +385,8 @@ impl DualActiveSet {
             zbuf: vec![0.0; cap],
             ystar: vec![0.0; cap],
         };
+        solver.hard = solver.kind.iter().map(|k| *k == Kind::Hard).collect();
+        solver.soft_rows = (0..m).filter(|&i| !solver.hard[i]).collect();
         solver.mark.fill(true);
         solver.compute_rows(&problem.g);
         Ok(solver)
@@ -388,24 +422,36 @@ impl DualActiveSet {
             mh.copy_from_slice(raw);
             self.chol.solve_lower(mh);
             let nu = dot(mh, mh).sqrt();
-            let gh = &mut self.gh[i * n..(i + 1) * n];
             let zc = &mut self.zc[i * n..(i + 1) * n];
             if nu > 0.0 && nu.is_finite() {
                 self.norm[i] = nu;
-                for (x, r) in gh.iter_mut().zip(raw.iter()) {
-                    *x = r / nu;
-                }
+                self.inv_norm[i] = 1.0 / nu;
                 for (z, x) in zc.iter_mut().zip(mh.iter_mut()) {
                     *x /= nu;
                     *z = *x;
                 }
                 self.chol.solve_upper(zc);
+                self.gh.set_row_divided(i, raw, nu);
             } else {
                 self.norm[i] = 0.0;
+                self.inv_norm[i] = 0.0;
                 mh.fill(0.0);
-                gh.fill(0.0);
                 zc.fill(0.0);
+                self.gh.clear_row(i);
             }
+            let nu = self.norm[i];
+            self.r1_base[i] = if nu > 0.0 { self.rho1[i] * nu } else { 0.0 };
+            self.rho2h[i] = self.rho2[i] * nu * nu;
+            self.cq[i] = if self.rho2h[i] > 0.0 {
+                1.0 / self.rho2h[i]
+            } else {
+                0.0
+            };
+        }
+        self.gh.update_runs();
+        self.zero_rows.clear();
+        for i in (0..m).filter(|&i| self.norm[i] == 0.0) {
+            self.zero_rows.push(i);
         }
         for i in 0..m {
             for j in i..m {
@@ -426,49 +472,49 @@ impl DualActiveSet {
         if f.len() != n || lo.len() != m || hi.len() != m {
             return Err(QpStatus::InvalidData);
         }
-        if f.iter().any(|x| !x.is_finite()) || lo.iter().chain(hi).any(|x| x.is_nan()) {
+        // Branch-free scans (they vectorise).
+        let nan_bounds = lo.iter().chain(hi).fold(false, |a, x| a | x.is_nan());
+        let bad_cost = f.iter().fold(false, |a, x| a | !x.is_finite());
+        if nan_bounds || bad_cost {
             return Err(QpStatus::InvalidData);
         }
-        for (u0, fi) in self.u0.iter_mut().zip(f) {
-            *u0 = -fi;
+        // u0 = -H^{-1} f, as a sum of columns of the symmetric H^{-1}.
+        self.u0.fill(0.0);
+        for (c, fc) in f.iter().enumerate() {
+            axpy(-fc, &self.h_inv[c * n..(c + 1) * n], &mut self.u0);
         }
-        self.chol.solve_lower(&mut self.u0);
-        self.chol.solve_upper(&mut self.u0);
+        self.gh.mul(&self.u0, &mut self.w0);
         let ptol = self.settings.primal_tolerance;
+        // Scaled bounds and the simple infeasibility tests, branch-free.
         let mut infeasible = false;
         for i in 0..m {
             let (l, h) = (lo[i], hi[i]);
-            let hard = self.kind[i] == Kind::Hard;
-            if l == f64::INFINITY || h == f64::NEG_INFINITY || (hard && l > h) {
+            infeasible |=
+                (l == f64::INFINITY) | (h == f64::NEG_INFINITY) | (self.hard[i] & (l > h));
+            self.lo_s[i] = l * self.inv_norm[i];
+            self.hi_s[i] = h * self.inv_norm[i];
+        }
+        self.r1.copy_from_slice(&self.r1_base);
+        self.special = !self.zero_rows.is_empty();
+        for &i in &self.zero_rows {
+            // A zero row: 0 must lie in [lo, hi] if it is hard.
+            let (l, h) = (lo[i], hi[i]);
+            if self.hard[i] && (l > ptol * (1.0 + l.abs()) || h < -ptol * (1.0 + h.abs())) {
                 infeasible = true;
             }
-            let nu = self.norm[i];
-            if nu == 0.0 {
-                // A zero row: 0 must lie in [lo, hi] if it is hard.
-                if hard && (l > ptol * (1.0 + l.abs()) || h < -ptol * (1.0 + h.abs())) {
-                    infeasible = true;
-                }
-                self.w0[i] = 0.0;
-                continue;
-            }
-            let (mut ls, mut hs) = (l / nu, h / nu);
-            let mut r1 = self.rho1[i] * nu;
-            let rho2h = self.rho2[i] * nu * nu;
-            if !hard && ls > hs {
+            (self.lo_s[i], self.hi_s[i]) = (0.0, 0.0);
+        }
+        for &i in &self.soft_rows {
+            let (ls, hs) = (self.lo_s[i], self.hi_s[i]);
+            if ls > hs && self.norm[i] > 0.0 {
                 // lo - s <= Gu <= hi + s with lo > hi: the same as the equality
                 // row at the midpoint with rho1 raised by rho2 (lo - hi) / 2.
-                r1 += rho2h * 0.5 * (ls - hs);
+                self.r1[i] += self.rho2h[i] * 0.5 * (ls - hs);
                 let mid = 0.5 * (ls + hs);
-                ls = mid;
-                hs = mid;
+                self.lo_s[i] = mid;
+                self.hi_s[i] = mid;
+                self.special = true;
             }
-            self.lo_s[i] = ls;
-            self.hi_s[i] = hs;
-            self.r1[i] = r1;
-            self.cq[i] = if rho2h > 0.0 { 1.0 / rho2h } else { 0.0 };
-            self.eq[i] = ls == hs;
-            let (a, b) = self.span[i];
-            self.w0[i] = dot(&self.gh[i * n + a..i * n + b], &self.u0[a..b]);
         }
         if infeasible {
             Err(QpStatus::Infeasible)
@@ -480,13 +526,14 @@ impl DualActiveSet {
     /// Whether the unconstrained minimiser satisfies every row.
     fn unconstrained_is_feasible(&self) -> bool {
         let ptol = self.settings.primal_tolerance;
-        (0..self.m).all(|i| {
-            self.norm[i] == 0.0 || {
-                let w = self.w0[i];
-                let (l, h) = (self.lo_s[i], self.hi_s[i]);
-                w - h <= ptol * (1.0 + h.abs()) && l - w <= ptol * (1.0 + l.abs())
-            }
-        })
+        let mut ok = true;
+        // Branch-free (zero rows have w0 = 0 and bounds 0 here).
+        for i in 0..self.m {
+            let w = self.w0[i];
+            let (l, h) = (self.lo_s[i], self.hi_s[i]);
+            ok &= (w - h <= ptol * (1.0 + h.abs())) & (l - w <= ptol * (1.0 + l.abs()));
+        }
+        ok
     }
 
     /// Forgets the working set.
@@ -505,6 +552,53 @@ impl DualActiveSet {
         if status == QpStatus::NumericalError || self.u.iter().any(|x| !x.is_finite()) {
             return self.fallback_unconstrained(QpStatus::NumericalError, iterations);
         }
+        let active = if self.special {
+            self.outputs_general(lo, hi)
+        } else {
+            self.outputs(lo, hi)
+        };
+        if status == QpStatus::Infeasible {
+            self.clear_working_set();
+        }
+        SolveInfo {
+            status,
+            iterations,
+            active_rows: active,
+        }
+    }
+
+    /// [`Self::finish`]'s outputs without zero rows and soft rows with
+    /// `lo > hi`: only working and fixed rows have multipliers, only soft
+    /// ones on their slack piece or fixed have slacks. Returns the active
+    /// rows (working, fixed, or within the primal tolerance of a bound).
+    fn outputs(&mut self, lo: &[f64], hi: &[f64]) -> u32 {
+        let ptol = self.settings.primal_tolerance;
+        let mut active = 0;
+        for i in 0..self.m {
+            let w = self.w[i];
+            let (l, h) = (self.lo_s[i], self.hi_s[i]);
+            let near_l = (l.abs() < f64::INFINITY) & ((w - l).abs() <= ptol * (1.0 + l.abs()));
+            let near_h = (h.abs() < f64::INFINITY) & ((w - h).abs() <= ptol * (1.0 + h.abs()));
+            active += u32::from(near_l | near_h | (self.state[i] != RowState::Inactive));
+        }
+        self.y.fill(0.0);
+        self.s.fill(0.0);
+        for &j in self.ws.iter().chain(&self.fixed) {
+            self.y[j] = self.yh[j] * self.inv_norm[j];
+            let on_slack = matches!(
+                self.state[j],
+                RowState::Fixed { .. } | RowState::Working { quad: true, .. }
+            );
+            if on_slack && !self.hard[j] {
+                let gu = self.w[j] * self.norm[j];
+                self.s[j] = (lo[j] - gu).max(gu - hi[j]).max(0.0);
+            }
+        }
+        active
+    }
+
+    /// [`Self::finish`]'s outputs, row by row, for any data.
+    fn outputs_general(&mut self, lo: &[f64], hi: &[f64]) -> u32 {
         let ptol = self.settings.primal_tolerance;
         let mut active = 0;
         for i in 0..self.m {
@@ -533,7 +627,7 @@ impl DualActiveSet {
                 } else {
                     viol
                 };
-                (self.yh[i] / nu, si)
+                (self.yh[i] * self.inv_norm[i], si)
             };
             self.y[i] = yi;
             self.s[i] = si;
@@ -541,14 +635,7 @@ impl DualActiveSet {
                 active += 1;
             }
         }
-        if status == QpStatus::Infeasible {
-            self.clear_working_set();
-        }
-        SolveInfo {
-            status,
-            iterations,
-            active_rows: active,
-        }
+        active
     }
 
     /// Unconstrained minimiser, zero multipliers and slacks, cold next start.

@@ -4,7 +4,7 @@
 
 use super::super::problem::QpStatus;
 use super::factor::axpy;
-use super::{dot, DualActiveSet, Kind, RowState, Side};
+use super::{DualActiveSet, Kind, RowState, Side};
 
 /// The working-set factor is rebuilt from scratch after this many warm
 /// starts that updated it, to keep rounding errors from accumulating.
@@ -240,7 +240,7 @@ impl DualActiveSet {
     fn interval(&self, j: usize) -> (f64, f64) {
         let r1 = self.r1[j];
         match self.state[j] {
-            RowState::Working { quad: false, .. } if self.eq[j] => (-r1, r1),
+            RowState::Working { quad: false, .. } if self.lo_s[j] == self.hi_s[j] => (-r1, r1),
             RowState::Working {
                 side: Side::Upper,
                 quad: false,
@@ -523,11 +523,7 @@ impl DualActiveSet {
 
     /// The normalised row values `w = Gh u`.
     fn row_values(&mut self) {
-        let n = self.n;
-        for i in 0..self.m {
-            let (a, b) = self.span[i];
-            self.w[i] = dot(&self.gh[i * n + a..i * n + b], &self.u[a..b]);
-        }
+        self.gh.mul(&self.u, &mut self.w);
     }
 
     /// The row to enter next and the direction of its multiplier: the

@@ -1,0 +1,139 @@
+//! The coupled two-axis QP of `constraint_mode = "wheel"` at `N = 20`
+//! (`cargo bench -p wmr-mpc --bench coupled_qp`).
+//!
+//! The instances are the control steps of the closed loops of the shipped
+//! scenarios `fast-circle-wheel` (torque rows and motor envelope, active on
+//! the 10 s transient, with 38 of the 80 rows active at the median) and
+//! `rounded-square-wheel` (active only briefly, rows rebuilt in the
+//! corners). Each benchmark iteration is one control step's QP work,
+//! [`CoupledQp::update`] (prediction, row rebuilds, bounds) plus
+//! [`CoupledQp::solve`], on the next recorded state, in the order of the
+//! run, so that the warm start sees the real sequence. Before the criterion
+//! runs, the distribution of single steps (median, p90, p99, over all steps
+//! and over the steps with active rows) is printed, since criterion reports
+//! means over the sequence.
+
+#![allow(missing_docs)]
+
+use std::time::{Duration, Instant};
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use wmr_mpc::feedback::FeedbackLinearization;
+use wmr_mpc::model::{RobotModel, RobotState};
+use wmr_mpc::mpc::{CoupledQp, FlMpc};
+use wmr_mpc::reference::RefSample;
+use wmr_mpc::scenario::Scenario;
+
+/// The recorded control steps of one closed loop.
+struct Recording {
+    name: &'static str,
+    qp: CoupledQp,
+    steps: Vec<(f64, RobotState, Vec<RefSample>)>,
+}
+
+fn record(name: &'static str) -> Recording {
+    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let scenario = Scenario::from_toml(&std::fs::read_to_string(path).unwrap()).unwrap();
+    let settings = scenario.controller.mpc;
+    let model = RobotModel::new(scenario.robot).unwrap();
+    let point = scenario.controller.output_point;
+    let reference = scenario.build_reference().unwrap();
+    let mut controller = FlMpc::new(model, point, settings).unwrap();
+    let mut states = Vec::new();
+    scenario
+        .closed_loop(reference.as_ref())
+        .unwrap()
+        .run_with(&mut controller, |r| states.push((r.t, r.measured)));
+    let steps = states
+        .into_iter()
+        .map(|(t, s)| {
+            let samples = (0..=settings.horizon)
+                .map(|j| reference.sample(t + j as f64 * settings.dt))
+                .collect();
+            (t, s, samples)
+        })
+        .collect();
+    let law = FeedbackLinearization::new(model, point).unwrap();
+    Recording {
+        name,
+        qp: CoupledQp::new(&settings, law).unwrap(),
+        steps,
+    }
+}
+
+/// One control step's QP work on step `k`; returns whether rows were active.
+fn step(rec: &mut Recording, k: usize) -> bool {
+    if k == 0 {
+        rec.qp.reset();
+    }
+    let (t, state, samples) = &rec.steps[k];
+    rec.qp.update(*t, state, samples);
+    let (_, info) = rec.qp.solve();
+    info.active_rows > 0
+}
+
+fn percentile(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+}
+
+/// Times single steps over five passes (after one warm-up pass) and prints
+/// the distribution.
+fn distribution(rec: &mut Recording) {
+    let (mut all, mut active, mut rebuilt) = (Vec::new(), Vec::new(), 0);
+    for pass in 0..6 {
+        for k in 0..rec.steps.len() {
+            let start = Instant::now();
+            let is_active = step(rec, k);
+            let us = start.elapsed().as_secs_f64() * 1e6;
+            if pass > 0 {
+                all.push(us);
+                if is_active {
+                    active.push(us);
+                }
+                rebuilt += (rec.qp.refreshed_rows() > 0) as usize;
+            }
+        }
+    }
+    let line = |v: &mut Vec<f64>| {
+        format!(
+            "median {:.2} us, p90 {:.2}, p99 {:.2}",
+            percentile(v, 0.5),
+            percentile(v, 0.9),
+            percentile(v, 0.99)
+        )
+    };
+    eprintln!(
+        "{}: N = {}, {} rows; all {} steps: {}; {} steps with active rows: {}; rows rebuilt on {:.0} % of the steps",
+        rec.name,
+        rec.qp.horizon(),
+        rec.qp.problem().num_rows(),
+        all.len() / 5,
+        line(&mut all),
+        active.len() / 5,
+        line(&mut active),
+        100.0 * rebuilt as f64 / all.len() as f64
+    );
+}
+
+fn bench(c: &mut Criterion) {
+    let mut group = c.benchmark_group("coupled_qp");
+    group
+        .warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3));
+    for name in ["fast-circle-wheel", "rounded-square-wheel"] {
+        let mut rec = record(name);
+        distribution(&mut rec);
+        let mut k = 0;
+        group.bench_function(format!("{name}/step"), |b| {
+            b.iter(|| {
+                step(&mut rec, k);
+                k = (k + 1) % rec.steps.len();
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
