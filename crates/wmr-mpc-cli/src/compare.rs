@@ -145,7 +145,7 @@ pub fn compare(
     png: bool,
 ) -> Result<crate::Finished> {
     let names: Vec<String> = if scenarios.is_empty() {
-        wmr_mpc::scenario::PRESETS
+        wmr_mpc::scenario::SUITE
             .iter()
             .map(|s| s.to_string())
             .collect()
