@@ -214,3 +214,43 @@ fn missing_file_fails_cleanly() {
     assert!(!out.exists());
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// The compare grid gives the same numbers with one thread and with two
+/// (compute-time columns aside).
+#[test]
+fn compare_is_deterministic_across_thread_counts() {
+    let dir = temp("compare");
+    let scenario = dir.join("short.toml");
+    std::fs::write(&scenario, "name = \"short\"\nduration = 2.0\n").unwrap();
+    let mut tables = Vec::new();
+    for jobs in ["1", "2"] {
+        let out = dir.join(format!("cmp{jobs}"));
+        let o = run(&[
+            "compare",
+            "--scenarios",
+            scenario.to_str().unwrap(),
+            "--jobs",
+            jobs,
+            "--no-png",
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", text(&o));
+        let csv = std::fs::read_to_string(out.join("results.csv")).unwrap();
+        let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+        let keep: Vec<usize> = (0..header.len())
+            .filter(|&i| !header[i].starts_with("compute"))
+            .collect();
+        let rows: Vec<String> = csv
+            .lines()
+            .map(|l| {
+                let cells: Vec<&str> = l.split(',').collect();
+                keep.iter().map(|&i| cells[i]).collect::<Vec<_>>().join(",")
+            })
+            .collect();
+        assert!(rows.len() > 5, "one row per controller");
+        tables.push(rows);
+    }
+    assert_eq!(tables[0], tables[1]);
+    std::fs::remove_dir_all(&dir).ok();
+}
