@@ -9,5 +9,5 @@ use libfuzzer_sys::fuzz_target;
 mod harness;
 
 fuzz_target!(|data: &[u8]| {
-    let _ = harness::run_qp(data);
+    let _ = harness::run_qp(data, true);
 });

@@ -58,7 +58,7 @@ pub fn run(
     let sim = closed_loop.run(&mut controller);
     let wall = start.elapsed().as_secs_f64();
     let metrics = Metrics::of(&sim);
-    let summary = RunSummary::new(&scenario, "fl-mpc", &metrics, wall);
+    let summary = RunSummary::new(&scenario, controller.name(), &metrics, wall);
     write_run_folder(&out, &scenario, &sim, &summary, png)
         .with_context(|| format!("writing the run folder {}", out.display()))?;
     print_table(&scenario, &summary, &out);

@@ -204,11 +204,10 @@ impl AxisQp {
     pub fn solve(&mut self, refs: &[AxisRef]) -> (f64, SolveInfo) {
         let info = self.solver.solve(&self.f, &self.lo, &self.hi);
         let u0 = self.solver.solution()[0];
-        let u0 = if u0.is_finite() {
-            u0.clamp(self.lo[0], self.hi[0])
-        } else {
-            0.0f64.clamp(self.lo[0], self.hi[0])
-        };
+        // max/min rather than clamp: a NaN bound (from a NaN reference) must
+        // not panic; the NaN then reaches the command and the run reports it.
+        let u0 = if u0.is_finite() { u0 } else { 0.0 };
+        let u0 = u0.max(self.lo[0]).min(self.hi[0]);
         let v = match self.formulation {
             Formulation::Error => u0 + refs[0].a,
             Formulation::Literal => u0,

@@ -234,9 +234,78 @@ fn nonzero_rate(field: &str, rate: f64) -> Result<()> {
     }
 }
 
+/// Largest accepted speed (m/s) and acceleration (m/s^2) scale of a
+/// reference: far beyond any robot, and small enough that the controllers'
+/// arithmetic on them (squares, products with weights) stays finite.
+pub const MAX_MOTION_SCALE: f64 = 1e100;
+
+/// Checks that a reference of speed scale `speed` and acceleration scale
+/// `acceleration` (bounds of `|y*'|`, `|y*''|`) stays within
+/// [`MAX_MOTION_SCALE`]; `fields` are the settings that set them.
+fn motion_scale(fields: &str, speed: f64, acceleration: f64) -> Result<()> {
+    if speed <= MAX_MOTION_SCALE && acceleration <= MAX_MOTION_SCALE {
+        return Ok(());
+    }
+    Err(Error::Inconsistent {
+        fields: fields.into(),
+        reason: format!(
+            "the reference's speed reaches {speed:e} m/s and its acceleration \
+             {acceleration:e} m/s^2; both must be at most {MAX_MOTION_SCALE:e}"
+        ),
+    })
+}
+
 impl ReferenceSpec {
     /// Checks every value.
     pub fn validate(&self) -> Result<()> {
+        self.validate_values()?;
+        // Bounds of the speed and the acceleration of each shape.
+        match *self {
+            ReferenceSpec::Circle { radius, rate, .. } => motion_scale(
+                "reference.radius, reference.rate",
+                radius * rate.abs(),
+                radius * rate * rate,
+            ),
+            ReferenceSpec::FigureEight {
+                amplitude_x,
+                amplitude_y,
+                rate,
+                ..
+            } => motion_scale(
+                "reference.amplitude_x, reference.amplitude_y, reference.rate",
+                (amplitude_x + amplitude_y) * rate.abs(),
+                (amplitude_x + 2.0 * amplitude_y) * rate * rate,
+            ),
+            ReferenceSpec::Line { velocity, .. } => {
+                motion_scale("reference.velocity", velocity[0].hypot(velocity[1]), 0.0)
+            }
+            // The lemniscate's speed is at most A w, its acceleration 3 A w^2.
+            ReferenceSpec::Lemniscate {
+                amplitude, rate, ..
+            } => motion_scale(
+                "reference.amplitude, reference.rate",
+                amplitude * rate.abs(),
+                3.0 * amplitude * rate * rate,
+            ),
+            ReferenceSpec::TwoCircles { radius, rate } => motion_scale(
+                "reference.radius, reference.rate",
+                radius * rate,
+                radius * rate * rate,
+            ),
+            ReferenceSpec::RoundedSquare {
+                corner_radius,
+                speed,
+                ..
+            } => motion_scale(
+                "reference.corner_radius, reference.speed",
+                speed,
+                speed * speed / corner_radius,
+            ),
+        }
+    }
+
+    /// Checks each value on its own.
+    fn validate_values(&self) -> Result<()> {
         match *self {
             ReferenceSpec::Circle {
                 center,

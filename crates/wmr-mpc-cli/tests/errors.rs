@@ -1,0 +1,577 @@
+//! Bad input of every kind, end to end through the command line: one test
+//! per case, each checking exit code 2, a message that names the field (or
+//! option, or path) and the value, no panic, and no output or staging
+//! folder left behind.
+//!
+//! The case list is also the table of `docs/errors.md`:
+//! `errors_doc_lists_every_case` fails when the document and the messages
+//! the binary prints differ; regenerate it with
+//!
+//! ```sh
+//! cargo test -p wmr-mpc-cli --test errors -- --ignored write_errors_doc
+//! ```
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+/// How a case calls the binary. Every call runs in a fresh folder holding
+/// the fixtures of [`make_fixtures`], so that paths are relative and the
+/// messages do not depend on where the test runs.
+enum Input {
+    /// `wmr-mpc run bad.toml --out out` with `bad.toml` holding this text.
+    Toml(&'static str),
+    /// The same with raw bytes (not necessarily UTF-8).
+    Bytes(&'static [u8]),
+    /// These arguments.
+    Args(&'static [&'static str]),
+}
+
+/// One row of the table.
+struct Case {
+    /// The test's name.
+    id: &'static str,
+    /// What is wrong, in a few words.
+    what: &'static str,
+    input: Input,
+    /// Fragments the message must hold (the field and the value).
+    needles: &'static [&'static str],
+}
+
+/// Declares the cases and one `#[test]` per case.
+macro_rules! cases {
+    ($($id:ident: $what:expr, $input:expr, [$($needle:expr),* $(,)?];)*) => {
+        const CASES: &[Case] = &[$(Case {
+            id: stringify!($id),
+            what: $what,
+            input: $input,
+            needles: &[$($needle),*],
+        }),*];
+        $(
+            #[test]
+            fn $id() {
+                check(case(stringify!($id)));
+            }
+        )*
+    };
+}
+
+use Input::{Args, Bytes, Toml};
+
+cases! {
+    // TOML syntax and structure: reported by the `toml` crate with line,
+    // column and the offending key.
+    toml_syntax_error: "TOML syntax error",
+        Toml("[robot\nm_c = 30.0\n"), ["line 1, column 7", "unclosed table"];
+    duplicate_key: "the same key twice",
+        Toml("duration = 1.0\nduration = 2.0\n"), ["line 2", "duration = 2.0", "duplicate key"];
+    unknown_top_level_key: "unknown key at the top level",
+        Toml("colour = \"red\"\n"), ["line 1", "unknown field `colour`"];
+    unknown_robot_key: "unknown key in `[robot]`",
+        Toml("[robot]\nmass = 30.0\n"), ["line 2", "unknown field `mass`"];
+    unknown_plant_key: "unknown key in `[plant]`",
+        Toml("[plant]\nfriction = 0.1\n"), ["line 2", "unknown field `friction`"];
+    unknown_plant_params_key: "unknown key in `[plant.params]`",
+        Toml("[plant.params]\nmass = 30.0\n"), ["line 2", "unknown field `mass`"];
+    unknown_mpc_key: "unknown key in `[controller.mpc]`",
+        Toml("[controller.mpc]\nhorizn = 20\n"), ["line 2", "unknown field `horizn`"];
+    unknown_observer_key: "unknown key in `[controller.mpc.observer]`",
+        Toml("[controller.mpc.observer]\ngain = 1.0\n"), ["line 2", "unknown field `gain`"];
+    unknown_baseline_key: "unknown key in `[controller.fl_pd]`",
+        Toml("[controller.fl_pd]\nki = 1.0\n"), ["line 2", "unknown field `ki`"];
+    unknown_reference_key: "unknown key in `[reference]`",
+        Toml("[reference]\nkind = \"circle\"\nradious = 3.0\n"), ["line 3", "unknown field `radious`"];
+    reference_key_of_another_kind: "a key of another reference kind",
+        Toml("[reference]\nkind = \"line\"\nradius = 2.0\n"),
+        ["unknown field `radius` for reference kind `line`"];
+    unknown_pulse_key: "unknown key in `[[plant.pulses]]`",
+        Toml("[[plant.pulses]]\nforce = [1.0, 0.0]\nimpulse = 3.0\n"),
+        ["line 3", "unknown field `impulse`"];
+    unknown_uncertainty_key: "unknown key in `[uncertainty.initial]`",
+        Toml("[uncertainty.initial]\ntheta = { uniform = [0.0, 0.1] }\n"),
+        ["line 2", "unknown field `theta`"];
+    unknown_initial_key: "unknown key in `[initial]`",
+        Toml("[initial]\nz_c = 1.0\n"), ["line 2", "unknown field `z_c`"];
+    missing_reference_kind: "`[reference]` without `kind`",
+        Toml("[reference]\nradius = 3.0\n"), ["missing field `kind`"];
+    bounds_missing_axis: "a bound box without `y`",
+        Toml("[controller.mpc]\nposition_bounds = { x = [0.0, 1.0] }\n"),
+        ["line 2", "position_bounds", "missing field `y`"];
+
+    // Unknown enum values: the message lists the known ones.
+    unknown_controller_kind: "unknown controller",
+        Toml("[controller]\nkind = \"lqr\"\n"), ["line 2", "unknown variant `lqr`", "fl-mpc"];
+    unknown_reference_kind: "unknown reference kind",
+        Toml("[reference]\nkind = \"spiral\"\n"), ["line 2", "unknown variant `spiral`", "circle"];
+    unknown_solver: "unknown QP solver",
+        Toml("[controller.mpc]\nsolver = \"osqp\"\n"), ["line 2", "unknown variant `osqp`"];
+    unknown_formulation: "unknown MPC formulation",
+        Toml("[controller.mpc]\nformulation = \"dual\"\n"), ["line 2", "unknown variant `dual`"];
+    unknown_coupling: "unknown mass coupling",
+        Toml("[robot]\ncoupling = \"exact\"\n"), ["line 2", "unknown variant `exact`"];
+    unknown_reference_pose: "unknown reference pose of a baseline",
+        Toml("[controller.kanayama]\nreference_pose = \"exact\"\n"),
+        ["line 2", "unknown variant `exact`"];
+    unknown_wheel: "unknown wheel of a slip",
+        Toml("[[plant.slip]]\nwheel = \"front\"\nslip = 0.5\n"), ["line 2", "unknown variant `front`"];
+    unknown_distribution: "unknown distribution",
+        Toml("[uncertainty]\nm_c = { beta = [1.0, 2.0] }\n"), ["line 2", "unknown field `beta`", "`uniform` or `normal`"];
+    two_distributions: "two distributions for one factor",
+        Toml("[uncertainty]\nm_c = { uniform = [0.9, 1.1], normal = [1.0, 0.1] }\n"),
+        ["line 2", "m_c", "one of `uniform = [low, high]` or `normal = [mean, std]`"];
+
+    // Wrong types and lengths.
+    string_for_number: "a string for a number",
+        Toml("[robot]\nm_c = \"heavy\"\n"), ["line 2", "m_c", "invalid type: string \"heavy\""];
+    string_for_number_in_reference: "a string for a number in `[reference]`",
+        Toml("[reference]\nkind = \"circle\"\nradius = \"big\"\n"),
+        ["line 3", "radius", "invalid type: string \"big\""];
+    short_array: "a point with one coordinate",
+        Toml("[reference]\nkind = \"circle\"\ncenter = [1.0]\n"),
+        ["line 3", "center", "invalid length 1"];
+    short_weight_array: "two weights where three are needed",
+        Toml("[controller.ltv_mpc]\nq = [1.0, 1.0]\n"), ["line 2", "q = [1.0, 1.0]", "invalid length 2"];
+    negative_count: "a negative horizon",
+        Toml("[controller.mpc]\nhorizon = -1\n"), ["line 2", "horizon", "integer `-1`"];
+    fractional_count: "a fractional horizon",
+        Toml("[controller.mpc]\nhorizon = 2.5\n"), ["line 2", "horizon", "floating point `2.5`"];
+    integer_for_bool: "an integer for a boolean",
+        Toml("[controller.mpc]\nterminal = 1\n"), ["line 2", "terminal", "integer `1`"];
+    integer_overflow: "an integer beyond 64 bits",
+        Toml("[plant]\nsubsteps = 99999999999999999999\n"),
+        ["line 2", "substeps", "99999999999999999999"];
+
+    // Values out of range, NaN and infinity.
+    bad_name: "a name with a path separator",
+        Toml("name = \"a/b\"\n"), ["name = \"a/b\""];
+    nan_duration: "NaN duration",
+        Toml("duration = nan\n"), ["duration = NaN"];
+    infinite_duration: "infinite duration",
+        Toml("duration = inf\n"), ["duration = inf"];
+    shorter_than_one_period: "a run shorter than one control period",
+        Toml("duration = 0.01\n"), ["duration", "0.01", "shorter than one control period"];
+    too_many_steps: "`duration / dt` above 10^7 steps",
+        Toml("duration = 1e6\n[controller.mpc]\ndt = 0.01\n"),
+        ["duration, controller.mpc.dt", "100000000 control steps"];
+    negative_mass: "negative platform mass",
+        Toml("[robot]\nm_c = -30.0\n"), ["robot.m_c = -30"];
+    nan_length: "NaN centre-of-mass offset",
+        Toml("[robot]\nd = nan\n"), ["robot.d = NaN"];
+    inertia_not_positive_definite: "inertia too small for the coupling",
+        Toml("[robot]\ni_c = 0.001\nd = 3.0\ncoupling = \"literature\"\n"),
+        ["robot.i_c", "robot.d", "robot.coupling", "not positive definite"];
+    inertia_singular_in_floating_point: "parameters too far apart in scale",
+        Toml("[robot]\ni_c = 1e19\n"),
+        ["robot.i_c", "S'MS", "singular in floating point"];
+    singular_output_point: "output point on the wheel axle",
+        Toml("[controller.output_point]\nx_r = -0.3\n"), ["x_r = -0.3", "d = 0.3", "singular"];
+    singular_output_point_on_plant: "output point on the plant's wheel axle",
+        Toml("[plant.params]\nd = 0.0\n[controller.output_point]\nx_r = 0.0\n"),
+        ["plant.params.d", "controller.output_point.x_r", "d = 0", "singular"];
+    horizon_zero: "horizon 0",
+        Toml("[controller.mpc]\nhorizon = 0\n"), ["controller.mpc.horizon = 0"];
+    horizon_huge: "horizon 10^7",
+        Toml("[controller.mpc]\nhorizon = 10000000\n"), ["controller.mpc.horizon = 10000000"];
+    dt_zero: "control period 0",
+        Toml("[controller.mpc]\ndt = 0.0\n"), ["controller.mpc.dt = 0"];
+    negative_weight: "negative position weight",
+        Toml("[controller.mpc]\nq_pos = -0.1\n"), ["controller.mpc.q_pos = -0.1"];
+    zero_input_weight: "input weight 0",
+        Toml("[controller.mpc]\nr = 0.0\n"), ["controller.mpc.r = 0"];
+    zero_acceleration_bound: "acceleration bound 0",
+        Toml("[controller.mpc]\na_max = 0.0\n"), ["controller.mpc.a_max = 0"];
+    zero_soft_penalty: "soft-row penalty 0",
+        Toml("[controller.mpc]\nsoft_linear = 0.0\n"), ["controller.mpc.soft_linear = 0"];
+    empty_position_box: "position bounds with min = max",
+        Toml("[controller.mpc]\nposition_bounds = { x = [1.0, 1.0], y = [-1.0, 1.0] }\n"),
+        ["controller.mpc.position_bounds.x = [1, 1]"];
+    reversed_velocity_box: "velocity bounds with min > max",
+        Toml("[controller.mpc]\nvelocity_bounds = { x = [-1.0, 1.0], y = [1.0, -1.0] }\n"),
+        ["controller.mpc.velocity_bounds.y = [1, -1]"];
+    infinite_box: "position bounds `[inf, inf]`",
+        Toml("[controller.mpc]\nposition_bounds = { x = [inf, inf], y = [-1.0, 1.0] }\n"),
+        ["controller.mpc.position_bounds.x = [inf, inf]"];
+    nan_box: "NaN in velocity bounds",
+        Toml("[controller.mpc]\nvelocity_bounds = { x = [nan, 1.0], y = [-1.0, 1.0] }\n"),
+        ["controller.mpc.velocity_bounds.x = [NaN, 1]"];
+    observer_bandwidth: "observer bandwidth 0",
+        Toml("[controller.mpc.observer]\nbandwidth = 0.0\n"),
+        ["controller.mpc.observer.bandwidth = 0"];
+    observer_delay: "observer delay above 100",
+        Toml("[controller.mpc.observer]\ndelay = 200\n"), ["controller.mpc.observer.delay = 200"];
+    substeps_zero: "0 integration substeps",
+        Toml("[plant]\nsubsteps = 0\n"), ["plant.substeps = 0"];
+    reference_radius_zero: "circle of radius 0",
+        Toml("[reference]\nkind = \"circle\"\nradius = 0.0\n"), ["reference.radius = 0"];
+    reference_rate_zero: "circle at rate 0",
+        Toml("[reference]\nkind = \"circle\"\nrate = 0.0\n"), ["reference.rate = 0"];
+    reference_too_fast: "a circle at 1e300 rad/s",
+        Toml("[reference]\nkind = \"circle\"\nrate = 1e300\n"),
+        ["reference.radius, reference.rate", "acceleration", "inf"];
+    reference_centre_nan: "NaN centre",
+        Toml("[reference]\nkind = \"lemniscate\"\ncenter = [nan, 0.0]\n"),
+        ["reference.center[0] = NaN"];
+    initial_heading_infinite: "infinite initial heading",
+        Toml("[initial]\nphi = inf\n"), ["initial.phi = inf"];
+
+    // Settings of the baseline controllers.
+    ltv_mpc_horizon: "`ltv-mpc` horizon 0",
+        Toml("[controller.ltv_mpc]\nhorizon = 0\n"), ["controller.ltv_mpc.horizon = 0"];
+    ltv_mpc_weight: "`ltv-mpc` negative state weight",
+        Toml("[controller.ltv_mpc]\nq = [1.0, -1.0, 0.5]\n"), ["controller.ltv_mpc.q[1] = -1"];
+    nmpc_tolerance: "`nmpc` tolerance 0",
+        Toml("[controller.nmpc]\ntolerance = 0.0\n"), ["controller.nmpc.tolerance = 0"];
+    nmpc_memory: "`nmpc` L-BFGS memory 1000",
+        Toml("[controller.nmpc]\nlbfgs_memory = 1000\n"), ["controller.nmpc.lbfgs_memory = 1000"];
+    kanayama_gain: "`kanayama` negative gain",
+        Toml("[controller.kanayama]\nk_x = -1.0\n"), ["controller.kanayama.k_x = -1"];
+    pure_pursuit_lookahead: "`pure-pursuit` look-ahead 0",
+        Toml("[controller.pure_pursuit]\nlookahead = 0.0\n"),
+        ["controller.pure_pursuit.lookahead = 0"];
+    fl_pd_gain: "`fl-pd` NaN gain",
+        Toml("[controller.fl_pd]\nkp = nan\n"), ["controller.fl_pd.kp = NaN"];
+
+    // Robustness effects and the plant.
+    plant_mass: "negative plant mass",
+        Toml("[plant.params]\nm_c = -1.0\n[plant.mismatch]\nm_c = 2.0\n"),
+        ["plant.params.m_c = -1"];
+    mismatch_factor: "mismatch factor 0",
+        Toml("[plant.mismatch]\ni_c = 0.0\n"), ["plant.mismatch.i_c = 0"];
+    torque_limit: "negative torque limit",
+        Toml("[plant]\ntorque_limit = -5.0\n"), ["plant.torque_limit = -5"];
+    motor_lag: "motor lag 0",
+        Toml("[plant]\nmotor_lag = 0.0\n"), ["plant.motor_lag = 0"];
+    delay: "measurement delay above 1000",
+        Toml("[plant]\ndelay = 2000\n"), ["plant.delay = 2000"];
+    noise: "negative noise level",
+        Toml("[plant.noise]\nx = -0.1\n"), ["plant.noise.x = -0.1"];
+    noise_seed: "noise seed above 2^63 - 1",
+        Toml("[plant.noise]\nseed = 9223372036854775808\n"),
+        ["plant.noise.seed = 9223372036854775808"];
+    pulse_duration: "force pulse of duration 0",
+        Toml("[[plant.pulses]]\nduration = 0.0\nforce = [10.0, 0.0]\n"),
+        ["plant.pulses[0].duration = 0"];
+    pulse_force: "infinite force",
+        Toml("[[plant.pulses]]\nforce = [inf, 0.0]\n"), ["plant.pulses[0].force[0] = inf"];
+    slip: "wheel slip above 1",
+        Toml("[[plant.slip]]\nslip = 0.5\n[[plant.slip]]\nslip = 1.5\n"),
+        ["plant.slip[1].slip = 1.5"];
+
+    // The Monte-Carlo uncertainty.
+    uncertainty_factor: "a factor that can draw negative values",
+        Toml("[uncertainty]\nm_c = { uniform = [-1.0, 2.0] }\n"),
+        ["uncertainty.m_c = { uniform = [-1, 2] }"];
+    uncertainty_reversed: "uniform with low > high",
+        Toml("[uncertainty.initial]\nx_c = { uniform = [0.1, -0.1] }\n"),
+        ["uncertainty.initial.x_c = { uniform = [0.1, -0.1] }"];
+    uncertainty_std: "negative standard deviation",
+        Toml("[uncertainty]\ni_c = { normal = [1.0, -0.1] }\n"),
+        ["uncertainty.i_c.normal[1] = -0.1"];
+    success_tube: "success tube 0",
+        Toml("[uncertainty.success]\ntube = 0.0\n"), ["uncertainty.success.tube = 0"];
+
+    // Files.
+    missing_file: "no such scenario file or preset",
+        Args(&["run", "nope.toml", "--out", "out"]), ["nope.toml", "No such file"];
+    directory_as_scenario: "a directory as scenario",
+        Args(&["run", "adir", "--out", "out"]), ["adir", "Is a directory"];
+    not_utf8: "a scenario file that is not UTF-8",
+        Bytes(b"name = \"\xff\xfe\"\n"), ["bad.toml", "valid UTF-8"];
+
+    // Output folders.
+    out_under_a_file: "`--out` below a regular file",
+        Args(&["run", "tiny.toml", "--out", "regular/out"]),
+        ["regular/out", "regular is not a folder"];
+    out_is_a_file: "`--out` is a regular file",
+        Args(&["run", "tiny.toml", "--out", "regular"]), ["regular", "not a wmr-mpc run folder"];
+    out_is_another_folder: "`--out` is a folder that is not a run folder",
+        Args(&["run", "tiny.toml", "--out", "notrun"]), ["notrun", "not a wmr-mpc run folder"];
+    out_not_writable: "`--out` where no folder can be created (Linux `/proc`)",
+        Args(&["run", "tiny.toml", "--out", "/proc/wmr-mpc-errors-out"]),
+        ["/proc/wmr-mpc-errors-out", "staging folder"];
+    compare_out_is_another_folder: "`compare --out` is a folder that is not a run folder",
+        Args(&["compare", "--scenarios", "tiny.toml", "--controllers", "fl-pd", "--out", "notrun"]),
+        ["notrun", "not a wmr-mpc run folder"];
+
+    // Command-line arguments.
+    unknown_subcommand: "unknown subcommand",
+        Args(&["frobnicate"]), ["unrecognized subcommand 'frobnicate'"];
+    unknown_option: "unknown option",
+        Args(&["run", "--fast"]), ["unexpected argument '--fast'"];
+    compare_unknown_controller: "unknown controller in `compare --controllers`",
+        Args(&["compare", "--scenarios", "tiny.toml", "--controllers", "fl-mpc,lqr", "--out", "out"]),
+        ["--controllers = lqr", "is not a controller"];
+    compare_unknown_scenario: "unknown scenario in `compare --scenarios`",
+        Args(&["compare", "--scenarios", "tiny.toml,nope", "--out", "out"]),
+        ["nope", "No such file"];
+    compare_jobs_zero: "`compare --jobs 0`",
+        Args(&["compare", "--scenarios", "tiny.toml", "--jobs", "0", "--out", "out"]),
+        ["--jobs = 0"];
+    sweep_runs_zero: "`sweep --runs 0`",
+        Args(&["sweep", "tiny.toml", "--runs", "0", "--out", "out"]), ["--runs = 0"];
+    sweep_runs_negative: "`sweep --runs -1`",
+        Args(&["sweep", "tiny.toml", "--runs=-1", "--out", "out"]), ["'-1'", "--runs"];
+    sweep_jobs_zero: "`sweep --jobs 0`",
+        Args(&["sweep", "tiny.toml", "--jobs", "0", "--out", "out"]), ["--jobs = 0"];
+    sweep_seed: "`sweep --seed` above 2^63 - 1",
+        Args(&["sweep", "tiny.toml", "--seed", "9223372036854775808", "--out", "out"]),
+        ["--seed = 9223372036854775808"];
+    sweep_unknown_controller: "unknown controller in `sweep --controller`",
+        Args(&["sweep", "tiny.toml", "--controller", "lqr", "--out", "out"]),
+        ["--controller = lqr", "is not a controller"];
+    sweep_without_scenario: "`sweep` without a scenario",
+        Args(&["sweep", "--runs", "2"]), ["required", "<SCENARIO>"];
+    sweep_success_after_end: "success judged after the end of the run",
+        Args(&["sweep", "tiny.toml", "--runs", "2", "--out", "out"]),
+        ["uncertainty.success.after = 15", "duration 0.2"];
+}
+
+/// A valid scenario of 4 steps.
+const TINY: &str = "name = \"tiny\"\nduration = 0.2\n";
+
+/// The fixtures every case finds in its folder: a valid scenario, a
+/// directory, a regular file and a folder that is not a run folder.
+const FIXTURES: &[&str] = &["adir", "notrun", "regular", "tiny.toml"];
+
+fn make_fixtures(dir: &Path) {
+    std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
+    std::fs::create_dir(dir.join("adir")).unwrap();
+    std::fs::write(dir.join("regular"), "not a folder\n").unwrap();
+    std::fs::create_dir(dir.join("notrun")).unwrap();
+    std::fs::write(dir.join("notrun/keep.txt"), "keep\n").unwrap();
+}
+
+fn case(id: &str) -> &'static Case {
+    CASES.iter().find(|c| c.id == id).expect("a declared case")
+}
+
+/// A fresh folder with the fixtures, for one run of one case.
+fn folder(tag: &str, id: &str) -> PathBuf {
+    let dir =
+        std::env::temp_dir().join(format!("wmr-mpc-errors-{}-{tag}-{id}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    make_fixtures(&dir);
+    dir
+}
+
+/// Runs `case` in `dir`.
+fn run(case: &Case, dir: &Path) -> Output {
+    let mut cmd = Command::new(env!("CARGO_BIN_EXE_wmr-mpc"));
+    cmd.current_dir(dir).env("RUST_BACKTRACE", "0");
+    match case.input {
+        Toml(text) => {
+            std::fs::write(dir.join("bad.toml"), text).unwrap();
+            cmd.args(["run", "bad.toml", "--out", "out"]);
+        }
+        Bytes(bytes) => {
+            std::fs::write(dir.join("bad.toml"), bytes).unwrap();
+            cmd.args(["run", "bad.toml", "--out", "out"]);
+        }
+        Args(args) => {
+            cmd.args(args);
+        }
+    }
+    cmd.output().expect("run wmr-mpc")
+}
+
+/// Everything in `dir`, recursively, as paths relative to it.
+fn listing(dir: &Path) -> Vec<String> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            out.push(p.strip_prefix(dir).unwrap().display().to_string());
+            if p.is_dir() {
+                stack.push(p);
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// The message as the document shows it: stderr with the process id of a
+/// staging folder's name replaced.
+fn message(o: &Output) -> String {
+    let text = String::from_utf8_lossy(&o.stderr);
+    let mut out = String::new();
+    let mut rest = text.as_ref();
+    while let Some(i) = rest.find(".tmp-") {
+        out.push_str(&rest[..i + 5]);
+        rest = &rest[i + 5..];
+        let digits = rest.bytes().take_while(u8::is_ascii_digit).count();
+        if digits > 0 {
+            out.push_str("<pid>");
+        }
+        rest = &rest[digits..];
+    }
+    out.push_str(rest);
+    out.trim_end().to_string()
+}
+
+/// Checks one case: exit code 2, the fragments, no panic, nothing left.
+fn check(case: &Case) {
+    if matches!(case.input, Args(a) if a.iter().any(|s| s.starts_with("/proc/")))
+        && !Path::new("/proc/self").exists()
+    {
+        eprintln!("{}: skipped (no /proc)", case.id);
+        return;
+    }
+    let dir = folder("case", case.id);
+    let o = run(case, &dir);
+    let msg = message(&o);
+    let all = format!("{}{msg}", String::from_utf8_lossy(&o.stdout));
+    assert_eq!(o.status.code(), Some(2), "{}: {all}", case.id);
+    assert!(!all.contains("panicked"), "{}: {all}", case.id);
+    for n in case.needles {
+        assert!(msg.contains(n), "{}: message lacks {n:?}:\n{msg}", case.id);
+    }
+    // Nothing but the fixtures (and the scenario file) is left: no output
+    // folder, no staging folder, the non-run folder untouched.
+    let mut expected: Vec<String> = FIXTURES.iter().map(|s| s.to_string()).collect();
+    expected.push("notrun/keep.txt".into());
+    if !matches!(case.input, Args(_)) {
+        expected.push("bad.toml".into());
+    }
+    expected.sort();
+    assert_eq!(listing(&dir), expected, "{}: files left behind", case.id);
+    if let Args(args) = case.input {
+        for a in args.iter().filter(|a| a.starts_with('/')) {
+            let p = Path::new(a);
+            assert!(!p.exists(), "{}: {a} was created", case.id);
+            if let (Some(parent), Some(name)) = (p.parent(), p.file_name()) {
+                let staging = format!(".{}.tmp-", name.to_string_lossy());
+                let left = std::fs::read_dir(parent).is_ok_and(|d| {
+                    d.flatten()
+                        .any(|e| e.file_name().to_string_lossy().starts_with(&staging))
+                });
+                assert!(
+                    !left,
+                    "{}: staging folder left in {}",
+                    case.id,
+                    parent.display()
+                );
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `text` as the content of a table cell: one code span per line, joined
+/// by line breaks, with `|` escaped.
+fn cell(text: &str) -> String {
+    text.lines()
+        .map(str::trim_end)
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| format!("`` {} ``", l.replace('|', "\\|")))
+        .collect::<Vec<_>>()
+        .join("<br>")
+}
+
+fn input_cell(input: &Input) -> String {
+    match input {
+        Toml(text) => cell(text),
+        Bytes(bytes) => cell(
+            &bytes
+                .iter()
+                .map(|&b| match b {
+                    b'\n' | b' '..=b'~' => char::from(b).to_string(),
+                    _ => format!("\\x{b:02x}"),
+                })
+                .collect::<String>(),
+        ),
+        Args(args) => cell(&format!("wmr-mpc {}", args.join(" "))),
+    }
+}
+
+/// The rows of the table, from the messages the binary prints now.
+fn table_rows() -> Vec<String> {
+    CASES
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            let dir = folder("doc", c.id);
+            let o = run(c, &dir);
+            std::fs::remove_dir_all(&dir).ok();
+            format!(
+                "| {} | {} (`{}`) | {} | {} |",
+                i + 1,
+                c.what,
+                c.id,
+                input_cell(&c.input),
+                cell(&message(&o))
+            )
+        })
+        .collect()
+}
+
+const DOC: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/../../docs/errors.md");
+const START: &str = "<!-- table: generated by crates/wmr-mpc-cli/tests/errors.rs -->";
+const END: &str = "<!-- end of table -->";
+
+/// The table of `docs/errors.md` (between the markers).
+fn doc_rows(doc: &str) -> Vec<String> {
+    let start = doc.find(START).expect("docs/errors.md: start marker") + START.len();
+    let end = doc.find(END).expect("docs/errors.md: end marker");
+    doc[start..end]
+        .lines()
+        .filter(|l| l.starts_with("| ") && !l.starts_with("| #"))
+        .map(str::to_string)
+        .collect()
+}
+
+#[test]
+fn errors_doc_lists_every_case() {
+    if !Path::new("/proc/self").exists() {
+        eprintln!("skipped: the table is made on Linux");
+        return;
+    }
+    let doc = std::fs::read_to_string(DOC).expect("read docs/errors.md");
+    let rows = table_rows();
+    let documented = doc_rows(&doc);
+    for (row, doc_row) in rows.iter().zip(&documented) {
+        assert_eq!(
+            doc_row, row,
+            "docs/errors.md differs from the binary's messages; regenerate it with \
+             `cargo test -p wmr-mpc-cli --test errors -- --ignored write_errors_doc`"
+        );
+    }
+    assert_eq!(
+        documented.len(),
+        rows.len(),
+        "docs/errors.md lists {} cases, the test {}; regenerate it",
+        documented.len(),
+        rows.len()
+    );
+}
+
+#[test]
+fn cases_are_many_and_distinct() {
+    assert!(CASES.len() >= 35);
+    let mut ids: Vec<_> = CASES.iter().map(|c| c.id).collect();
+    ids.sort();
+    ids.dedup();
+    assert_eq!(ids.len(), CASES.len());
+    assert!(CASES.iter().all(|c| !c.needles.is_empty()));
+}
+
+/// Rewrites the table of `docs/errors.md` from the cases and the messages
+/// the binary prints now (the text around the table is kept).
+#[test]
+#[ignore = "writes docs/errors.md"]
+fn write_errors_doc() {
+    let doc = std::fs::read_to_string(DOC).expect("read docs/errors.md");
+    let start = doc.find(START).expect("start marker") + START.len();
+    let end = doc.find(END).expect("end marker");
+    let mut table = String::from(
+        "\n\n| # | bad input (test) | input | message (stderr) |\n|---|---|---|---|\n",
+    );
+    for row in table_rows() {
+        table.push_str(&row);
+        table.push('\n');
+    }
+    table.push('\n');
+    let new = format!("{}{table}{}", &doc[..start], &doc[end..]);
+    std::fs::write(DOC, new).expect("write docs/errors.md");
+}
