@@ -2,50 +2,12 @@
 //! only at set-up: a counting global allocator counts this thread's
 //! allocations during runs of different lengths, and they are equal.
 
-// The counting allocator needs `unsafe impl GlobalAlloc`; the library does not.
-#![allow(unsafe_code)]
-
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
 use wmr_mpc::mpc::ObserverSettings;
 use wmr_mpc::scenario::Scenario;
 use wmr_mpc::sim::{ForcePulse, Frame, SensorNoise, Wheel, WheelSlip};
 
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-fn note() {
-    if COUNTING.with(Cell::get) {
-        COUNT.with(|c| c.set(c.get() + 1));
-    }
-}
-
-// SAFETY: forwards every call to `System` unchanged; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
-        note();
-        unsafe { System.alloc_zeroed(layout) }
-    }
-    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        note();
-        unsafe { System.realloc(ptr, layout, new_size) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
+mod alloc_counter;
+use alloc_counter::allocations;
 
 /// Allocations on this thread during one closed-loop run of `duration` s
 /// with every effect on (set-up excluded).
@@ -86,12 +48,9 @@ fn allocations_of_a_run(duration: f64) -> usize {
     let reference = s.build_reference().unwrap();
     let mut controller = s.controller().unwrap();
     let closed_loop = s.closed_loop(reference.as_ref()).unwrap();
-    COUNT.with(|c| c.set(0));
-    COUNTING.with(|c| c.set(true));
-    let sim = closed_loop.run(&mut controller);
-    COUNTING.with(|c| c.set(false));
+    let (sim, count) = allocations(|| closed_loop.run(&mut controller));
     assert_eq!(sim.records.len(), closed_loop.steps);
-    COUNT.with(Cell::get)
+    count
 }
 
 #[test]
