@@ -5,8 +5,10 @@
 //!   type, a key removed, an unknown key added, a line deleted, the text
 //!   cut) never panic, and an error for a changed or added key names it;
 //! * random small QPs from random bytes, solved several times by the dual
-//!   active-set solver, pass the KKT check (the fuzz target's harness);
-//! * the known solver finding of the fuzz target, as an ignored test.
+//!   active-set solver, pass the KKT check and are never called infeasible
+//!   when Clarabel solves them (the fuzz target's harness);
+//! * the findings of the fuzz target (`fuzz/findings/`), replayed, and the
+//!   smallest of them written out.
 
 mod fuzz_harness;
 
@@ -262,10 +264,7 @@ proptest! {
 
     #[test]
     fn random_small_qps_pass_the_kkt_check(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
-        // Without the Clarabel check of `Infeasible` verdicts: the solver
-        // still fails it now and then on parallel hard rows (the ignored
-        // test below); the fuzz target keeps it.
-        fuzz_harness::run_qp(&bytes, false);
+        fuzz_harness::run_qp(&bytes, true);
     }
 }
 
@@ -277,19 +276,34 @@ fn the_shipped_scenarios_run_in_the_harness() {
     }
 }
 
-/// Found by the `qp` fuzz target (docs/fuzzing.md): a feasible problem
-/// called infeasible. One variable, `H = 0.001`, `f = 0`, three rows
-/// `3u = 1` (hard), `9u = 1` (soft, `rho1 = 1e4`), `3u = 1` (hard, a copy
-/// of the first); `u = 1/3` is feasible. Without the copy the solver
-/// reports `Solved` with `3u - 1 = -1.49e-8` (= -2^-26: the primal point
-/// `u0 - H^-1 G' y` cancels terms of size 1e8 against a solution of 1/3),
-/// just outside its own primal tolerance; with the copy that error makes
-/// the copy look violated, it enters the working set as a dependent row,
-/// and the null-space step finds no breakpoint: `Infeasible`. Ignored
-/// until the solver is fixed.
+/// Every input the `qp` fuzz target ever crashed on (docs/fuzzing.md)
+/// passes the harness now, with the Clarabel check of `Infeasible`.
 #[test]
-#[ignore = "known solver finding: false Infeasible with a duplicated hard row"]
-fn known_false_infeasible_with_a_duplicated_hard_row() {
+fn the_fuzz_findings_pass() {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/../../fuzz/findings");
+    let mut count = 0;
+    for entry in std::fs::read_dir(dir).unwrap() {
+        let path = entry.unwrap().path();
+        let bytes = std::fs::read(&path).unwrap();
+        let out = fuzz_harness::run_qp(&bytes, true);
+        assert!(out.statuses.iter().sum::<u32>() > 0, "{}", path.display());
+        count += 1;
+    }
+    assert!(count >= 5, "{count} findings");
+}
+
+/// The first finding of the `qp` fuzz target (docs/fuzzing.md), once a
+/// false `Infeasible`. One variable, `H = 0.001`, `f = 0`, three rows
+/// `3u = 1` (hard), `9u = 1` (soft, `rho1 = 1e4`), `3u = 1` (hard, a copy
+/// of the first); `u = 1/3` is feasible. The primal point `u0 - H^-1 G' y`
+/// cancels terms of size 1e8 against a solution of 1/3, which left
+/// `3u - 1 = -1.49e-8` (= -2^-26), outside the primal tolerance; the copy
+/// then looked violated, entered as a dependent row, and its null-space
+/// step found no breakpoint. Now the refinement moves `u` by its exact
+/// correction and runs before a row enters, and a copy of a working row
+/// whose target lies within the copy's bounds never enters.
+#[test]
+fn a_duplicated_hard_row_with_large_multipliers_is_solved() {
     use nalgebra::DMatrix;
     use wmr_mpc::qp::SoftPenalty;
     use wmr_mpc::qp::{DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver, QpStatus};

@@ -6,7 +6,7 @@
 //! See [`problem`] for the problem class and the sign conventions.
 
 mod clarabel_backend;
-mod dual_active_set;
+pub mod dual_active_set;
 pub mod problem;
 
 pub use clarabel_backend::{ClarabelQp, ClarabelSettings};
@@ -16,8 +16,15 @@ pub use problem::{QpError, QpProblem, QpSolver, QpStatus, SoftPenalty, SolveInfo
 /// Largest violation of the KKT conditions of `problem` at `(u, y, s)` for
 /// the linear cost `f` and bounds `lo`, `hi`: stationarity, primal
 /// feasibility (with slacks), sign and complementarity of the multipliers,
-/// and the slack conditions of soft rows. Entries are scaled by
-/// `1 + |data|` so the value is a relative residual.
+/// and the slack conditions of soft rows. Entries are relative: each is
+/// divided by `1 +` the size of the terms it sums, which is what rounding
+/// allows: `|f_i| + sum_j |H_ij u_j| + sum_k |G_ki y_k|` for stationarity,
+/// `sum_j |G_kj u_j| + |bound|` for a row.
+///
+/// A soft row with `lo > hi` has one slack for both sides, `s >= d =
+/// (lo - hi) / 2`; it is checked as the equivalent soft equality row at
+/// `mid = (lo + hi) / 2` with slack `s - d` and `rho1 + rho2 d` (at `s = d`
+/// both sides are active and the conditions only ask `|y| <= rho1 + rho2 d`).
 pub fn kkt_residual(
     problem: &QpProblem,
     f: &[f64],
@@ -46,29 +53,38 @@ pub fn kkt_residual(
     }
     for k in 0..m {
         let gu: f64 = (0..n).map(|j| problem.g[(k, j)] * u[j]).sum();
-        let scale = 1.0 + gu.abs();
-        let slack = s[k];
+        let scale = 1.0
+            + (0..n)
+                .map(|j| (problem.g[(k, j)] * u[j]).abs())
+                .sum::<f64>();
+        let (mut lo_k, mut hi_k, mut slack, mut soft) = (lo[k], hi[k], s[k], problem.soft[k]);
+        if let Some(p) = soft.as_mut().filter(|_| lo_k > hi_k) {
+            let d = 0.5 * (lo_k - hi_k);
+            let mid = 0.5 * (lo_k + hi_k);
+            p.linear += p.quadratic * d;
+            (lo_k, hi_k, slack) = (mid, mid, slack - d);
+        }
         // Primal feasibility.
-        worst = worst.max((lo[k] - slack - gu).max(0.0) / (scale + lo[k].abs().min(1e300)));
-        worst = worst.max((gu - hi[k] - slack).max(0.0) / (scale + hi[k].abs().min(1e300)));
+        worst = worst.max((lo_k - slack - gu).max(0.0) / (scale + lo_k.abs().min(1e300)));
+        worst = worst.max((gu - hi_k - slack).max(0.0) / (scale + hi_k.abs().min(1e300)));
         // Complementarity: y < 0 only at the lower bound, y > 0 only at the upper.
         let violation = if y[k] < 0.0 {
-            if lo[k].is_finite() {
-                (gu - (lo[k] - slack)).abs() * -y[k]
+            if lo_k.is_finite() {
+                (gu - (lo_k - slack)).abs() / (scale + lo_k.abs()) * -y[k]
             } else {
                 -y[k]
             }
         } else if y[k] > 0.0 {
-            if hi[k].is_finite() {
-                (hi[k] + slack - gu).abs() * y[k]
+            if hi_k.is_finite() {
+                (hi_k + slack - gu).abs() / (scale + hi_k.abs()) * y[k]
             } else {
                 y[k]
             }
         } else {
             0.0
         };
-        worst = worst.max(violation / (1.0 + scale));
-        match problem.soft[k] {
+        worst = worst.max(violation);
+        match soft {
             None => worst = worst.max(slack.abs()),
             Some(p) => {
                 // s >= 0; |y| <= rho1 + rho2 s, with equality when s > 0.
@@ -82,4 +98,52 @@ pub fn kkt_residual(
         }
     }
     worst
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::DMatrix;
+
+    fn one_row(g: &[f64], soft: Option<SoftPenalty>) -> QpProblem {
+        let n = g.len();
+        QpProblem {
+            h: DMatrix::identity(n, n),
+            g: DMatrix::from_row_slice(1, n, g),
+            soft: vec![soft],
+        }
+    }
+
+    #[test]
+    fn a_soft_row_with_reversed_bounds_is_checked_as_its_equality_row() {
+        // lo = 1 > hi = -1: one slack s >= 1 covers both sides; at u = 0,
+        // s = 1 both sides are active and y = 0 is a valid multiplier.
+        let soft = SoftPenalty {
+            linear: 1.0,
+            quadratic: 1.0,
+        };
+        let p = one_row(&[1.0], Some(soft));
+        let kkt =
+            |u: f64, y: f64, s: f64| kkt_residual(&p, &[0.0], &[1.0], &[-1.0], &[u], &[y], &[s]);
+        assert!(kkt(0.0, 0.0, 1.0) < 1e-15, "{}", kkt(0.0, 0.0, 1.0));
+        // Too little slack, a wrong point, a multiplier over its cap.
+        assert!(kkt(0.0, 0.0, 0.5) > 0.1);
+        assert!(kkt(0.5, -0.5, 1.5) > 0.1);
+        assert!(kkt(0.0, 0.0, 1.0).max(kkt(-2.5, 2.5, 1.0)) > 0.1);
+    }
+
+    #[test]
+    fn row_residuals_are_relative_to_the_size_of_their_terms() {
+        // G u = 1e8 (1 + 2^-52) - 1e8: rounding of terms of 1e8, not a violation.
+        let p = one_row(&[1e8, -1e8], None);
+        let u = [1.0 + f64::EPSILON, 1.0];
+        let f = [-u[0], -u[1]];
+        let r = kkt_residual(&p, &f, &[0.0], &[0.0], &u, &[0.0], &[0.0]);
+        assert!(r < 1e-15, "{r}");
+        // A real violation of the same absolute size on a row of unit terms.
+        let q = one_row(&[1.0, -1.0], None);
+        let v = [1.0 + 2e-8, 1.0];
+        let r = kkt_residual(&q, &[-v[0], -v[1]], &[0.0], &[0.0], &v, &[0.0], &[0.0]);
+        assert!(r > 5e-9, "{r}");
+    }
 }

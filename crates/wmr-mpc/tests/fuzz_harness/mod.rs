@@ -102,7 +102,8 @@ fn status_index(s: QpStatus) -> usize {
 /// `c = sum_i |y_i| |G_i| / lambda_min(H)` bounds the terms of
 /// `H^-1 G' y`, and `|.|` are max norms (`|G_i|` the row's 2-norm).
 ///
-/// [`kkt_residual`] is relative (each entry scaled by `1 + |data|`). A
+/// [`kkt_residual`] is relative (each entry scaled by `1 +` the size of its
+/// terms). A
 /// backward-stable solve leaves it at a few `u_r` (`u_r = 1.1e-16`) for
 /// stationarity, and at about `u_r cond(H)` for the row values `G u` of
 /// the working rows. A dual method forms `u = u0 - H^-1 G' y`: when the
@@ -110,7 +111,8 @@ fn status_index(s: QpStatus) -> usize {
 /// minimiser, large multipliers), the sum cancels and their rounding is
 /// left in `u` as an absolute error, amplified by `A` against the scale
 /// the residual is measured in. The complementarity term of the residual,
-/// `|G_i u - b_i| |y_i| / (2 + |G_i u|)`, multiplies that rounding by the
+/// `|G_i u - b_i| |y_i| / (1 + sum_j |G_ij u_j| + |b_i|)`, multiplies that
+/// rounding by the
 /// multiplier itself: `Y`. `1e-13` is `u_r` with a safety factor of about
 /// 1000 for the dimension (n <= 12), the dual steps and the refinement (the
 /// worst case seen, an H = 1e-6 problem, needs 160); the floor `1e-9` is what
@@ -261,7 +263,7 @@ pub fn run_qp(data: &[u8], check_infeasible: bool) -> QpOutcome {
                     None => vec![0.0; n],
                 };
                 let tol = kkt_threshold(&problem, condition, &u0, u, y);
-                let res = kkt(&problem, &f, &lo, &hi, u, y, s);
+                let res = kkt_residual(&problem, &f, &lo, &hi, u, y, s);
                 out.worst_residual = out.worst_residual.max(res);
                 out.worst_ratio = out.worst_ratio.max(res / tol);
                 assert!(
@@ -278,7 +280,7 @@ pub fn run_qp(data: &[u8], check_infeasible: bool) -> QpOutcome {
                 let reference = ClarabelQp::new(&problem, ClarabelSettings::default());
                 if let (true, Ok(mut reference)) = (check_infeasible, reference) {
                     if reference.solve(&f, &lo, &hi).status == QpStatus::Solved {
-                        let res = kkt(
+                        let res = kkt_residual(
                             &problem,
                             &f,
                             &lo,
@@ -302,44 +304,6 @@ pub fn run_qp(data: &[u8], check_infeasible: bool) -> QpOutcome {
         }
     }
     out
-}
-
-/// [`kkt_residual`], with every soft row whose bounds are reversed
-/// (`lo > hi`) first written as the equivalent soft equality row.
-///
-/// Such a row's one slack covers both sides, so `s >= d = (lo - hi) / 2`;
-/// with `s = d + s'` its cost is `const + (rho1 + rho2 d) s' + 1/2 rho2 s'^2`
-/// on the row `mid - s' <= G_i u <= mid + s'`, `mid = (lo + hi) / 2`. At
-/// `s' = 0` both sides are active and the KKT conditions only ask
-/// `|y| <= rho1 + rho2 d`, while `kkt_residual` on the original row asks
-/// `|y| = rho1 + rho2 s` whenever `s > 0` (a false alarm on correct
-/// solutions).
-pub fn kkt(
-    problem: &QpProblem,
-    f: &[f64],
-    lo: &[f64],
-    hi: &[f64],
-    u: &[f64],
-    y: &[f64],
-    s: &[f64],
-) -> f64 {
-    let reversed = |i: usize| problem.soft[i].is_some() && lo[i] > hi[i];
-    if !(0..lo.len()).any(reversed) {
-        return kkt_residual(problem, f, lo, hi, u, y, s);
-    }
-    let mut p = problem.clone();
-    let (mut lo2, mut hi2, mut s2) = (lo.to_vec(), hi.to_vec(), s.to_vec());
-    for i in (0..lo.len()).filter(|&i| reversed(i)) {
-        let d = 0.5 * (lo[i] - hi[i]);
-        let mid = 0.5 * (lo[i] + hi[i]);
-        if let Some(pen) = p.soft[i].as_mut() {
-            pen.linear += pen.quadratic * d;
-        }
-        lo2[i] = mid;
-        hi2[i] = mid;
-        s2[i] = s[i] - d;
-    }
-    kkt_residual(&p, f, &lo2, &hi2, u, y, &s2)
 }
 
 /// Row `i` of `g` from the bytes: random, unit, zero, or made of earlier rows.

@@ -58,7 +58,20 @@
 //! if none does the dual is unbounded and the hard rows are infeasible.
 //! Termination: all inactive rows satisfied within the primal tolerance,
 //! then one step of iterative refinement of the working rows against
-//! directly computed row values.
+//! directly computed row values (`u` moves by the exact correction, which
+//! can be far below the spacing of floats at large multipliers).
+//!
+//! **Rounding against degeneracy.** When the multipliers are large,
+//! `u = u0 - H^{-1} Gh' yh` cancels large terms and the working rows hold
+//! only to that rounding; a row that depends on them then looks violated by
+//! the same amount, and entering it would make the dual look unbounded (a
+//! false `Infeasible`). So before a row enters, the working rows are refined
+//! if their residual is within three orders of magnitude of its violation,
+//! and a row that is a copy of a working hard row (`|P_qj| >= 1 -
+//! singular_tolerance / 2`: scaled, possibly negated) whose target lies
+//! within its own bounds never enters (and is never appended as
+//! independent, whatever rounding does to its pivot): it holds in exact
+//! arithmetic wherever that row does.
 //!
 //! **Special rows.** A soft row with `lo > hi` (its single slack covers
 //! both sides, `s >= (lo - hi) / 2`) is the soft equality row at the
@@ -294,6 +307,11 @@ pub struct DualActiveSet {
     factor_age: u32,
     /// Scratch flags, one per row (all false between uses).
     mark: Vec<bool>,
+    /// Rows that the current working set satisfies in exact arithmetic
+    /// although they look violated (copies of a working row), and their list;
+    /// cleared when the working set changes.
+    skip: Vec<bool>,
+    skipped: Vec<usize>,
     /// Working rows on the hard piece (at most n are independent).
     n_hard: usize,
     /// Buffers of length `factor.capacity()`.
@@ -380,6 +398,8 @@ impl DualActiveSet {
             factor_valid: true,
             factor_age: 0,
             mark: vec![false; m],
+            skip: vec![false; m],
+            skipped: Vec::with_capacity(m),
             n_hard: 0,
             col: vec![0.0; cap],
             zbuf: vec![0.0; cap],

@@ -14,6 +14,13 @@ const REBUILD_EVERY: u32 = 32;
 /// get one step of iterative refinement.
 const REFINE_ABOVE: f64 = 1e-13;
 
+/// Before a row enters, the working rows are refined if their largest
+/// residual is at least this fraction of the entering row's violation: the
+/// violation may then be their rounding error seen through a row that
+/// depends on them (a copy of a working row, say), and adding that row
+/// would make the dual look unbounded.
+const REFINE_BEFORE_ADD: f64 = 1e-3;
+
 /// Relative size below which a component of a null-space direction is
 /// treated as zero.
 const NULL_DIRECTION_TOLERANCE: f64 = 1e-11;
@@ -156,12 +163,14 @@ impl DualActiveSet {
         // Whether `u`, `w` are already those of the current multipliers
         // (after a refinement step, which updates them in place).
         let mut fresh = false;
+        self.clear_skips();
         loop {
             if !fresh {
                 if !self.ws.is_empty() {
                     self.solve_eqp();
                     if let Some((q, bp)) = self.ratio_test_eqp() {
                         self.transition(q, bp);
+                        self.clear_skips();
                         iterations += 1;
                         if iterations >= max {
                             self.primal();
@@ -175,7 +184,7 @@ impl DualActiveSet {
             fresh = false;
             match self.most_violated() {
                 None => {
-                    if !refined && self.refine() {
+                    if !refined && self.refine(0.0) {
                         refined = true;
                         fresh = true;
                         continue;
@@ -185,9 +194,21 @@ impl DualActiveSet {
                 Some(_) if iterations >= max => {
                     return (QpStatus::MaxIterations, iterations);
                 }
-                Some((j, dir)) => {
+                Some((j, dir, score)) => {
+                    if !refined && self.refine(REFINE_BEFORE_ADD * score) {
+                        refined = true;
+                        fresh = true;
+                        continue;
+                    }
+                    if self.state[j] == RowState::Inactive && self.satisfied_by_twin(j) {
+                        // Its violation is the rounding of the working rows.
+                        self.skip[j] = true;
+                        self.skipped.push(j);
+                        fresh = true;
+                        continue;
+                    }
                     match self.add(j, dir, &mut iterations) {
-                        Ok(()) => {}
+                        Ok(()) => self.clear_skips(),
                         Err(e) => {
                             self.primal();
                             let status = match e {
@@ -201,6 +222,45 @@ impl DualActiveSet {
                 }
             }
         }
+    }
+
+    /// Forgets the rows skipped since the working set last changed.
+    fn clear_skips(&mut self) {
+        for &i in &self.skipped {
+            self.skip[i] = false;
+        }
+        self.skipped.clear();
+    }
+
+    /// A working row on its hard piece that row `j` is a copy of (scaled,
+    /// possibly negated: `|P_qj| >= 1 - singular_tolerance / 2`, so `j`'s
+    /// pivot against it alone is below the singular tolerance), with the
+    /// sign of `P_qj`.
+    fn twin_of(&self, j: usize) -> Option<(usize, f64)> {
+        let tol = 0.5 * self.settings.singular_tolerance;
+        let row = &self.gram[j * self.m..(j + 1) * self.m];
+        self.ws
+            .iter()
+            .find(|&&q| {
+                matches!(self.state[q], RowState::Working { quad: false, .. })
+                    && row[q].abs() >= 1.0 - tol
+            })
+            .map(|&q| (q, row[q].signum()))
+    }
+
+    /// Whether row `j` is a copy of a working hard-piece row whose target
+    /// lies within `j`'s bounds (up to the primal tolerance): then `j` holds
+    /// in exact arithmetic wherever that row does, and a violation is the
+    /// rounding of the working rows. Adding it would make `K` singular and
+    /// its null-space step look unbounded (a false `Infeasible`).
+    fn satisfied_by_twin(&self, j: usize) -> bool {
+        let Some((q, sign)) = self.twin_of(j) else {
+            return false;
+        };
+        let v = sign * self.target(q).0;
+        let ptol = self.settings.primal_tolerance;
+        let (l, h) = (self.lo_s[j], self.hi_s[j]);
+        v - h <= ptol * (1.0 + h.abs()) && l - v <= ptol * (1.0 + l.abs())
     }
 
     /// `+-rho1h` of row `i` on `side`.
@@ -288,7 +348,10 @@ impl DualActiveSet {
                 } else {
                     self.settings.singular_tolerance * diag
                 };
-                self.n_hard < self.n && piv > tol
+                // A copy of a working hard row is dependent whatever its
+                // pivot says (rounding in an ill-conditioned K can make it
+                // look independent).
+                self.n_hard < self.n && piv > tol && (force || self.twin_of(j).is_none())
             } else {
                 piv > 0.0
             };
@@ -526,10 +589,10 @@ impl DualActiveSet {
         self.gh.mul(&self.u, &mut self.w);
     }
 
-    /// The row to enter next and the direction of its multiplier: the
-    /// largest normalised violation among inactive rows and fixed rows whose
-    /// multiplier should move.
-    fn most_violated(&self) -> Option<(usize, f64)> {
+    /// The row to enter next, the direction of its multiplier and its
+    /// violation: the largest normalised violation among inactive rows and
+    /// fixed rows whose multiplier should move.
+    fn most_violated(&self) -> Option<(usize, f64, f64)> {
         let ptol = self.settings.primal_tolerance;
         let thr = |b: f64| ptol * (1.0 + b.abs());
         let mut best = None;
@@ -541,7 +604,7 @@ impl DualActiveSet {
             }
         };
         for i in 0..self.m {
-            if self.norm[i] == 0.0 {
+            if self.norm[i] == 0.0 || self.skip[i] {
                 continue;
             }
             let (w, l, h) = (self.w[i], self.lo_s[i], self.hi_s[i]);
@@ -570,36 +633,44 @@ impl DualActiveSet {
                 RowState::Working { .. } => {}
             }
         }
-        best
+        best.map(|(i, dir)| (i, dir, score))
     }
 
     /// One step of iterative refinement of the working multipliers against
-    /// the directly computed row values. Returns whether it changed them.
-    fn refine(&mut self) -> bool {
+    /// the directly computed row values, if their largest relative residual
+    /// exceeds [`REFINE_ABOVE`] and their largest residual is at least
+    /// `at_least`. Returns whether it changed them.
+    fn refine(&mut self, at_least: f64) -> bool {
         let k = self.ws.len();
         if k == 0 {
             return false;
         }
-        let mut worst = 0.0f64;
+        let (mut worst, mut largest) = (0.0f64, 0.0f64);
         for q in 0..k {
             let j = self.ws[q];
             let (b, c) = self.target(j);
             let e = self.w[j] - c * self.yh[j] - b;
             worst = worst.max(e.abs() / (1.0 + b.abs() + self.w[j].abs()));
+            largest = largest.max(e.abs());
             self.ystar[q] = e;
         }
-        if worst <= REFINE_ABOVE {
+        if worst <= REFINE_ABOVE || largest < at_least {
             return false;
         }
         self.factor.solve(&mut self.ystar[..k]);
         // Update u in place: recomputing it from u0 would bring back the
-        // rounding error of u0 - sum_j z_j yh_j when |u0| is large.
+        // rounding error of u0 - sum_j z_j yh_j when |u0| or |yh| is large.
+        // For the same reason u moves by the correction itself, not by the
+        // difference of the rounded multipliers (which is zero when the
+        // correction is below the spacing of floats at |yh|).
         let n = self.n;
         for q in 0..k {
             let j = self.ws[q];
             let (a, b) = self.interval(j);
-            let y = (self.yh[j] + self.ystar[q]).clamp(a, b);
-            axpy(self.yh[j] - y, &self.zc[j * n..(j + 1) * n], &mut self.u);
+            let (y0, dy) = (self.yh[j], self.ystar[q]);
+            let y = (y0 + dy).clamp(a, b);
+            let step = if y == y0 + dy { dy } else { y - y0 };
+            axpy(-step, &self.zc[j * n..(j + 1) * n], &mut self.u);
             self.yh[j] = y;
         }
         self.row_values();
