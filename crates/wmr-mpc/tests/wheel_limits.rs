@@ -5,19 +5,18 @@
 //! QP is the per-axis QP without limits, it solves to the KKT conditions
 //! and its step does not allocate.
 
-// The counting allocator needs `unsafe impl GlobalAlloc`; the library does not.
-#![allow(unsafe_code)]
+mod alloc_counter;
 
-use std::alloc::{GlobalAlloc, Layout, System};
-use std::cell::Cell;
-
+use alloc_counter::allocations;
 use nalgebra::{Vector2, Vector5};
 use wmr_mpc::control::Controller;
 use wmr_mpc::feedback::{FeedbackLinearization, OutputPoint};
 use wmr_mpc::metrics::Metrics;
 use wmr_mpc::model::{RobotModel, RobotParams, RobotState};
 use wmr_mpc::mpc::limits::RowKind;
-use wmr_mpc::mpc::{ConstraintMode, CoupledQp, FlMpc, Limits, MpcSettings, SolverKind};
+use wmr_mpc::mpc::{
+    ConstraintMode, CoupledQp, FlMpc, Limits, MpcSettings, ObserverSettings, SolverKind,
+};
 use wmr_mpc::qp::{kkt_residual, QpStatus};
 use wmr_mpc::reference::{Circle, RefSample, Reference};
 use wmr_mpc::scenario::Scenario;
@@ -242,6 +241,49 @@ fn wheel_mode_never_commands_more_than_tau_max() {
             assert!(m.max_error_last_5s < 1e-3, "{}", m.max_error_last_5s);
         }
     }
+}
+
+#[test]
+fn with_the_observer_the_compensated_torque_stays_within_tau_max() {
+    // A heavier robot than the controller's model: the observer's
+    // compensation is large, and the torque rows must bound law plus
+    // compensation, not the law's torque alone.
+    let mut scenario = shipped("fast-circle-wheel");
+    scenario.controller.mpc.observer = Some(ObserverSettings::default());
+    let mut heavy = scenario.robot;
+    heavy.m_c *= 1.3;
+    heavy.i_c *= 1.3;
+    scenario.plant.params = Some(heavy);
+    let tau_max = scenario.controller.mpc.limits.tau_max.unwrap();
+    let (sim, m) = run(&scenario);
+    assert!(m.completed);
+    let peak = sim
+        .records
+        .iter()
+        .map(|r| r.tau_cmd.amax())
+        .fold(0.0, f64::max);
+    let at_limit = sim
+        .records
+        .iter()
+        .filter(|r| r.tau_cmd.amax() > tau_max - 1e-6)
+        .count();
+    // The plant's motor envelope is evaluated at the true wheel speeds, the
+    // torque rows' at the observer's estimate: they differ by a little.
+    let clip = sim
+        .records
+        .iter()
+        .map(|r| (r.tau - r.tau_cmd).amax())
+        .fold(0.0, f64::max);
+    eprintln!(
+        "peak {peak} N m, {at_limit} steps at tau_max, {} steps clipped by up to {clip:.2e} N m, RMSE {:.4} m",
+        m.saturated_steps, m.rmse
+    );
+    assert!(
+        at_limit > 0,
+        "the limit never binds: the test shows nothing"
+    );
+    assert!(peak <= tau_max + 1e-9, "commanded {peak} > {tau_max}");
+    assert!(clip < 1e-2, "clipped by {clip} N m");
 }
 
 #[test]
@@ -481,29 +523,6 @@ fn settings_are_read_and_checked() {
 
 // --- The control step does not allocate. ---
 
-struct Counting;
-
-thread_local! {
-    static COUNTING: Cell<bool> = const { Cell::new(false) };
-    static COUNT: Cell<usize> = const { Cell::new(0) };
-}
-
-// SAFETY: forwards every call to `System` unchanged; only counts.
-unsafe impl GlobalAlloc for Counting {
-    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        if COUNTING.with(Cell::get) {
-            COUNT.with(|c| c.set(c.get() + 1));
-        }
-        unsafe { System.alloc(layout) }
-    }
-    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
-        unsafe { System.dealloc(ptr, layout) }
-    }
-}
-
-#[global_allocator]
-static GLOBAL: Counting = Counting;
-
 #[test]
 fn the_wheel_mode_step_does_not_allocate() {
     let model = RobotModel::new(RobotParams::default()).unwrap();
@@ -514,11 +533,8 @@ fn the_wheel_mode_step_does_not_allocate() {
     let mut refreshed = 0;
     for k in 0..200 {
         let t = k as f64 * 0.05;
-        COUNT.with(|c| c.set(0));
-        COUNTING.with(|c| c.set(true));
-        let command = mpc.compute(t, &state, &reference);
-        COUNTING.with(|c| c.set(false));
-        assert_eq!(COUNT.with(Cell::get), 0, "step {k} allocated");
+        let (command, count) = allocations(|| mpc.compute(t, &state, &reference));
+        assert_eq!(count, 0, "step {k} allocated");
         refreshed += mpc.coupled().unwrap().refreshed_rows();
         state = plant.advance(&state, &plant.applied_torque(&command.tau, &state.nu), 0.05);
     }

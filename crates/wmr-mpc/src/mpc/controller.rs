@@ -192,6 +192,10 @@ impl Controller for FlMpc {
         // With the observer: the MPC and the law act on the estimate of
         // the current state, and the torque cancels the estimated disturbance.
         let estimate = observer.update(state);
+        if let Qps::Wheel(qp) = &mut self.qps {
+            // The torque rows bound the law's torque plus the compensation.
+            qp.set_torque_bias(observer.compensation());
+        }
         let (v, report) = self.output_acceleration(t, &estimate, reference);
         let tau = self.law.torque(&estimate, &v) + observer.compensation();
         observer.commanded(&tau);

@@ -147,6 +147,8 @@ pub struct CoupledQp {
     /// torques the plant gives there (lower, upper).
     offset0: Vector2<f64>,
     torque0: (Vector2<f64>, Vector2<f64>),
+    /// Torque added to the linearizing law's ([`Self::set_torque_bias`]).
+    torque_bias: Vector2<f64>,
     t: f64,
     refreshed: usize,
     rows_valid: bool,
@@ -241,6 +243,7 @@ impl CoupledQp {
             rot: (1.0, 0.0),
             offset0: Vector2::zeros(),
             torque0: (Vector2::zeros(), Vector2::zeros()),
+            torque_bias: Vector2::zeros(),
             t: 0.0,
             refreshed: 0,
             rows_valid: true,
@@ -287,7 +290,7 @@ impl CoupledQp {
         if self.refreshed > 0 {
             self.rows_valid = self.solver.update_rows(&self.problem.g).is_ok();
         }
-        self.offset0 = self.law.torque_map(state).offset;
+        self.offset0 = self.law.torque_map(state).offset + self.torque_bias;
         self.torque0 = self.torque_interval(&state.nu);
         let k = self.rows.kinds.len();
         let mut vel = local(y_dot);
@@ -308,6 +311,7 @@ impl CoupledQp {
                             self.maps.velocity_term(kind, &self.nu[j])
                                 + a.dot(&self.acc[j])
                                 + b.dot(&vel)
+                                + self.bias_of(kind)
                         } else {
                             a.dot(&next)
                         };
@@ -318,6 +322,25 @@ impl CoupledQp {
                 self.hi[row] = hi;
             }
             vel = next;
+        }
+    }
+
+    /// Sets a torque (N m per wheel) that will be added to the linearizing
+    /// law's on every step of the horizon, such as the disturbance
+    /// compensation of the observer ([`super::observer`]); the torque rows
+    /// then bound the sum. Takes effect at the next [`Self::update`].
+    /// Default zero.
+    pub fn set_torque_bias(&mut self, bias: Vector2<f64>) {
+        self.torque_bias = bias;
+    }
+
+    /// The torque bias' share of a row of `kind`.
+    fn bias_of(&self, kind: &RowKind) -> f64 {
+        match *kind {
+            RowKind::Torque { wheel, .. } | RowKind::MotorEnvelope { wheel, .. } => {
+                self.torque_bias[wheel]
+            }
+            _ => 0.0,
         }
     }
 
@@ -365,9 +388,7 @@ impl CoupledQp {
             .plan_t
             .is_some_and(|tp| ((t - tp) - h).abs() <= 1e-6 * h);
         let law = &self.law;
-        let rate = |phi: f64, vel: &Vector2<f64>| {
-            law.model().heading_rate(&law.wheel_speeds_for(phi, vel))
-        };
+        let model = law.model();
         let mut phi = state.phi();
         let mut vel = law.output_velocity(state);
         self.nu[0] = state.nu;
@@ -379,8 +400,10 @@ impl CoupledQp {
                 Vector2::zeros()
             };
             self.pred_acc[j] = a;
-            let k1 = rate(phi, &vel);
-            let k2 = rate(phi + 0.5 * h * k1, &(vel + a * (0.5 * h)));
+            // The rate at (phi_j, y'_j) is that of nu_j = Phi(phi_j)^-1 y'_j.
+            let k1 = model.heading_rate(&self.nu[j]);
+            let mid = law.wheel_speeds_for(phi + 0.5 * h * k1, &(vel + a * (0.5 * h)));
+            let k2 = model.heading_rate(&mid);
             phi += h * k2;
             vel += a * h;
             self.pred_vel[j + 1] = vel;
@@ -433,7 +456,8 @@ impl CoupledQp {
     /// torque of that acceleration at the measured state never exceeds
     /// `tau_max`: if the solution violates the hard rows (a failed solve,
     /// or rounding), the torque is clipped to them and the acceleration
-    /// recomputed from it.
+    /// recomputed from it. The torque includes the bias of
+    /// [`Self::set_torque_bias`].
     pub fn solve(&mut self) -> (Vector2<f64>, SolveInfo) {
         let n = self.n;
         let info = if self.rows_valid {
