@@ -20,6 +20,7 @@ use wmr_mpc::metrics::Metrics;
 use wmr_mpc::scenario::{ControllerKind, Scenario};
 use wmr_mpc::sim::Simulation;
 
+use crate::console::{out, outln};
 use crate::output::Staging;
 use crate::plot::{write_figure, Figure, LineKind, Series};
 use crate::run::load_scenario;
@@ -185,7 +186,7 @@ pub fn compare(
     });
     bar.finish_and_clear();
     let table = markdown_table(&cells);
-    print!("{table}");
+    out!("{table}");
     let staging = Staging::new(&out)?;
     let dir = staging.path();
     fs::write(dir.join("results.md"), &table).context("writing results.md")?;
@@ -204,7 +205,7 @@ pub fn compare(
         serde_json::to_string_pretty(&cells)? + "\n",
     )?;
     staging.commit(&out)?;
-    println!("wrote {}", out.display());
+    outln!("wrote {}", out.display());
     Ok(crate::Finished::Ok)
 }
 

@@ -6,6 +6,7 @@
 
 mod bench;
 mod compare;
+mod console;
 mod figures;
 mod output;
 mod plot;

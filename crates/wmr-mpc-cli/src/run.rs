@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use wmr_mpc::metrics::Metrics;
 use wmr_mpc::scenario::{Scenario, PRESETS};
 
+use crate::console::{out, outln};
 use crate::output::{write_run_folder, RunSummary};
 use crate::{Finished, UserError};
 
@@ -39,7 +40,7 @@ pub fn run(
 ) -> Result<Finished> {
     let scenario = load_scenario(scenario)?;
     if print_config {
-        print!("{}", scenario.to_toml());
+        out!("{}", scenario.to_toml());
         return Ok(Finished::Ok);
     }
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
@@ -73,9 +74,12 @@ fn print_table(scenario: &Scenario, s: &RunSummary, out: &Path) {
     let m = &s.metrics;
     let opt =
         |v: Option<f64>, unit: &str| v.map_or("never".to_string(), |x| format!("{x:.3} {unit}"));
-    println!(
+    outln!(
         "scenario {} ({} steps of {} s, controller {})",
-        scenario.name, m.steps, scenario.controller.mpc.dt, s.controller
+        scenario.name,
+        m.steps,
+        scenario.controller.mpc.dt,
+        s.controller
     );
     let rows: Vec<(&str, String)> = vec![
         (
@@ -139,7 +143,7 @@ fn print_table(scenario: &Scenario, s: &RunSummary, out: &Path) {
         ),
     ];
     for (k, v) in rows {
-        println!("  {k:<28} {v}");
+        outln!("  {k:<28} {v}");
     }
-    println!("wrote {}", out.display());
+    outln!("wrote {}", out.display());
 }

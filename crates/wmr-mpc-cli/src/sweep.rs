@@ -24,6 +24,7 @@ use wmr_mpc::metrics::{percentile, Metrics};
 use wmr_mpc::scenario::{ControllerKind, Scenario};
 use wmr_mpc::uncertainty::{SuccessCriterion, Verdict};
 
+use crate::console::{out, outln};
 use crate::output::{check_target, Staging};
 use crate::plot::histogram::{write_histogram, Histogram, Sample};
 use crate::run::load_scenario;
@@ -227,8 +228,8 @@ pub fn sweep(args: SweepArgs) -> Result<Finished> {
     let staging = Staging::new(&out)?;
     write_folder(staging.path(), &base, &rows, &summary, args.png)?;
     staging.commit(&out)?;
-    print!("{}", table(&summary, kind));
-    println!("wrote {}", out.display());
+    out!("{}", table(&summary, kind));
+    outln!("wrote {}", out.display());
     Ok(Finished::Ok)
 }
 

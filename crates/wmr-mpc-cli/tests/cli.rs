@@ -254,3 +254,30 @@ fn compare_is_deterministic_across_thread_counts() {
     assert_eq!(tables[0], tables[1]);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn a_closed_pipe_on_standard_output_is_not_a_panic() {
+    // `wmr-mpc run | head -0`: the reader is gone before anything is written.
+    let dir = temp("pipe");
+    let out = dir.join("run");
+    let scenario = dir.join("short.toml");
+    std::fs::write(&scenario, "name = \"short\"\nduration = 1.0\n").unwrap();
+    let mut child = bin()
+        .args([
+            "run",
+            scenario.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--no-png",
+        ])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(out.join("summary.json").is_file());
+}

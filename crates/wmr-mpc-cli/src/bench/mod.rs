@@ -20,6 +20,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
+use crate::console::out;
 use crate::Finished;
 use instances::{record, Class};
 use timing::{exact_solutions, machine, measure, Builder, Measured, Repeats, EXACT_KKT};
@@ -172,7 +173,7 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
     if !notes.is_empty() {
         writeln!(text, "\n{notes}")?;
     }
-    print!("{text}");
+    out!("{text}");
     if let Some(path) = out {
         std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;
         eprintln!("wrote {}", path.display());
