@@ -21,6 +21,7 @@ use criterion::{criterion_group, criterion_main, Criterion};
 use wmr_mpc::feedback::FeedbackLinearization;
 use wmr_mpc::model::{RobotModel, RobotState};
 use wmr_mpc::mpc::{CoupledQp, FlMpc};
+use wmr_mpc::qp::SolveInfo;
 use wmr_mpc::reference::RefSample;
 use wmr_mpc::scenario::Scenario;
 
@@ -61,15 +62,29 @@ fn record(name: &'static str) -> Recording {
     }
 }
 
-/// One control step's QP work on step `k`; returns whether rows were active.
-fn step(rec: &mut Recording, k: usize) -> bool {
+/// One control step's QP work on step `k`; returns the solve report.
+fn step(rec: &mut Recording, k: usize) -> SolveInfo {
     if k == 0 {
         rec.qp.reset();
     }
     let (t, state, samples) = &rec.steps[k];
     rec.qp.update(*t, state, samples);
-    let (_, info) = rec.qp.solve();
-    info.active_rows > 0
+    rec.qp.solve().1
+}
+
+/// [`step`], timed in its two parts: (update us, solve us, report).
+fn timed_step(rec: &mut Recording, k: usize) -> (f64, f64, SolveInfo) {
+    if k == 0 {
+        rec.qp.reset();
+    }
+    let (t, state, samples) = &rec.steps[k];
+    let start = Instant::now();
+    rec.qp.update(*t, state, samples);
+    let mid = Instant::now();
+    let info = rec.qp.solve().1;
+    let end = Instant::now();
+    let us = |a: Instant, b: Instant| (b - a).as_secs_f64() * 1e6;
+    (us(start, mid), us(mid, end), info)
 }
 
 fn percentile(v: &mut [f64], p: f64) -> f64 {
@@ -78,18 +93,22 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
 }
 
 /// Times single steps over five passes (after one warm-up pass) and prints
-/// the distribution.
+/// the distribution, for the whole step and its parts.
 fn distribution(rec: &mut Recording) {
-    let (mut all, mut active, mut rebuilt) = (Vec::new(), Vec::new(), 0);
+    let mut all = Vec::new();
+    let (mut active, mut update, mut solve, mut iters) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut rebuilt = 0;
     for pass in 0..6 {
         for k in 0..rec.steps.len() {
-            let start = Instant::now();
-            let is_active = step(rec, k);
-            let us = start.elapsed().as_secs_f64() * 1e6;
+            let (u, s, info) = timed_step(rec, k);
             if pass > 0 {
-                all.push(us);
-                if is_active {
-                    active.push(us);
+                all.push(u + s);
+                if info.active_rows > 0 {
+                    active.push(u + s);
+                    update.push(u);
+                    solve.push(s);
+                    iters.push(info.iterations as f64);
                 }
                 rebuilt += (rec.qp.refreshed_rows() > 0) as usize;
             }
@@ -104,7 +123,9 @@ fn distribution(rec: &mut Recording) {
         )
     };
     eprintln!(
-        "{}: N = {}, {} rows; all {} steps: {}; {} steps with active rows: {}; rows rebuilt on {:.0} % of the steps",
+        "{}: N = {}, {} rows; all {} steps: {}; {} steps with active rows: {} \
+         (update {}; solve {}; {:.0} working-set changes at the median, {:.0} at p90); \
+         rows rebuilt on {:.0} % of the steps",
         rec.name,
         rec.qp.horizon(),
         rec.qp.problem().num_rows(),
@@ -112,6 +133,10 @@ fn distribution(rec: &mut Recording) {
         line(&mut all),
         active.len() / 5,
         line(&mut active),
+        line(&mut update),
+        line(&mut solve),
+        percentile(&mut iters, 0.5),
+        percentile(&mut iters, 0.9),
         100.0 * rebuilt as f64 / all.len() as f64
     );
 }

@@ -164,8 +164,11 @@ impl FeedbackLinearization {
     /// for an accepted output point).
     pub fn decoupling_inv(&self, phi: f64) -> Matrix2<f64> {
         let m = self.decoupling(phi);
-        let det = m[(0, 0)] * m[(1, 1)] - m[(0, 1)] * m[(1, 0)];
-        Matrix2::new(m[(1, 1)], -m[(0, 1)], -m[(1, 0)], m[(0, 0)]) / det
+        // The determinant does not depend on phi: one division, no rounding
+        // of the cancelling products.
+        let p = self.model.params();
+        let det = -p.r * p.r * (p.d + self.point.x_r) / (2.0 * p.b);
+        Matrix2::new(m[(1, 1)], -m[(0, 1)], -m[(1, 0)], m[(0, 0)]) * (1.0 / det)
     }
 
     /// Output velocity `y' = Phi nu`.

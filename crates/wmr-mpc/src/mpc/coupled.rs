@@ -296,6 +296,8 @@ impl CoupledQp {
         let mut vel = local(y_dot);
         for j in 0..n {
             let next = vel + self.acc[j] * h;
+            let torque = self.maps.torque_terms(&self.nu[j]);
+            let acceleration = self.maps.acceleration_terms(&self.nu[j]);
             for (p, kind) in self.rows.kinds.iter().enumerate() {
                 let row = j * k + p;
                 let (a, b) = (self.rows.coef[row], self.rows.coef_state[row]);
@@ -308,7 +310,7 @@ impl CoupledQp {
                     RowKind::MotorEnvelope { .. } if j == 0 => (f64::NEG_INFINITY, f64::INFINITY),
                     _ => {
                         let c = if kind.is_input() {
-                            self.maps.velocity_term(kind, &self.nu[j])
+                            kind.velocity_term(&torque, &acceleration)
                                 + a.dot(&self.acc[j])
                                 + b.dot(&vel)
                                 + self.bias_of(kind)

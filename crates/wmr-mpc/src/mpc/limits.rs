@@ -225,6 +225,17 @@ pub enum RowKind {
 }
 
 impl RowKind {
+    /// This input row's share of the velocity terms `torque` (the
+    /// [`RowMaps::torque_terms`]) and `acceleration` (the
+    /// [`RowMaps::acceleration_terms`]) of one step; zero for state rows.
+    pub fn velocity_term(&self, torque: &Vector2<f64>, acceleration: &Vector2<f64>) -> f64 {
+        match *self {
+            RowKind::Torque { wheel, .. } | RowKind::MotorEnvelope { wheel, .. } => torque[wheel],
+            RowKind::BodyAcceleration { which, .. } => acceleration[which],
+            _ => 0.0,
+        }
+    }
+
     /// Whether the row acts on the input of its step (else on the next state).
     pub fn is_input(&self) -> bool {
         matches!(
@@ -368,13 +379,7 @@ impl RowMaps {
     /// The velocity term of an input row at wheel speeds `nu` (zero for
     /// state rows, which are linear).
     pub fn velocity_term(&self, kind: &RowKind, nu: &Vector2<f64>) -> f64 {
-        match *kind {
-            RowKind::Torque { wheel, .. } | RowKind::MotorEnvelope { wheel, .. } => {
-                self.torque_terms(nu)[wheel]
-            }
-            RowKind::BodyAcceleration { which, .. } => self.acceleration_terms(nu)[which],
-            _ => 0.0,
-        }
+        kind.velocity_term(&self.torque_terms(nu), &self.acceleration_terms(nu))
     }
 }
 

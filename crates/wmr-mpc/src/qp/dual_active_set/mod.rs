@@ -250,6 +250,9 @@ pub struct DualActiveSet {
     inv_norm: Vec<f64>,
     /// `H^{-1}` (n x n, symmetric), for the unconstrained minimiser.
     h_inv: Vec<f64>,
+    /// Rows `first..last` holding the nonzeros of each column of `H^{-1}`
+    /// (half of it is zero for the two decoupled axes of the coupled MPC).
+    h_inv_span: Vec<(usize, usize)>,
     /// Normalised rows `G_i / nu_i`, stored for products `Gh x`.
     gh: RowMatrix,
     /// Columns `first..last` holding the nonzeros of each row of `G`.
@@ -356,6 +359,14 @@ impl DualActiveSet {
         let chol = CholeskyFactor::from_lower(&l);
         let mut h_inv = vec![0.0; n * n];
         chol.inverse(&mut h_inv);
+        let h_inv_span = h_inv
+            .chunks_exact(n)
+            .map(|col| {
+                let first = col.iter().position(|&x| x != 0.0).unwrap_or(0);
+                let last = col.iter().rposition(|&x| x != 0.0).map_or(0, |r| r + 1);
+                (first, last.max(first))
+            })
+            .collect();
         let mut solver = Self {
             n,
             m,
@@ -368,6 +379,7 @@ impl DualActiveSet {
             norm: vec![0.0; m],
             inv_norm: vec![0.0; m],
             h_inv,
+            h_inv_span,
             gh: RowMatrix::new(m, n),
             span: vec![(0, 0); m],
             mh: vec![0.0; m * n],
@@ -501,7 +513,8 @@ impl DualActiveSet {
         // u0 = -H^{-1} f, as a sum of columns of the symmetric H^{-1}.
         self.u0.fill(0.0);
         for (c, fc) in f.iter().enumerate() {
-            axpy(-fc, &self.h_inv[c * n..(c + 1) * n], &mut self.u0);
+            let (a, b) = self.h_inv_span[c];
+            axpy(-fc, &self.h_inv[c * n + a..c * n + b], &mut self.u0[a..b]);
         }
         self.gh.mul(&self.u0, &mut self.w0);
         let ptol = self.settings.primal_tolerance;

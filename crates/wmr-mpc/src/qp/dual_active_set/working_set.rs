@@ -401,6 +401,8 @@ impl DualActiveSet {
         for q in 0..k {
             let j = self.ws[q];
             let (a, b) = self.interval(j);
+            // Kept for the update below.
+            (self.col[q], self.zbuf[q]) = (a, b);
             let (y, t) = (self.yh[j], self.ystar[q]);
             let (bp, cut) = if t < a - tol {
                 (a, ((a - y) / (t - y)).max(0.0))
@@ -416,7 +418,7 @@ impl DualActiveSet {
         }
         for q in 0..k {
             let j = self.ws[q];
-            let (a, b) = self.interval(j);
+            let (a, b) = (self.col[q], self.zbuf[q]);
             let y = self.yh[j] + alpha * (self.ystar[q] - self.yh[j]);
             self.yh[j] = y.clamp(a, b);
         }
