@@ -53,12 +53,13 @@ fn replay(c: &mut Criterion, group: &str, name: &str, n: usize, rec: &Recording,
     g.warm_up_time(Duration::from_millis(500))
         .measurement_time(Duration::from_secs(2))
         .sample_size(20);
-    let mut solvers = [build(&rec.problems[0]), build(&rec.problems[1])];
+    let mut solvers: Vec<_> = rec.problems.iter().map(build).collect();
     let mut next = 0;
     g.bench_function(BenchmarkId::new(name, n), |b| {
         b.iter(|| {
             let inst = &rec.instances[next];
-            let info = solvers[next % 2].solve(&inst.f, &inst.lo, &inst.hi);
+            let count = solvers.len();
+            let info = solvers[next % count].solve(&inst.f, &inst.lo, &inst.hi);
             next = (next + 1) % rec.instances.len();
             info
         })

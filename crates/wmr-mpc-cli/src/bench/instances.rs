@@ -87,16 +87,18 @@ pub struct Instance {
 
 /// The recorded QPs of one closed-loop run.
 pub struct Recording {
-    /// The fixed QP of each axis (0 = x, 1 = y).
-    pub problems: [QpProblem; 2],
-    /// Solves in the order of the run: step `k`, axis `a` at `2 k + a`.
+    /// The fixed QPs solved at every step, in order: those of the two axes
+    /// (0 = x, 1 = y) in box mode, the coupled QP in wheel mode.
+    pub problems: Vec<QpProblem>,
+    /// Solves in the order of the run: step `k`, problem `p` at
+    /// `k * problems.len() + p`.
     pub instances: Vec<Instance>,
 }
 
 impl Recording {
     /// The fixed QP of instance `i`.
     pub fn problem_of(&self, i: usize) -> &QpProblem {
-        &self.problems[i % 2]
+        &self.problems[i % self.problems.len()]
     }
 }
 
@@ -117,8 +119,8 @@ impl Controller for Recorder {
 
     fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
         let command = self.mpc.compute(t, state, reference);
-        for axis in 0..2 {
-            let (f, lo, hi) = self.mpc.axis(axis).data();
+        for axis in self.mpc.axes().into_iter().flatten() {
+            let (f, lo, hi) = axis.data();
             self.instances.push(Instance {
                 f: f.to_vec(),
                 lo: lo.to_vec(),
@@ -135,7 +137,14 @@ pub fn record(scenario: &Scenario) -> wmr_mpc::Result<Recording> {
     let point: OutputPoint = scenario.controller.output_point;
     let settings: MpcSettings = scenario.controller.mpc;
     let mpc = FlMpc::new(model, point, settings)?;
-    let problems = [mpc.axis(0).problem().clone(), mpc.axis(1).problem().clone()];
+    let Some([x, y]) = mpc.axes() else {
+        return Err(wmr_mpc::Error::invalid(
+            "controller.mpc.constraint_mode",
+            "\"wheel\"",
+            "the per-axis bench needs the box mode",
+        ));
+    };
+    let problems = vec![x.problem().clone(), y.problem().clone()];
     let mut recorder = Recorder {
         mpc,
         instances: Vec::with_capacity(2 * scenario.steps()),

@@ -1,6 +1,7 @@
 //! `wmr-mpc bench`: solve times and accuracy of the QP backends on the
 //! per-axis QPs of `fl-mpc`, recorded from closed-loop runs
-//! ([`instances`]) and replayed in order ([`timing`]).
+//! ([`instances`]) and replayed in order ([`timing`]), and on the coupled
+//! QP of its wheel mode ([`coupled`]).
 //!
 //! For each instance class and `N` in {10, 20, 50} it prints one table row
 //! per backend: median and p99 of the per-solve time (each instance timed
@@ -8,8 +9,11 @@
 //! each instance keeps its fastest time, which filters out interference
 //! from other processes), the ratio to the dual active-set solver's warm
 //! median of the same run, and the largest `|u|` difference from the exact
-//! solution.
+//! solution. A second table does the same for the coupled QP (N = 20),
+//! over all steps and over the steps with active rows, plus the whole QP
+//! work of the control step.
 
+pub mod coupled;
 pub mod instances;
 #[cfg(feature = "osqp")]
 pub mod osqp_backend;
@@ -35,7 +39,9 @@ struct Backend {
     repeats: Repeats,
 }
 
-fn backends(quick: bool) -> Vec<Backend> {
+/// The backends of a table; `warm` is the dual active-set set-up the
+/// controller uses.
+fn backends(quick: bool, warm: Builder) -> Vec<Backend> {
     let reps = |min, max, budget_s| {
         if quick {
             Repeats {
@@ -50,7 +56,7 @@ fn backends(quick: bool) -> Vec<Backend> {
     vec![
         Backend {
             name: "dual-active-set warm",
-            build: Some(timing::dual_active_set_warm),
+            build: Some(warm),
             repeats: reps(20, 200, 0.5),
         },
         Backend {
@@ -142,7 +148,7 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
                 exact.mean_input_active
             );
             let mut warm_median = f64::NAN;
-            for b in backends(quick) {
+            for b in backends(quick, timing::dual_active_set_warm) {
                 let lead = format!("| {} | {n} | {active} | {} |", class.label(), b.name);
                 let Some(build) = b.build else {
                     writeln!(text, "{lead} not built, use --features osqp | | | | | |")?;
@@ -173,10 +179,80 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
     if !notes.is_empty() {
         writeln!(text, "\n{notes}")?;
     }
+    coupled_table(quick, &mut text)?;
     out!("{text}");
     if let Some(path) = out {
         std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;
         eprintln!("wrote {}", path.display());
     }
     Ok(Finished::Ok)
+}
+
+/// The table of the coupled wheel-mode QP ([`coupled`]).
+fn coupled_table(quick: bool, text: &mut String) -> Result<()> {
+    let duration = if quick { 3.0 } else { 20.0 };
+    let rec = coupled::record(duration).context("recording the wheel-mode QPs")?;
+    let exact = exact_solutions(&rec.recording)?;
+    let active = &exact.active;
+    let count = active.iter().filter(|a| **a).count();
+    let p = &rec.recording.problems[0];
+    writeln!(
+        text,
+        "\n# The coupled QP of fl-mpc's wheel mode\n\n- instances: the {} control steps of `{}` ({duration} s, N = {}, {} variables, {} rows), {count} of them with rows active at the exact solution; time = fastest of the replays per step",
+        rec.recording.instances.len(),
+        coupled::SCENARIO,
+        p.num_variables() / 2,
+        p.num_variables(),
+        p.num_rows()
+    )?;
+    writeln!(
+        text,
+        "- `control step`: `CoupledQp::update` (prediction along the horizon, bounds) plus `CoupledQp::solve` (dual active set), as fl-mpc runs it; the other rows time the solve of the recorded QPs alone\n"
+    )?;
+    writeln!(text, "| backend | median us, all steps | median us, active steps | p99 us, active steps | active median / DAS warm | max \\|du\\| | not solved | reps |")?;
+    writeln!(text, "|---|---:|---:|---:|---:|---:|---:|---:|")?;
+    let quantiles = |times: &[f64]| {
+        (
+            timing::quantile(times, 0.5) * 1e-3,
+            coupled::quantile_us_where(times, active, 0.5),
+            coupled::quantile_us_where(times, active, 0.99),
+        )
+    };
+    let mut rows = Vec::new();
+    let mut warm_median = f64::NAN;
+    for b in backends(quick, timing::dual_active_set_unshifted) {
+        let Some(build) = b.build else {
+            rows.push(format!(
+                "| {} | not built, use --features osqp | | | | | | |",
+                b.name
+            ));
+            continue;
+        };
+        let m = measure(&rec.recording, build, &exact.u, b.repeats)?;
+        let (all, act, p99) = quantiles(&m.times_ns);
+        if warm_median.is_nan() {
+            warm_median = act;
+        }
+        rows.push(format!(
+            "| {} | {all:.2} | {act:.2} | {p99:.2} | {:.1}x | {:.1e} | {} | {} |",
+            b.name,
+            act / warm_median,
+            m.max_error,
+            m.not_solved_text(),
+            m.repeats
+        ));
+    }
+    let step_reps = backends(quick, timing::dual_active_set_unshifted)[0].repeats;
+    let (times, reps) = rec.step_times(step_reps)?;
+    let (all, act, p99) = quantiles(&times);
+    writeln!(
+        text,
+        "| control step (update + solve) | {all:.2} | {act:.2} | {p99:.2} | {:.1}x | | | {reps} |",
+        act / warm_median
+    )?;
+    for row in rows {
+        writeln!(text, "{row}")?;
+    }
+    eprintln!("bench: coupled QP done");
+    Ok(())
 }

@@ -106,18 +106,8 @@ impl OsqpQp {
 
     /// Rows of `G` within the tolerance of a bound, or with a positive slack.
     fn active_rows(&self, lo: &[f64], hi: &[f64]) -> u32 {
-        let g = &self.problem.g;
-        let mut active = 0;
-        for i in 0..g.nrows() {
-            let gu: f64 = (0..g.ncols()).map(|c| g[(i, c)] * self.sol_u[c]).sum();
-            let s = self.sol_s[i];
-            let near =
-                |b: f64| b.is_finite() && (gu - b).abs() <= ACTIVE_TOLERANCE * (1.0 + b.abs());
-            if s > ACTIVE_TOLERANCE || near(lo[i] - s) || near(hi[i] + s) {
-                active += 1;
-            }
-        }
-        active
+        self.problem
+            .active_rows(&self.sol_u, &self.sol_s, lo, hi, ACTIVE_TOLERANCE)
     }
 }
 

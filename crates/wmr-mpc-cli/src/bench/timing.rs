@@ -50,6 +50,15 @@ pub fn dual_active_set_cold(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError>
     Ok(Box::new(DualActiveSet::new(p, settings)?))
 }
 
+/// The dual active-set solver as wheel mode sets it up: warm start from the
+/// previous working set, not shifted (`CoupledQp`).
+pub fn dual_active_set_unshifted(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
+    Ok(Box::new(DualActiveSet::new(
+        p,
+        DualActiveSetSettings::default(),
+    )?))
+}
+
 /// Clarabel at its default tolerance `1e-13` (the project's reference).
 pub fn clarabel(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
     Ok(Box::new(ClarabelQp::new(p, ClarabelSettings::default())?))
@@ -99,7 +108,7 @@ pub fn quantile(values: &[f64], p: f64) -> f64 {
     v[((v.len() - 1) as f64 * p).round() as usize]
 }
 
-/// Replays `rec` in order through `build` (a fresh backend per axis for
+/// Replays `rec` in order through `build` (a fresh backend per problem for
 /// every replay, so each replay's warm starts see the recorded sequence).
 pub fn measure(
     rec: &Recording,
@@ -116,9 +125,13 @@ pub fn measure(
     while done < repeats.min
         || (done < repeats.max && start.elapsed().as_secs_f64() < repeats.budget_s)
     {
-        let mut solvers = [build(&rec.problems[0])?, build(&rec.problems[1])?];
+        let mut solvers = rec
+            .problems
+            .iter()
+            .map(build)
+            .collect::<Result<Vec<_>, _>>()?;
         for (i, inst) in rec.instances.iter().enumerate() {
-            let solver = &mut solvers[i % 2];
+            let solver = &mut solvers[i % rec.problems.len()];
             let t0 = Instant::now();
             let info = solver.solve(&inst.f, &inst.lo, &inst.hi);
             let ns = t0.elapsed().as_nanos() as f64;
@@ -159,17 +172,22 @@ pub struct Exact {
     pub input_active: f64,
     /// Mean number of input rows at a bound per instance.
     pub mean_input_active: f64,
+    /// Per instance, whether any row is at a bound or has a positive slack.
+    pub active: Vec<bool>,
 }
 
 /// Solves every instance cold with the dual active-set solver and accepts
 /// it when its KKT residual ([`kkt_residual`]) is below [`EXACT_KKT`]; any
 /// other instance is solved by Clarabel at tolerance `1e-13`.
 pub fn exact_solutions(rec: &Recording) -> Result<Exact, QpError> {
-    let mut das = [
-        dual_active_set_cold(&rec.problems[0])?,
-        dual_active_set_cold(&rec.problems[1])?,
-    ];
-    let mut reference = [clarabel(&rec.problems[0])?, clarabel(&rec.problems[1])?];
+    let solvers = |build: Builder| {
+        rec.problems
+            .iter()
+            .map(build)
+            .collect::<Result<Vec<_>, _>>()
+    };
+    let mut das = solvers(dual_active_set_cold)?;
+    let mut reference = solvers(clarabel)?;
     let mut out = Exact {
         u: Vec::with_capacity(rec.instances.len()),
         by_kkt: 0,
@@ -178,11 +196,12 @@ pub fn exact_solutions(rec: &Recording) -> Result<Exact, QpError> {
         output_active: 0.0,
         input_active: 0.0,
         mean_input_active: 0.0,
+        active: Vec::with_capacity(rec.instances.len()),
     };
     let (mut output_active, mut input_active, mut input_rows) = (0usize, 0usize, 0usize);
     for (i, inst) in rec.instances.iter().enumerate() {
         let p = rec.problem_of(i);
-        let s = &mut das[i % 2];
+        let s = &mut das[i % rec.problems.len()];
         let info = s.solve(&inst.f, &inst.lo, &inst.hi);
         let r = kkt_residual(
             p,
@@ -199,7 +218,7 @@ pub fn exact_solutions(rec: &Recording) -> Result<Exact, QpError> {
             (s.solution().to_vec(), s.slacks().to_vec())
         } else {
             out.by_clarabel += 1;
-            let c = &mut reference[i % 2];
+            let c = &mut reference[i % rec.problems.len()];
             c.solve(&inst.f, &inst.lo, &inst.hi);
             (c.solution().to_vec(), c.slacks().to_vec())
         };
@@ -207,6 +226,7 @@ pub fn exact_solutions(rec: &Recording) -> Result<Exact, QpError> {
         output_active += usize::from(outputs > 0);
         input_active += usize::from(inputs > 0);
         input_rows += inputs;
+        out.active.push(inputs + outputs > 0);
         out.u.push(u);
     }
     let count = rec.instances.len().max(1) as f64;
@@ -219,12 +239,9 @@ pub fn exact_solutions(rec: &Recording) -> Result<Exact, QpError> {
 /// Active hard rows (the inputs) and active soft rows (the output bounds)
 /// at `u`: within `1e-9` (relative) of a bound or with a positive slack.
 fn active_rows(p: &QpProblem, u: &[f64], s: &[f64], lo: &[f64], hi: &[f64]) -> (usize, usize) {
-    let tol = 1e-9;
     let (mut hard, mut soft) = (0, 0);
     for i in 0..p.num_rows() {
-        let gu: f64 = (0..u.len()).map(|c| p.g[(i, c)] * u[c]).sum();
-        let near = |b: f64| b.is_finite() && (gu - b).abs() <= tol * (1.0 + b.abs());
-        if s[i] > tol || near(lo[i] - s[i]) || near(hi[i] + s[i]) {
+        if p.row_is_active(i, u, s, lo, hi, 1e-9) {
             if p.soft[i].is_some() {
                 soft += 1;
             } else {

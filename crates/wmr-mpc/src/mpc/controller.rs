@@ -78,20 +78,9 @@ impl FlMpc {
         &self.settings
     }
 
-    /// The QP of axis `i` (0 = x, 1 = y), as last updated.
-    ///
-    /// # Panics
-    ///
-    /// In `constraint_mode = "wheel"`, which has no per-axis QPs (see
-    /// [`Self::axes`] and [`Self::coupled`]).
-    pub fn axis(&self, i: usize) -> &AxisQp {
-        match self.axes() {
-            Some(axes) => &axes[i],
-            None => panic!("FlMpc::axis: constraint_mode = \"wheel\" has no per-axis QPs"),
-        }
-    }
-
-    /// The per-axis QPs (`constraint_mode = "box"`), as last updated.
+    /// The per-axis QPs (`constraint_mode = "box"`; x then y), as last
+    /// updated; `None` in wheel mode, which has one coupled QP instead
+    /// ([`Self::coupled`]).
     pub fn axes(&self) -> Option<&[AxisQp; 2]> {
         match &self.qps {
             Qps::Box(axes) => Some(&**axes),

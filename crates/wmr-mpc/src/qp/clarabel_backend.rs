@@ -234,14 +234,9 @@ impl QpSolver for ClarabelQp {
                 }
             }
         }
-        let active = count_active(
-            &self.problem.g,
-            &self.u,
-            &self.s,
-            lo,
-            hi,
-            self.settings.active_tolerance,
-        );
+        let active =
+            self.problem
+                .active_rows(&self.u, &self.s, lo, hi, self.settings.active_tolerance);
         SolveInfo {
             status,
             iterations: sol.iterations,
@@ -277,26 +272,6 @@ impl QpSolver for ClarabelQp {
         self.problem.g.copy_from(g);
         Ok(())
     }
-}
-
-/// Rows of `G` within `tol` (relative) of a bound, or with a positive slack.
-pub(crate) fn count_active(
-    g: &DMatrix<f64>,
-    u: &[f64],
-    s: &[f64],
-    lo: &[f64],
-    hi: &[f64],
-    tol: f64,
-) -> u32 {
-    let mut active = 0;
-    for i in 0..g.nrows() {
-        let gu: f64 = (0..g.ncols()).map(|j| g[(i, j)] * u[j]).sum();
-        let near = |b: f64| b.is_finite() && (gu - b).abs() <= tol * (1.0 + b.abs());
-        if s[i] > tol || near(lo[i] - s[i]) || near(hi[i] + s[i]) {
-            active += 1;
-        }
-    }
-    active
 }
 
 fn dense_upper_to_csc(p: &DMatrix<f64>) -> CscMatrix<f64> {

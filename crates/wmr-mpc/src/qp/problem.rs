@@ -54,6 +54,32 @@ impl QpProblem {
         self.g.nrows()
     }
 
+    /// Whether row `i` is active at `(u, s)` for the bounds `lo`, `hi`: its
+    /// slack exceeds `tol`, or `G_i u` lies within `tol` (relative,
+    /// `tol (1 + |b|)`) of a finite bound `b` moved by the slack. The count of
+    /// these is [`SolveInfo::active_rows`] of the backends.
+    pub fn row_is_active(
+        &self,
+        i: usize,
+        u: &[f64],
+        s: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+        tol: f64,
+    ) -> bool {
+        let gu: f64 = (0..self.g.ncols()).map(|c| self.g[(i, c)] * u[c]).sum();
+        let near = |b: f64| b.is_finite() && (gu - b).abs() <= tol * (1.0 + b.abs());
+        s[i] > tol || near(lo[i] - s[i]) || near(hi[i] + s[i])
+    }
+
+    /// The number of rows active at `(u, s)` ([`Self::row_is_active`]).
+    pub fn active_rows(&self, u: &[f64], s: &[f64], lo: &[f64], hi: &[f64], tol: f64) -> u32 {
+        let count = (0..self.num_rows())
+            .filter(|&i| self.row_is_active(i, u, s, lo, hi, tol))
+            .count();
+        count as u32
+    }
+
     /// Checks shapes, finiteness, symmetry and the penalty weights.
     pub fn check(&self) -> Result<(), QpError> {
         let n = self.h.nrows();
