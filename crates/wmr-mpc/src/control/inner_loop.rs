@@ -81,6 +81,24 @@ impl InnerLoop {
         Vector2::new(u[0] + p.b * u[1], u[0] - p.b * u[1]) / p.r
     }
 
+    /// The [`Command`](super::Command) of a body-speed controller: the
+    /// [`torque`](Self::torque) for `u`, no output acceleration (NaN), and
+    /// the QP report `qp` if the controller solved one.
+    pub fn command(
+        &mut self,
+        t: f64,
+        state: &RobotState,
+        u: &Vector2<f64>,
+        u_dot: Option<Vector2<f64>>,
+        qp: Option<super::QpReport>,
+    ) -> super::Command {
+        super::Command {
+            tau: self.torque(t, state, u, u_dot),
+            v: Vector2::repeat(f64::NAN),
+            qp,
+        }
+    }
+
     /// Wheel torques at time `t` (s) that make the wheels of `state` follow
     /// the body-speed command `u = (v, omega)`; `u_dot` is its time
     /// derivative if known (else the finite difference of commands is used).

@@ -390,11 +390,7 @@ impl Controller for LtvMpc {
 
     fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
         let (u, rate, report) = self.body_command(t, state, reference);
-        Command {
-            tau: self.inner.torque(t, state, &u, rate),
-            v: Vector2::repeat(f64::NAN),
-            qp: Some(report),
-        }
+        self.inner.command(t, state, &u, rate, Some(report))
     }
 }
 

@@ -420,11 +420,7 @@ impl Controller for Nmpc {
 
     fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
         let (u, rate, report) = self.body_command(t, state, reference);
-        Command {
-            tau: self.inner.torque(t, state, &u, rate),
-            v: Vector2::repeat(f64::NAN),
-            qp: Some(report),
-        }
+        self.inner.command(t, state, &u, rate, Some(report))
     }
 }
 

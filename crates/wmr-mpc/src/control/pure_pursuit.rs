@@ -235,10 +235,6 @@ impl Controller for PurePursuit {
 
     fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
         let u = self.body_command(t, state, reference);
-        Command {
-            tau: self.inner.torque(t, state, &u, None),
-            v: Vector2::repeat(f64::NAN),
-            qp: None,
-        }
+        self.inner.command(t, state, &u, None, None)
     }
 }
