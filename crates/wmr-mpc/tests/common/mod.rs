@@ -389,64 +389,9 @@ pub fn clarabel_reference_with(inst: &Instance, eps: f64) -> Option<Vec<f64>> {
 }
 
 /// Largest relative violation of the KKT conditions of the instance at
-/// `(u, y, s)` (stationarity, primal feasibility with slacks, multiplier signs
-/// and complementarity, slack conditions of soft rows).
+/// `(u, y, s)` ([`wmr_mpc::qp::kkt_residual`]).
 pub fn kkt_residual(inst: &Instance, u: &[f64], y: &[f64], s: &[f64]) -> f64 {
-    let p = &inst.problem;
-    let (lo, hi, f) = (&inst.lo, &inst.hi, &inst.f);
-    let (n, m) = (p.num_variables(), p.num_rows());
-    let fin = |x: f64| if x.is_finite() { x.abs() } else { 0.0 };
-    let mut worst: f64 = 0.0;
-    for i in 0..n {
-        let mut r = f[i];
-        let mut scale = 1.0 + f[i].abs();
-        for j in 0..n {
-            r += p.h[(i, j)] * u[j];
-            scale += (p.h[(i, j)] * u[j]).abs();
-        }
-        for k in 0..m {
-            r += p.g[(k, i)] * y[k];
-            scale += (p.g[(k, i)] * y[k]).abs();
-        }
-        worst = worst.max(r.abs() / scale);
-    }
-    for k in 0..m {
-        let gu: f64 = (0..n).map(|j| p.g[(k, j)] * u[j]).sum();
-        let gscale: f64 = 1.0 + (0..n).map(|j| (p.g[(k, j)] * u[j]).abs()).sum::<f64>();
-        let (sl, sh) = (gscale + fin(lo[k]), gscale + fin(hi[k]));
-        let gap_lo = gu - (lo[k] - s[k]);
-        let gap_hi = hi[k] + s[k] - gu;
-        worst = worst.max((-gap_lo).max(0.0) / sl);
-        worst = worst.max((-gap_hi).max(0.0) / sh);
-        let ys = 1.0 + y[k].abs();
-        if y[k] > 0.0 {
-            worst = worst.max(if hi[k].is_finite() {
-                y[k] * gap_hi.abs() / (sh * ys)
-            } else {
-                y[k]
-            });
-        } else if y[k] < 0.0 {
-            worst = worst.max(if lo[k].is_finite() {
-                -y[k] * gap_lo.abs() / (sl * ys)
-            } else {
-                -y[k]
-            });
-        }
-        match p.soft[k] {
-            None => worst = worst.max(s[k].abs()),
-            Some(pen) => {
-                worst = worst.max((-s[k]).max(0.0));
-                let cap = pen.linear + pen.quadratic * s[k];
-                worst = worst.max((y[k].abs() - cap).max(0.0) / (1.0 + cap));
-                // s > 0: |y| = cap, unless both sides are tight (lo > hi).
-                let both = gap_lo.abs() <= 1e-9 * sl && gap_hi.abs() <= 1e-9 * sh;
-                if s[k] > 0.0 && !both {
-                    worst = worst.max(s[k].min(1.0) * (cap - y[k].abs()).abs() / (1.0 + cap));
-                }
-            }
-        }
-    }
-    worst
+    wmr_mpc::qp::kkt_residual(&inst.problem, &inst.f, &inst.lo, &inst.hi, u, y, s)
 }
 
 /// Relative distance `max_i |a_i - b_i| / (1 + max |b|)`.

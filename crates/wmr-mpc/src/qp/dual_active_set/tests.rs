@@ -20,59 +20,10 @@ fn soft(linear: f64, quadratic: f64) -> Option<SoftPenalty> {
     Some(SoftPenalty { linear, quadratic })
 }
 
-/// Largest relative violation of the KKT conditions at the solver's output.
+/// Largest relative violation of the KKT conditions at the solver's output
+/// ([`crate::qp::kkt_residual`]).
 fn kkt(p: &QpProblem, f: &[f64], lo: &[f64], hi: &[f64], qp: &DualActiveSet) -> f64 {
-    let (u, y, s) = (qp.solution(), qp.multipliers(), qp.slacks());
-    let (n, m) = (p.num_variables(), p.num_rows());
-    let mut worst: f64 = 0.0;
-    for i in 0..n {
-        let mut r = f[i];
-        let mut scale = 1.0 + f[i].abs();
-        for j in 0..n {
-            r += p.h[(i, j)] * u[j];
-            scale += (p.h[(i, j)] * u[j]).abs();
-        }
-        for k in 0..m {
-            r += p.g[(k, i)] * y[k];
-            scale += (p.g[(k, i)] * y[k]).abs();
-        }
-        worst = worst.max(r.abs() / scale);
-    }
-    for k in 0..m {
-        let gu: f64 = (0..n).map(|j| p.g[(k, j)] * u[j]).sum();
-        let scale = 1.0 + gu.abs();
-        let b = |x: f64| if x.is_finite() { x.abs() } else { 0.0 };
-        worst = worst.max((lo[k] - s[k] - gu).max(0.0) / (scale + b(lo[k])));
-        worst = worst.max((gu - hi[k] - s[k]).max(0.0) / (scale + b(hi[k])));
-        if y[k] > 0.0 {
-            assert!(
-                hi[k].is_finite(),
-                "row {k}: y > 0 with an infinite upper bound"
-            );
-            worst = worst.max(y[k] * (hi[k] + s[k] - gu).abs() / (scale + b(hi[k])));
-        } else if y[k] < 0.0 {
-            assert!(
-                lo[k].is_finite(),
-                "row {k}: y < 0 with an infinite lower bound"
-            );
-            worst = worst.max(-y[k] * (gu - lo[k] + s[k]).abs() / (scale + b(lo[k])));
-        }
-        match p.soft[k] {
-            None => assert_eq!(s[k], 0.0),
-            Some(pen) => {
-                assert!(s[k] >= 0.0);
-                let cap = pen.linear + pen.quadratic * s[k];
-                worst = worst.max((y[k].abs() - cap).max(0.0) / (1.0 + cap));
-                // With s > 0, |y| = cap unless (lo > hi) both sides are tight.
-                let both = (gu - lo[k] + s[k]).abs() <= 1e-9 * (scale + b(lo[k]))
-                    && (hi[k] + s[k] - gu).abs() <= 1e-9 * (scale + b(hi[k]));
-                if s[k] > 0.0 && !both {
-                    worst = worst.max((cap - y[k].abs()).abs() / (1.0 + cap));
-                }
-            }
-        }
-    }
-    worst
+    crate::qp::kkt_residual(p, f, lo, hi, qp.solution(), qp.multipliers(), qp.slacks())
 }
 
 /// Solves, asserts `Solved` and KKT below 1e-9, returns the solver.
