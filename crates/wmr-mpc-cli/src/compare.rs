@@ -75,15 +75,7 @@ pub fn run_cell(scenario: &Scenario, kind: ControllerKind) -> Cell {
         failure: None,
         paths: None,
     };
-    let outcome = catch_unwind(AssertUnwindSafe(|| -> Result<Simulation, String> {
-        let reference = scenario.build_reference().map_err(|e| e.to_string())?;
-        let mut controller = scenario.build_controller(kind).map_err(|e| e.to_string())?;
-        let closed_loop = scenario
-            .closed_loop(reference.as_ref())
-            .map_err(|e| e.to_string())?;
-        Ok(closed_loop.run(&mut controller))
-    }));
-    match outcome {
+    match simulate_guarded(scenario, kind) {
         Ok(Ok(sim)) => {
             let m = Metrics::of(&sim);
             cell.failure = m.failure.clone();
@@ -102,17 +94,35 @@ pub fn run_cell(scenario: &Scenario, kind: ControllerKind) -> Cell {
             cell.paths = Some(Paths::of(&sim));
             cell.metrics = Some(m);
         }
-        Ok(Err(e)) => cell.failure = Some(e),
-        Err(panic) => {
-            let msg = panic
-                .downcast_ref::<String>()
-                .cloned()
-                .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-                .unwrap_or_else(|| "unknown panic".into());
-            cell.failure = Some(format!("panicked: {msg}"));
-        }
+        Ok(Err(e)) | Err(e) => cell.failure = Some(e),
     }
     cell
+}
+
+/// Runs `scenario` in closed loop with controller `kind`, catching a panic
+/// so that one bad cell or sample cannot end a whole compare or sweep.
+/// `Err` is the panic (`panicked: <message>`), `Ok(Err)` a scenario the
+/// library refused (its message).
+pub fn simulate_guarded(
+    scenario: &Scenario,
+    kind: ControllerKind,
+) -> std::result::Result<std::result::Result<Simulation, String>, String> {
+    catch_unwind(AssertUnwindSafe(|| {
+        let reference = scenario.build_reference().map_err(|e| e.to_string())?;
+        let mut controller = scenario.build_controller(kind).map_err(|e| e.to_string())?;
+        let closed_loop = scenario
+            .closed_loop(reference.as_ref())
+            .map_err(|e| e.to_string())?;
+        Ok(closed_loop.run(&mut controller))
+    }))
+    .map_err(|panic| {
+        let msg = panic
+            .downcast_ref::<String>()
+            .cloned()
+            .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
+            .unwrap_or_else(|| "unknown panic".into());
+        format!("panicked: {msg}")
+    })
 }
 
 /// Parses the controller `name` given to the command-line option `flag`;

@@ -12,7 +12,6 @@
 
 use std::fmt::Write as _;
 use std::fs;
-use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -140,15 +139,7 @@ fn run_one(base: &Scenario, kind: ControllerKind, seed: u64, index: u64) -> Row 
         scenario: sample.scenario,
     };
     let scenario = &row.scenario;
-    let result = catch_unwind(AssertUnwindSafe(|| -> Result<_, String> {
-        let reference = scenario.build_reference().map_err(|e| e.to_string())?;
-        let mut controller = scenario.build_controller(kind).map_err(|e| e.to_string())?;
-        let closed_loop = scenario
-            .closed_loop(reference.as_ref())
-            .map_err(|e| e.to_string())?;
-        Ok(closed_loop.run(&mut controller))
-    }));
-    match result {
+    match crate::compare::simulate_guarded(scenario, kind) {
         Ok(Ok(sim)) => {
             let metrics = Metrics::of(&sim);
             row.verdict = base.uncertainty.success.judge(&sim);
@@ -157,14 +148,7 @@ fn run_one(base: &Scenario, kind: ControllerKind, seed: u64, index: u64) -> Row 
             row.metrics = Some(metrics);
         }
         Ok(Err(e)) => row.failure = Some(format!("invalid sample: {e}")),
-        Err(p) => {
-            let msg = p
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_default();
-            row.failure = Some(format!("panicked: {msg}"));
-        }
+        Err(panic) => row.failure = Some(panic),
     }
     row
 }
