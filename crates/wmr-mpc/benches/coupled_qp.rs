@@ -96,8 +96,8 @@ fn percentile(v: &mut [f64], p: f64) -> f64 {
 /// the distribution, for the whole step and its parts.
 fn distribution(rec: &mut Recording) {
     let mut all = Vec::new();
-    let (mut active, mut update, mut solve, mut iters) =
-        (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let (mut active, mut update, mut solve, mut iters, mut rows) =
+        (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
     let mut rebuilt = 0;
     for pass in 0..6 {
         for k in 0..rec.steps.len() {
@@ -109,6 +109,7 @@ fn distribution(rec: &mut Recording) {
                     update.push(u);
                     solve.push(s);
                     iters.push(info.iterations as f64);
+                    rows.push(info.active_rows as f64);
                 }
                 rebuilt += (rec.qp.refreshed_rows() > 0) as usize;
             }
@@ -124,7 +125,8 @@ fn distribution(rec: &mut Recording) {
     };
     eprintln!(
         "{}: N = {}, {} rows; all {} steps: {}; {} steps with active rows: {} \
-         (update {}; solve {}; {:.0} working-set changes at the median, {:.0} at p90); \
+         (update {}; solve {}; {:.0} working-set changes at the median, {:.0} at p90; \
+         {:.0} rows active at the median); \
          rows rebuilt on {:.0} % of the steps",
         rec.name,
         rec.qp.horizon(),
@@ -137,6 +139,7 @@ fn distribution(rec: &mut Recording) {
         line(&mut solve),
         percentile(&mut iters, 0.5),
         percentile(&mut iters, 0.9),
+        percentile(&mut rows, 0.5),
         100.0 * rebuilt as f64 / all.len() as f64
     );
 }
