@@ -317,7 +317,10 @@ pub struct DualActiveSet {
     skipped: Vec<usize>,
     /// Working rows on the hard piece (at most n are independent).
     n_hard: usize,
-    /// Buffers of length `factor.capacity()`.
+    /// Buffers of length `factor.capacity()`: the coupling column of a
+    /// candidate row and `L^{-1}` of it (then `K^{-1}` of it for the
+    /// null-space step); between working-set changes the ratio test keeps
+    /// the working rows' intervals in them.
     col: Vec<f64>,
     zbuf: Vec<f64>,
     ystar: Vec<f64>,
