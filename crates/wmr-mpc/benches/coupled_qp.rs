@@ -44,7 +44,7 @@ fn record(name: &'static str) -> Recording {
     scenario
         .closed_loop(reference.as_ref())
         .unwrap()
-        .run_with(&mut controller, |r| states.push((r.t, r.measured)));
+        .run_with(&mut controller, |r, _| states.push((r.t, r.measured)));
     let steps = states
         .into_iter()
         .map(|(t, s)| {

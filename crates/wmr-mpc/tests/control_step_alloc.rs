@@ -40,8 +40,12 @@ fn check(scenario: &Scenario) -> usize {
     mpc.compute(first.t, &first.measured, reference.as_ref());
     let mut active = 0;
     for r in &sim.records[1..] {
-        let (command, count) = allocations(|| mpc.compute(r.t, &r.measured, reference.as_ref()));
+        let ((command, horizon), count) = allocations(|| {
+            let command = mpc.compute(r.t, &r.measured, reference.as_ref());
+            (command, mpc.prediction().map(|p| p.outputs.len()))
+        });
         assert_eq!(count, 0, "t = {}: {count} allocations", r.t);
+        assert_eq!(horizon, Some(scenario.controller.mpc.horizon + 1));
         let qp = command.qp.expect("fl-mpc reports its QPs");
         assert!(qp.status.is_solved(), "t = {}: {qp:?}", r.t);
         active += usize::from(qp.active_rows > 0);

@@ -62,7 +62,7 @@ pub fn record(duration: f64) -> anyhow::Result<CoupledRecording> {
     let mut measured = Vec::with_capacity(scenario.steps());
     scenario
         .closed_loop(reference.as_ref())?
-        .run_with(&mut controller, |r| measured.push((r.t, r.measured)));
+        .run_with(&mut controller, |r, _| measured.push((r.t, r.measured)));
     let steps: Vec<Step> = measured
         .into_iter()
         .map(|(t, state)| Step {

@@ -51,6 +51,25 @@ pub struct Command {
     pub qp: Option<QpReport>,
 }
 
+/// A controller's plan over its horizon, as of its last
+/// [`Controller::compute`]: borrowed from the controller's own buffers (no
+/// allocation), valid until the next call.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Prediction<'a> {
+    /// Time of the first sample: the `t` of the last `compute` (s).
+    pub t0: f64,
+    /// Time between samples (s).
+    pub dt: f64,
+    /// Predicted positions of the output point in the world frame at
+    /// `t0 + j dt`, `j = 0 ..= N` (m); entry 0 is the output point of the
+    /// state the controller acted on (the measurement, or its estimate).
+    pub outputs: &'a [Vector2<f64>],
+    /// The planned inputs `v_j` over `[t0 + j dt, t0 + (j + 1) dt)`,
+    /// `j = 0 .. N` (output accelerations, world frame, m/s^2); entry 0 is
+    /// the commanded `v`.
+    pub inputs: &'a [Vector2<f64>],
+}
+
 /// A tracking controller.
 pub trait Controller: Send {
     /// Short name as used on the command line (`fl-mpc`, ...).
@@ -62,6 +81,13 @@ pub trait Controller: Send {
     /// Wheel torques for the measured `state` at time `t` (s), tracking
     /// `reference` with the output point.
     fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command;
+
+    /// The plan of the last [`compute`](Self::compute) over the horizon, for
+    /// controllers that predict one (`None` before the first call and for
+    /// controllers without a horizon).
+    fn prediction(&self) -> Option<Prediction<'_>> {
+        None
+    }
 }
 
 impl<C: Controller + ?Sized> Controller for Box<C> {
@@ -75,5 +101,9 @@ impl<C: Controller + ?Sized> Controller for Box<C> {
 
     fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
         (**self).compute(t, state, reference)
+    }
+
+    fn prediction(&self) -> Option<Prediction<'_>> {
+        (**self).prediction()
     }
 }

@@ -8,7 +8,7 @@
 
 use nalgebra::{DMatrix, Vector2};
 
-use super::prediction::Prediction;
+use super::prediction::Condensed;
 use super::settings::{Formulation, Interval, MpcSettings, SolverKind};
 use crate::error::Result;
 use crate::qp::{
@@ -35,7 +35,7 @@ pub struct AxisQp {
     a_max: f64,
     position: Option<Interval>,
     velocity: Option<Interval>,
-    prediction: Prediction,
+    prediction: Condensed,
     /// `F = Theta' Qbar Psi` (N x 2).
     cost_gain: DMatrix<f64>,
     /// `Theta' Qbar` (N x 2N), for the literal formulation's reference term.
@@ -58,7 +58,7 @@ impl AxisQp {
         let p = settings
             .terminal
             .then(|| super::prediction::dare(&a, &b, &q, settings.r));
-        let prediction = Prediction::new(n, settings.dt, q, settings.r, p);
+        let prediction = Condensed::new(n, settings.dt, q, settings.r, p);
         let position = settings.position_bounds.map(|b| b.axis(axis));
         let velocity = settings.velocity_bounds.map(|b| b.axis(axis));
         let rows = n * (1 + position.is_some() as usize + velocity.is_some() as usize);
@@ -126,8 +126,8 @@ impl AxisQp {
         &self.problem
     }
 
-    /// The condensed prediction.
-    pub fn prediction(&self) -> &Prediction {
+    /// The condensed prediction matrices.
+    pub fn condensed(&self) -> &Condensed {
         &self.prediction
     }
 
@@ -217,6 +217,24 @@ impl AxisQp {
 }
 
 impl AxisQp {
+    /// The output acceleration `v_j` (m/s^2) that the last solution plans for
+    /// step `j` of the horizon (`j < N`; `refs` as given to
+    /// [`solve`](Self::solve)). Step 0 is what [`solve`](Self::solve)
+    /// returned; a non-finite solution plans zero corrections.
+    pub fn planned_input(&self, j: usize, refs: &[AxisRef]) -> f64 {
+        let u = self.solver.solution()[j];
+        let u = if u.is_finite() { u } else { 0.0 };
+        let u = if j == 0 {
+            u.max(self.lo[0]).min(self.hi[0])
+        } else {
+            u
+        };
+        match self.formulation {
+            Formulation::Error => u + refs[j].a,
+            Formulation::Literal => u,
+        }
+    }
+
     /// Forgets the backend's warm start.
     pub fn reset(&mut self) {
         self.solver.reset();

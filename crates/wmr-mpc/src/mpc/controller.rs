@@ -11,7 +11,7 @@ use super::coupled::CoupledQp;
 use super::limits::ConstraintMode;
 use super::observer::Observer;
 use super::settings::MpcSettings;
-use crate::control::{Command, Controller, QpReport};
+use crate::control::{Command, Controller, Prediction, QpReport};
 use crate::error::Result;
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotState};
@@ -26,6 +26,29 @@ pub struct FlMpc {
     samples: Vec<RefSample>,
     refs: Vec<AxisRef>,
     observer: Option<Observer>,
+    plan: Plan,
+}
+
+/// The last step's plan: inputs `v_0 .. v_{N-1}` and the output positions
+/// `y_0 .. y_N` they give on the double integrators.
+struct Plan {
+    t0: Option<f64>,
+    inputs: Vec<Vector2<f64>>,
+    outputs: Vec<Vector2<f64>>,
+}
+
+impl Plan {
+    /// Rolls the double integrators `y'' = v` out exactly (zero-order hold)
+    /// from `(y, y')` under `self.inputs`.
+    fn roll_out(&mut self, t0: f64, h: f64, mut y: Vector2<f64>, mut y_dot: Vector2<f64>) {
+        self.t0 = Some(t0);
+        self.outputs[0] = y;
+        for (v, out) in self.inputs.iter().zip(&mut self.outputs[1..]) {
+            y += y_dot * h + v * (0.5 * h * h);
+            y_dot += v * h;
+            *out = y;
+        }
+    }
 }
 
 /// The QPs of the constraint mode.
@@ -65,6 +88,11 @@ impl FlMpc {
             observer: settings
                 .observer
                 .map(|o| Observer::new(model, &o, settings.dt)),
+            plan: Plan {
+                t0: None,
+                inputs: vec![Vector2::zeros(); n],
+                outputs: vec![Vector2::zeros(); n + 1],
+            },
         })
     }
 
@@ -120,6 +148,9 @@ impl FlMpc {
                     active_rows: info.active_rows,
                     solve_us: start.elapsed().as_secs_f64() * 1e6,
                 };
+                self.plan.inputs.copy_from_slice(qp.planned_inputs());
+                let (y, y_dot) = (self.law.output(state), self.law.output_velocity(state));
+                self.plan.roll_out(t, h, y, y_dot);
                 return (v, report);
             }
         };
@@ -145,10 +176,14 @@ impl FlMpc {
             let (vi, info) = axis.solve(&self.refs);
             report.solve_us += start.elapsed().as_secs_f64() * 1e6;
             v[i] = vi;
+            for (j, planned) in self.plan.inputs.iter_mut().enumerate() {
+                planned[i] = axis.planned_input(j, &self.refs);
+            }
             report.status = report.status.max(info.status);
             report.iterations += info.iterations;
             report.active_rows += info.active_rows;
         }
+        self.plan.roll_out(t, h, y, y_dot);
         (v, report)
     }
 }
@@ -167,6 +202,16 @@ impl Controller for FlMpc {
         if let Some(o) = &mut self.observer {
             o.reset();
         }
+        self.plan.t0 = None;
+    }
+
+    fn prediction(&self) -> Option<Prediction<'_>> {
+        Some(Prediction {
+            t0: self.plan.t0?,
+            dt: self.settings.dt,
+            outputs: &self.plan.outputs,
+            inputs: &self.plan.inputs,
+        })
     }
 
     fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {

@@ -87,7 +87,7 @@
 use nalgebra::{DMatrix, Matrix2, Vector2};
 
 use super::limits::{Limits, RowKind, RowMaps};
-use super::prediction::{dare, Prediction};
+use super::prediction::{dare, Condensed};
 use super::settings::{MpcSettings, SolverKind};
 use crate::error::Result;
 use crate::feedback::FeedbackLinearization;
@@ -163,7 +163,7 @@ impl CoupledQp {
         let q = Matrix2::new(settings.q_pos, 0.0, 0.0, settings.q_vel);
         let (a, b) = crate::discrete::double_integrator(settings.dt);
         let p = settings.terminal.then(|| dare(&a, &b, &q, settings.r));
-        let prediction = Prediction::new(n, settings.dt, q, settings.r, p);
+        let prediction = Condensed::new(n, settings.dt, q, settings.r, p);
         let hessian = prediction.hessian();
         let mut h = DMatrix::zeros(2 * n, 2 * n);
         h.view_mut((0, 0), (n, n)).copy_from(&hessian);
@@ -508,6 +508,13 @@ impl CoupledQp {
         let (c, s) = self.rot;
         let w = self.acc[0] + Vector2::new(u[0], u[self.n]);
         Vector2::new(c * w[0] - s * w[1], s * w[0] + c * w[1])
+    }
+
+    /// The output accelerations (world frame, m/s^2) the last solution plans
+    /// over the horizon (`N` entries; entry 0 is what [`solve`](Self::solve)
+    /// returned).
+    pub fn planned_inputs(&self) -> &[Vector2<f64>] {
+        &self.plan
     }
 
     /// Forgets the warm start and the previous solution.

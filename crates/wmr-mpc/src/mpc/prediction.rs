@@ -32,7 +32,7 @@ pub fn dare(a: &Matrix2<f64>, b: &Vector2<f64>, q: &Matrix2<f64>, r: f64) -> Mat
 
 /// The condensed matrices of one axis.
 #[derive(Clone, Debug)]
-pub struct Prediction {
+pub struct Condensed {
     /// Horizon `N`.
     pub horizon: usize,
     /// `A_d`.
@@ -49,7 +49,7 @@ pub struct Prediction {
     pub r: f64,
 }
 
-impl Prediction {
+impl Condensed {
     /// Builds the prediction for horizon `n`, period `h`, stage weight `q`,
     /// input weight `r`, and terminal weight `p` (or `q` if `None`).
     pub fn new(n: usize, h: f64, q: Matrix2<f64>, r: f64, p: Option<Matrix2<f64>>) -> Self {
@@ -73,7 +73,7 @@ impl Prediction {
         if let Some(p) = p {
             weights[n - 1] = p;
         }
-        Prediction {
+        Condensed {
             horizon: n,
             a,
             b,

@@ -18,7 +18,7 @@ pub use sensor::Sensor;
 
 use nalgebra::Vector2;
 
-use crate::control::{Controller, QpReport};
+use crate::control::{Controller, Prediction, QpReport};
 use crate::feedback::FeedbackLinearization;
 use crate::model::RobotState;
 use crate::reference::Reference;
@@ -107,11 +107,14 @@ pub struct ClosedLoop<'a> {
 }
 
 impl ClosedLoop<'_> {
-    /// Runs `controller` in the loop; calls `observe` after each step.
+    /// Runs `controller` in the loop; calls `observe` after each step with
+    /// the step's record and the controller's plan of that step
+    /// ([`Controller::prediction`]), e.g. to stream a log or keep the plans
+    /// of chosen steps.
     pub fn run_with(
         &self,
         controller: &mut dyn Controller,
-        mut observe: impl FnMut(&StepRecord),
+        mut observe: impl FnMut(&StepRecord, Option<Prediction<'_>>),
     ) -> Simulation {
         let mut records = Vec::with_capacity(self.steps);
         let mut sensor = Sensor::new(self.noise, self.delay);
@@ -154,7 +157,7 @@ impl ClosedLoop<'_> {
                 break;
             }
             records.push(record);
-            observe(&record);
+            observe(&record, controller.prediction());
             plant = self.plant.step(t, &plant, &tau, self.dt);
             if !plant.robot.is_finite() {
                 outcome = Outcome::NonFinite {
@@ -173,6 +176,6 @@ impl ClosedLoop<'_> {
 
     /// Runs `controller` in the loop.
     pub fn run(&self, controller: &mut dyn Controller) -> Simulation {
-        self.run_with(controller, |_| {})
+        self.run_with(controller, |_, _| {})
     }
 }
