@@ -41,11 +41,7 @@ struct Run {
 }
 
 fn simulate(scenario: &Scenario) -> Result<(Simulation, Metrics)> {
-    let reference = scenario.build_reference()?;
-    let mut controller = scenario.controller()?;
-    let sim = scenario
-        .closed_loop(reference.as_ref())?
-        .run(&mut controller);
+    let sim = scenario.simulate()?;
     let metrics = Metrics::of(&sim);
     Ok((sim, metrics))
 }

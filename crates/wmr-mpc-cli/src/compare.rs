@@ -108,12 +108,7 @@ pub fn simulate_guarded(
     kind: ControllerKind,
 ) -> std::result::Result<std::result::Result<Simulation, String>, String> {
     catch_unwind(AssertUnwindSafe(|| {
-        let reference = scenario.build_reference().map_err(|e| e.to_string())?;
-        let mut controller = scenario.build_controller(kind).map_err(|e| e.to_string())?;
-        let closed_loop = scenario
-            .closed_loop(reference.as_ref())
-            .map_err(|e| e.to_string())?;
-        Ok(closed_loop.run(&mut controller))
+        scenario.simulate_with(kind).map_err(|e| e.to_string())
     }))
     .map_err(|panic| {
         let msg = panic

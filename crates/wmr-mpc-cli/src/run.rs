@@ -46,20 +46,15 @@ pub fn run(
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
     // Refuse an unusable output folder before spending time on the run.
     crate::output::check_target(&out)?;
-    let reference = scenario
-        .build_reference()
-        .map_err(|e| UserError(e.to_string()))?;
-    let mut controller = scenario
-        .controller()
-        .map_err(|e| UserError(e.to_string()))?;
+    let mut tracker = scenario.tracker().map_err(|e| UserError(e.to_string()))?;
     let closed_loop = scenario
-        .closed_loop(reference.as_ref())
+        .closed_loop()
         .map_err(|e| UserError(e.to_string()))?;
     let start = Instant::now();
-    let sim = closed_loop.run(&mut controller);
+    let sim = closed_loop.run(&mut tracker);
     let wall = start.elapsed().as_secs_f64();
     let metrics = Metrics::of(&sim);
-    let summary = RunSummary::new(&scenario, controller.name(), &metrics, wall);
+    let summary = RunSummary::new(&scenario, tracker.controller().name(), &metrics, wall);
     write_run_folder(&out, &scenario, &sim, &summary, png)
         .with_context(|| format!("writing the run folder {}", out.display()))?;
     print_table(&scenario, &summary, &out);

@@ -28,12 +28,7 @@ use wmr_mpc::scenario::Scenario;
 
 /// The measured states and times of a closed-loop run of `scenario`.
 fn trajectory(scenario: &Scenario) -> Vec<(f64, RobotState)> {
-    let reference = scenario.build_reference().unwrap();
-    let mut controller = scenario.controller().unwrap();
-    let sim = scenario
-        .closed_loop(reference.as_ref())
-        .unwrap()
-        .run(&mut controller);
+    let sim = scenario.simulate().unwrap();
     sim.records.iter().map(|r| (r.t, r.measured)).collect()
 }
 
@@ -66,8 +61,7 @@ fn control_step(c: &mut Criterion) {
 
 fn plant_advance(c: &mut Criterion) {
     let scenario = Scenario::default();
-    let reference = scenario.build_reference().unwrap();
-    let closed_loop = scenario.closed_loop(reference.as_ref()).unwrap();
+    let closed_loop = scenario.closed_loop().unwrap();
     let plant = closed_loop.plant;
     let state = RobotState {
         nu: Vector2::new(14.0, 12.0),

@@ -20,7 +20,7 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, Criterion};
 use wmr_mpc::feedback::FeedbackLinearization;
 use wmr_mpc::model::{RobotModel, RobotState};
-use wmr_mpc::mpc::{CoupledQp, FlMpc};
+use wmr_mpc::mpc::CoupledQp;
 use wmr_mpc::qp::SolveInfo;
 use wmr_mpc::reference::RefSample;
 use wmr_mpc::scenario::Scenario;
@@ -39,14 +39,11 @@ fn record(name: &'static str) -> Recording {
     let model = RobotModel::new(scenario.robot).unwrap();
     let point = scenario.controller.output_point;
     let reference = scenario.build_reference().unwrap();
-    let mut controller = FlMpc::new(model, point, settings).unwrap();
-    let mut states = Vec::new();
-    scenario
-        .closed_loop(reference.as_ref())
-        .unwrap()
-        .run_with(&mut controller, |r, _| states.push((r.t, r.measured)));
-    let steps = states
-        .into_iter()
+    let sim = scenario.simulate().unwrap();
+    let steps = sim
+        .records
+        .iter()
+        .map(|r| (r.t, r.measured))
         .map(|(t, s)| {
             let samples = (0..=settings.horizon)
                 .map(|j| reference.sample(t + j as f64 * settings.dt))

@@ -41,6 +41,14 @@ pub enum Error {
         /// Why they do not fit together.
         reason: String,
     },
+    /// A controller's command is not finite (it diverged on its input).
+    #[error("controller {controller} gave a command that is not finite at t = {t} s")]
+    NonFiniteCommand {
+        /// The controller's name.
+        controller: &'static str,
+        /// Time of the call (s).
+        t: f64,
+    },
     /// The scenario text could not be parsed.
     #[error("{0}")]
     Parse(String),

@@ -190,7 +190,7 @@ impl FeedbackLinearization {
         let mbar = self.model.reduced_mass();
         let drift = inv * (self.decoupling_dot(phi, phi_dot) * state.nu);
         TorqueMap {
-            offset: self.model.reduced_velocity_terms(phi, &state.nu) - mbar * drift,
+            offset: self.model.reduced_velocity_terms(&state.nu) - mbar * drift,
             gain: mbar * inv,
         }
     }

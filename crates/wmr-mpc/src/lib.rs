@@ -24,9 +24,7 @@
 //!
 //! let mut scenario = Scenario::default(); // the paper's circle
 //! scenario.duration = 2.0;
-//! let reference = scenario.build_reference().unwrap();
-//! let mut controller = scenario.controller().unwrap();
-//! let sim = scenario.closed_loop(reference.as_ref()).unwrap().run(&mut controller);
+//! let sim = scenario.simulate().unwrap();
 //! let metrics = Metrics::of(&sim);
 //! assert!(metrics.completed);
 //! ```

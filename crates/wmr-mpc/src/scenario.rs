@@ -5,9 +5,11 @@
 
 use serde::{Deserialize, Serialize};
 
+use std::sync::Arc;
+
 use crate::control::{
     Controller, FlPd, FlPdSettings, Kanayama, KanayamaSettings, LtvMpc, LtvMpcSettings, Nmpc,
-    NmpcSettings, PurePursuit, PurePursuitSettings,
+    NmpcSettings, OutputMode, PurePursuit, PurePursuitSettings, Tracker,
 };
 use crate::error::{finite, non_negative, positive, Error, Result};
 use crate::feedback::{FeedbackLinearization, OutputPoint};
@@ -15,11 +17,25 @@ use crate::model::{RobotModel, RobotParams, RobotState};
 use crate::mpc::{FlMpc, MpcSettings};
 use crate::reference::{Reference, ReferenceSpec};
 use crate::sim::effects::{validate_pulses, validate_slips};
-use crate::sim::{ClosedLoop, Disturbances, ForcePulse, Mismatch, Plant, SensorNoise, WheelSlip};
+use crate::sim::{
+    ClosedLoop, Disturbances, Drive, ForcePulse, Mismatch, Plant, SensorNoise, Simulation,
+    WheelSlip,
+};
 use crate::uncertainty::Uncertainty;
 
 /// Largest number of control steps a scenario may ask for (`duration / dt`).
 pub const MAX_STEPS: usize = 10_000_000;
+
+/// How the simulated robot's wheels are driven (`[plant] drive`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DriveKind {
+    /// The command is the wheel torques.
+    Torque,
+    /// The command is wheel-speed set-points (or a twist), tracked by the
+    /// drive's PI loops ([`crate::sim::Drive::Velocity`]).
+    Velocity,
+}
 
 /// The simulated robot.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -27,6 +43,14 @@ pub const MAX_STEPS: usize = 10_000_000;
 pub struct PlantSettings {
     /// The plant's true parameters. Default: the same as `[robot]` (no mismatch).
     pub params: Option<RobotParams>,
+    /// The drive: `"torque"` or `"velocity"`. Default: the one the
+    /// controller's output needs (`torque` for `output = "torque"`,
+    /// `velocity` for `"wheel-speed"` and `"twist"`); the resolved scenario
+    /// states it.
+    pub drive: Option<DriveKind>,
+    /// Bandwidth `w_b` of the velocity drive's wheel-speed loops (rad/s):
+    /// both poles of a wheel's PI loop at `-w_b`. Default 40.
+    pub drive_bandwidth: f64,
     /// Torque saturation `|tau_i| <= torque_limit` (N m). Default 20 (a
     /// realistic motor for this robot; the paper's controller never reaches
     /// it on `paper-circle`); `inf` for none.
@@ -58,6 +82,8 @@ impl Default for PlantSettings {
     fn default() -> Self {
         PlantSettings {
             params: None,
+            drive: None,
+            drive_bandwidth: 40.0,
             torque_limit: Some(20.0),
             wheel_speed_limit: Some(40.0),
             substeps: 10,
@@ -188,6 +214,9 @@ impl TunedWeights {
 pub struct ControllerSettings {
     /// Which controller. Default `fl-mpc`.
     pub kind: ControllerKind,
+    /// What the controller sends to the drive: `"torque"` (the paper's),
+    /// `"wheel-speed"` or `"twist"` set-points. Default `"torque"`.
+    pub output: OutputMode,
     /// The controlled output point (body frame). Default `x_r = 0.2, y_r = 0`.
     pub output_point: OutputPoint,
     /// Settings of `fl-mpc`; `mpc.dt` is also the control period of every
@@ -346,14 +375,36 @@ impl Scenario {
 
     /// Parses a scenario from TOML text and validates it.
     pub fn from_toml(text: &str) -> Result<Self> {
-        let s: Scenario = toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))?;
+        let mut s: Scenario = toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))?;
+        // Canonical form: a drive stated equal to the one the output needs
+        // is the default (so that `to_toml`, which states it, round-trips).
+        if s.plant.drive.is_some() {
+            let stated = s.plant.drive.take();
+            if Some(s.drive_kind()) != stated {
+                s.plant.drive = stated;
+            }
+        }
         s.validate()?;
         Ok(s)
     }
 
     /// The fully resolved scenario as TOML (every default spelled out).
     pub fn to_toml(&self) -> String {
-        toml::to_string(self).unwrap_or_else(|e| format!("# cannot serialize: {e}\n"))
+        let mut resolved = self.clone();
+        resolved.plant.drive = Some(self.drive_kind());
+        toml::to_string(&resolved).unwrap_or_else(|e| format!("# cannot serialize: {e}\n"))
+    }
+
+    /// The plant's drive: `plant.drive`, else the one the controller's
+    /// output needs.
+    pub fn drive_kind(&self) -> DriveKind {
+        self.plant
+            .drive
+            .unwrap_or(if self.controller.output.is_velocity() {
+                DriveKind::Velocity
+            } else {
+                DriveKind::Torque
+            })
     }
 
     /// Number of control steps.
@@ -423,6 +474,7 @@ impl Scenario {
                 "must be between 1 and 10000",
             ));
         }
+        self.validate_drive()?;
         self.controller.mpc.validate("controller.mpc")?;
         let tuned = &self.controller.mpc_tuned;
         non_negative("controller.mpc_tuned.q_pos", tuned.q_pos)?;
@@ -474,6 +526,73 @@ impl Scenario {
         Ok(())
     }
 
+    /// Checks the drive against the controller's output and the plant.
+    fn validate_drive(&self) -> Result<()> {
+        let output = self.controller.output;
+        let inconsistent = |fields: &str, reason: String| {
+            Err(Error::Inconsistent {
+                fields: fields.into(),
+                reason,
+            })
+        };
+        match (self.drive_kind(), output.is_velocity()) {
+            (DriveKind::Velocity, false) => {
+                return inconsistent(
+                    "controller.output, plant.drive",
+                    "output = \"torque\" needs drive = \"torque\" (a velocity drive takes \
+                     wheel-speed or twist set-points)"
+                        .into(),
+                )
+            }
+            (DriveKind::Torque, true) => {
+                return inconsistent(
+                    "controller.output, plant.drive",
+                    format!(
+                        "output = \"{}\" needs drive = \"velocity\" (a torque drive takes torques)",
+                        output.as_str()
+                    ),
+                )
+            }
+            _ => {}
+        }
+        if self.drive_kind() == DriveKind::Velocity {
+            positive("plant.drive_bandwidth", self.plant.drive_bandwidth)?;
+            if self.plant.motor_lag.is_some() {
+                return inconsistent(
+                    "plant.drive, plant.motor_lag",
+                    "the motor lag belongs to the torque drive; the velocity drive's \
+                     bandwidth models its dynamics"
+                        .into(),
+                );
+            }
+            // RK4 on the drive's poles at -w_b is stable (and accurate)
+            // only for w_b h / substeps well inside its region.
+            let step = self.controller.mpc.dt / self.plant.substeps as f64;
+            let product = self.plant.drive_bandwidth * step;
+            if product > 1.0 {
+                return inconsistent(
+                    "plant.drive_bandwidth, plant.substeps, controller.mpc.dt",
+                    format!(
+                        "bandwidth {} rad/s times the RK4 step {step} s = {product}: must be at \
+                         most 1 (raise plant.substeps)",
+                        self.plant.drive_bandwidth
+                    ),
+                );
+            }
+        }
+        if output.is_velocity() && self.controller.mpc.observer.is_some() {
+            return inconsistent(
+                "controller.output, controller.mpc.observer",
+                format!(
+                    "the observer models a torque drive; output = \"{}\" is not supported \
+                     with it",
+                    output.as_str()
+                ),
+            );
+        }
+        Ok(())
+    }
+
     /// Builds the controller the scenario names (`controller.kind`).
     pub fn controller(&self) -> Result<Box<dyn Controller>> {
         self.build_controller(self.controller.kind)
@@ -506,17 +625,42 @@ impl Scenario {
         self.reference.build()
     }
 
-    /// Builds the closed loop (plant, measurement, initial state, timing)
-    /// around `reference`.
-    pub fn closed_loop<'a>(&self, reference: &'a dyn Reference) -> Result<ClosedLoop<'a>> {
+    /// The robot's control loop for the scenario's controller: controller,
+    /// its model, the reference and the output mode ([`Tracker`]).
+    pub fn tracker(&self) -> Result<Tracker> {
+        self.tracker_for(self.controller.kind)
+    }
+
+    /// The same with controller `kind` (the bench runs every controller on
+    /// one scenario this way).
+    pub fn tracker_for(&self, kind: ControllerKind) -> Result<Tracker> {
+        let controller = self.build_controller(kind)?;
+        let reference: Arc<dyn Reference> = Arc::from(self.build_reference()?);
+        Tracker::new(
+            controller,
+            RobotModel::new(self.robot)?,
+            reference,
+            self.controller.output,
+            self.controller.mpc.dt,
+        )
+    }
+
+    /// Builds the closed loop: plant, measurement, initial state, timing.
+    pub fn closed_loop(&self) -> Result<ClosedLoop> {
         self.validate()?;
         let plant_model = RobotModel::new(self.plant_params())?;
+        let drive = match self.drive_kind() {
+            DriveKind::Torque => Drive::Torque,
+            DriveKind::Velocity => Drive::Velocity {
+                bandwidth: self.plant.drive_bandwidth,
+            },
+        };
         Ok(ClosedLoop {
             plant: Plant::new(plant_model, self.plant.torque_limit, self.plant.substeps)
                 .with_wheel_speed_limit(self.plant.wheel_speed_limit)
                 .with_motor_lag(self.plant.motor_lag)
-                .with_disturbances(Disturbances::new(&self.plant.pulses, &self.plant.slip)),
-            reference,
+                .with_disturbances(Disturbances::new(&self.plant.pulses, &self.plant.slip))
+                .with_drive(drive),
             measure: FeedbackLinearization::new(plant_model, self.controller.output_point)?,
             initial: self.initial.state(),
             noise: self.plant.noise,
@@ -524,5 +668,16 @@ impl Scenario {
             dt: self.controller.mpc.dt,
             steps: self.steps(),
         })
+    }
+
+    /// Runs the scenario's controller in closed loop.
+    pub fn simulate(&self) -> Result<Simulation> {
+        self.simulate_with(self.controller.kind)
+    }
+
+    /// Runs controller `kind` in the scenario's closed loop.
+    pub fn simulate_with(&self, kind: ControllerKind) -> Result<Simulation> {
+        let mut tracker = self.tracker_for(kind)?;
+        Ok(self.closed_loop()?.run(&mut tracker))
     }
 }

@@ -10,11 +10,11 @@
 //! the right of its start, heading along it). A run that does not complete
 //! scores infinity.
 
-use std::time::{Duration, Instant};
+use std::sync::Arc;
 
 use wmr_mpc::control::{
-    Command, Controller, FlPd, FlPdSettings, Kanayama, KanayamaSettings, LtvMpc, LtvMpcSettings,
-    Nmpc, NmpcSettings, PurePursuit, PurePursuitSettings, ReferencePose,
+    Controller, FlPd, FlPdSettings, Kanayama, KanayamaSettings, LtvMpc, LtvMpcSettings, Nmpc,
+    NmpcSettings, OutputMode, PurePursuit, PurePursuitSettings, ReferencePose, Tracker,
 };
 use wmr_mpc::feedback::OutputPoint;
 use wmr_mpc::metrics::Metrics;
@@ -83,59 +83,53 @@ impl Case {
         self.scenario.initial.state()
     }
 
-    fn closed_loop(&self) -> ClosedLoop<'_> {
-        self.scenario.closed_loop(self.reference.as_ref()).unwrap()
+    fn closed_loop(&self) -> ClosedLoop {
+        self.scenario.closed_loop().unwrap()
     }
 
-    fn run(&self, controller: &mut dyn Controller) -> Simulation {
-        controller.reset();
-        self.closed_loop().run(controller)
+    /// A torque-mode tracker of `controller` on the case's reference.
+    fn tracker(&self, controller: Box<dyn Controller>) -> Tracker {
+        let reference: Arc<dyn Reference> = Arc::from(self.scenario.build_reference().unwrap());
+        Tracker::new(
+            controller,
+            model(),
+            reference,
+            OutputMode::Torque,
+            self.scenario.controller.mpc.dt,
+        )
+        .unwrap()
+    }
+
+    /// Runs `controller` from a reset in the case's closed loop; gives it back.
+    fn run(&self, controller: Box<dyn Controller>) -> (Simulation, Box<dyn Controller>) {
+        let mut tracker = self.tracker(controller);
+        tracker.reset();
+        let sim = self.closed_loop().run(&mut tracker);
+        (sim, tracker.into_controller())
     }
 }
 
-/// Times `compute` of the wrapped controller.
-struct Timed<'a> {
-    inner: &'a mut dyn Controller,
-    total: Duration,
-    calls: u32,
-}
-
-impl Controller for Timed<'_> {
-    fn name(&self) -> &'static str {
-        self.inner.name()
-    }
-    fn reset(&mut self) {
-        self.inner.reset();
-    }
-    fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
-        let start = Instant::now();
-        let c = self.inner.compute(t, state, reference);
-        self.total += start.elapsed();
-        self.calls += 1;
-        c
-    }
+/// Mean compute time of the controller per step (microseconds).
+fn compute_us(sim: &Simulation) -> f64 {
+    let total: f64 = sim.records.iter().map(|r| r.compute_us).sum();
+    total / sim.records.len().max(1) as f64
 }
 
 /// Runs `controller` on the nominal paper circle (no torque limit), prints
 /// the metrics and the mean compute time, and returns the metrics.
-fn nominal(controller: &mut dyn Controller) -> Metrics {
-    let mut timed = Timed {
-        inner: controller,
-        total: Duration::ZERO,
-        calls: 0,
-    };
-    let sim = Case::paper_circle(None).run(&mut timed);
+fn nominal(controller: Box<dyn Controller>) -> Metrics {
+    let (sim, controller) = Case::paper_circle(None).run(controller);
     let m = Metrics::of(&sim);
     println!(
         "{}: rmse {:.4} m, iae {:.4} m s, settling {:?} s, last-5-s max {:.3e} m, \
          peak torque {:.2} N m, compute {:.1} us/step, solver p50 {:.1} us",
-        timed.name(),
+        controller.name(),
         m.rmse,
         m.iae,
         m.settling_time,
         m.max_error_last_5s,
         m.peak_torque,
-        timed.total.as_secs_f64() * 1e6 / f64::from(timed.calls.max(1)),
+        compute_us(&sim),
         m.solve_us_p50
     );
     assert!(m.completed, "{:?}", m.failure);
@@ -143,21 +137,22 @@ fn nominal(controller: &mut dyn Controller) -> Metrics {
 }
 
 /// Summed IAE of the two tuning cases (infinite if a run fails).
-fn tuning_score(controller: &mut dyn Controller) -> f64 {
-    [
+fn tuning_score(mut controller: Box<dyn Controller>) -> f64 {
+    let mut score = 0.0;
+    for case in [
         Case::paper_circle(Some(TUNING_TORQUE_LIMIT)),
         Case::figure_eight(Some(TUNING_TORQUE_LIMIT)),
-    ]
-    .iter()
-    .map(|case| {
-        let m = Metrics::of(&case.run(controller));
-        if m.completed && m.iae.is_finite() {
+    ] {
+        let (sim, back) = case.run(controller);
+        controller = back;
+        let m = Metrics::of(&sim);
+        score += if m.completed && m.iae.is_finite() {
             m.iae
         } else {
             f64::INFINITY
-        }
-    })
-    .sum()
+        };
+    }
+    score
 }
 
 fn all_controllers() -> Vec<Box<dyn Controller>> {
@@ -175,7 +170,9 @@ fn all_controllers() -> Vec<Box<dyn Controller>> {
 /// (measured 1.6e-13 m; IAE 0.494 m s, settling time 1.40 s).
 #[test]
 fn fl_pd_tracks_paper_circle() {
-    let m = nominal(&mut FlPd::new(model(), point(), FlPdSettings::default()).unwrap());
+    let m = nominal(Box::new(
+        FlPd::new(model(), point(), FlPdSettings::default()).unwrap(),
+    ));
     assert!(m.max_error_last_5s < 1e-6, "{}", m.max_error_last_5s);
 }
 
@@ -183,7 +180,9 @@ fn fl_pd_tracks_paper_circle() {
 /// (measured 5.5e-14 m; IAE 0.116 m s, settling time 0.50 s).
 #[test]
 fn kanayama_tracks_paper_circle() {
-    let m = nominal(&mut Kanayama::new(model(), point(), KanayamaSettings::default()).unwrap());
+    let m = nominal(Box::new(
+        Kanayama::new(model(), point(), KanayamaSettings::default()).unwrap(),
+    ));
     assert!(m.max_error_last_5s < 1e-6, "{}", m.max_error_last_5s);
 }
 
@@ -191,8 +190,8 @@ fn kanayama_tracks_paper_circle() {
 /// (measured 1.1e-12 m; IAE 0.419 m s, settling time 1.60 s), every QP solved.
 #[test]
 fn ltv_mpc_tracks_paper_circle() {
-    let mut c = LtvMpc::new(model(), point(), LtvMpcSettings::default()).unwrap();
-    let m = nominal(&mut c);
+    let c = LtvMpc::new(model(), point(), LtvMpcSettings::default()).unwrap();
+    let m = nominal(Box::new(c));
     assert!(m.max_error_last_5s < 1e-6, "{}", m.max_error_last_5s);
     assert_eq!(m.qp_status.get("solved"), Some(&m.steps), "every QP solved");
 }
@@ -201,7 +200,9 @@ fn ltv_mpc_tracks_paper_circle() {
 /// (measured 3.3e-6 m, the PANOC tolerance; IAE 0.186 m s, settling time 1.10 s).
 #[test]
 fn nmpc_tracks_paper_circle() {
-    let m = nominal(&mut Nmpc::new(model(), point(), NmpcSettings::default()).unwrap());
+    let m = nominal(Box::new(
+        Nmpc::new(model(), point(), NmpcSettings::default()).unwrap(),
+    ));
     assert!(m.max_error_last_5s < 1e-4, "{}", m.max_error_last_5s);
     assert_eq!(
         m.qp_status.get("solved"),
@@ -214,8 +215,9 @@ fn nmpc_tracks_paper_circle() {
 /// (measured 8.6e-6 m; IAE 0.245 m s, settling time 1.20 s).
 #[test]
 fn pure_pursuit_tracks_paper_circle() {
-    let m =
-        nominal(&mut PurePursuit::new(model(), point(), PurePursuitSettings::default()).unwrap());
+    let m = nominal(Box::new(
+        PurePursuit::new(model(), point(), PurePursuitSettings::default()).unwrap(),
+    ));
     assert!(m.max_error_last_5s < 1e-4, "{}", m.max_error_last_5s);
 }
 
@@ -229,7 +231,7 @@ fn tangent_reference_pose_leaves_an_offset() {
         reference_pose: ReferencePose::Tangent,
         ..KanayamaSettings::default()
     };
-    let m = nominal(&mut Kanayama::new(model(), point(), settings).unwrap());
+    let m = nominal(Box::new(Kanayama::new(model(), point(), settings).unwrap()));
     assert!(m.max_error_last_5s > 1e-2, "{}", m.max_error_last_5s);
 }
 
@@ -259,14 +261,16 @@ fn nan_state_is_reported_not_a_panic() {
             cmd.tau
         );
 
+        // Odometry with a NaN never reaches the controller: the tracker
+        // refuses it and the run stops at once.
         let mut cl = case.closed_loop();
         cl.initial = bad;
-        c.reset();
-        let sim = cl.run(c.as_mut());
+        let name = c.name();
+        let mut tracker = case.tracker(c);
+        let sim = cl.run(&mut tracker);
         assert!(
             matches!(sim.outcome, Outcome::NonFinite { step: 0, .. }),
-            "{}: {:?}",
-            c.name(),
+            "{name}: {:?}",
             sim.outcome
         );
     }
@@ -276,9 +280,9 @@ fn nan_state_is_reported_not_a_panic() {
 #[test]
 fn runs_are_deterministic() {
     let case = Case::figure_eight(Some(TUNING_TORQUE_LIMIT));
-    for mut c in all_controllers() {
-        let a = case.run(c.as_mut());
-        let b = case.run(c.as_mut());
+    for c in all_controllers() {
+        let (a, c) = case.run(c);
+        let (b, c) = case.run(c);
         assert_eq!(a.outcome, b.outcome);
         assert_eq!(a.records.len(), b.records.len());
         for (x, y) in a.records.iter().zip(&b.records) {
@@ -367,7 +371,7 @@ fn grid<P: Copy + std::fmt::Debug>(
 ) -> P {
     let mut scored: Vec<(f64, P)> = points
         .into_iter()
-        .map(|p| (tuning_score(make(p).as_mut()), p))
+        .map(|p| (tuning_score(make(p)), p))
         .collect();
     scored.sort_by(|a, b| a.0.total_cmp(&b.0));
     println!("{name}: {} points, best first", scored.len());
@@ -537,8 +541,8 @@ fn tune_nmpc() {
 #[test]
 #[ignore = "slow"]
 fn score_fl_mpc() {
-    let mut c = Scenario::default().controller().unwrap();
-    println!("fl-mpc: summed IAE {:.4}", tuning_score(&mut c));
+    let c = Scenario::default().controller().unwrap();
+    println!("fl-mpc: summed IAE {:.4}", tuning_score(c));
 }
 
 /// Every controller at its defaults on the three cases: the nominal paper
@@ -559,18 +563,15 @@ fn summary_table() {
     ];
     let mut controllers = all_controllers();
     controllers.push(Box::new(Scenario::default().controller().unwrap()));
-    for c in &mut controllers {
+    for mut c in controllers {
         for (name, case) in &cases {
-            let mut timed = Timed {
-                inner: c.as_mut(),
-                total: Duration::ZERO,
-                calls: 0,
-            };
-            let m = Metrics::of(&case.run(&mut timed));
+            let (sim, back) = case.run(c);
+            c = back;
+            let m = Metrics::of(&sim);
             println!(
                 "{:13} {:20} iae {:7.4} rmse {:.4} settle {:>6} last5 {:.1e} peak {:6.1} \
                  sat {:4} us/step {:7.1} solver p50 {:7.1} {:?}",
-                timed.name(),
+                c.name(),
                 name,
                 m.iae,
                 m.rmse,
@@ -578,7 +579,7 @@ fn summary_table() {
                 m.max_error_last_5s,
                 m.peak_torque,
                 m.saturated_steps,
-                timed.total.as_secs_f64() * 1e6 / f64::from(timed.calls.max(1)),
+                compute_us(&sim),
                 m.solve_us_p50,
                 m.qp_status
             );

@@ -5,12 +5,7 @@ use wmr_mpc::mpc::Formulation;
 use wmr_mpc::scenario::Scenario;
 
 fn run(scenario: &Scenario) -> Metrics {
-    let reference = scenario.build_reference().unwrap();
-    let mut controller = scenario.controller().unwrap();
-    let sim = scenario
-        .closed_loop(reference.as_ref())
-        .unwrap()
-        .run(&mut controller);
+    let sim = scenario.simulate().unwrap();
     Metrics::of(&sim)
 }
 
@@ -65,11 +60,7 @@ fn paper_circle_is_the_same_with_either_solver() {
             x: [-2.3, 2.3],
             y: [-2.05, 2.3],
         });
-        let reference = s.build_reference().unwrap();
-        let mut controller = s.controller().unwrap();
-        s.closed_loop(reference.as_ref())
-            .unwrap()
-            .run(&mut controller)
+        s.simulate().unwrap()
     };
     let (a, b) = (traj(SolverKind::DualActiveSet), traj(SolverKind::Clarabel));
     let active = a

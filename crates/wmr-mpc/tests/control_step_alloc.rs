@@ -22,12 +22,8 @@ fn the_counter_sees_allocations() {
 /// a fresh `FlMpc` and counts the allocations of every step after the
 /// first. Returns the number of steps with an active QP row.
 fn check(scenario: &Scenario) -> usize {
+    let sim = scenario.simulate().unwrap();
     let reference = scenario.build_reference().unwrap();
-    let mut run = scenario.controller().unwrap();
-    let sim = scenario
-        .closed_loop(reference.as_ref())
-        .unwrap()
-        .run(&mut run);
     assert!(sim.records.len() > 100);
     let model = RobotModel::new(scenario.robot).unwrap();
     let mut mpc = FlMpc::new(

@@ -109,6 +109,21 @@ proptest! {
         }
     }
 
+    /// The closed form of the reduced velocity terms is `S'(M S' nu + V)`
+    /// of the matrices.
+    #[test]
+    fn reduced_velocity_terms_are_the_matrix_product(p in arb_params(), x in arb_state()) {
+        let m = RobotModel::new(p).unwrap();
+        let phi = x.phi();
+        let phi_dot = m.heading_rate(&x.nu);
+        let s = m.null_space(phi);
+        let product = s.transpose()
+            * (m.inertia(phi) * (m.null_space_dot(phi, phi_dot) * x.nu) + m.velocity_terms(phi, phi_dot));
+        let closed = m.reduced_velocity_terms(&x.nu);
+        let scale = 1.0 + product.amax();
+        prop_assert!((closed - product).amax() < 1e-12 * scale, "{closed} vs {product}");
+    }
+
     /// Power balance `dT/dt = tau' nu`: the velocity terms do no work.
     #[test]
     fn power_balance(p in arb_params(), x in arb_state(), tau in prop::array::uniform2(-50.0f64..50.0)) {

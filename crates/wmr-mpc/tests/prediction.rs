@@ -42,12 +42,8 @@ fn there_is_no_plan_before_the_first_step_or_after_a_reset() {
 /// Checks the plan of `mpc` after a step at `(t, state)` against the
 /// condensed prediction of each axis QP.
 fn check_against_condensed(scenario: &Scenario, bounds: bool) {
+    let sim = scenario.simulate().unwrap();
     let reference = scenario.build_reference().unwrap();
-    let mut run = scenario.controller().unwrap();
-    let sim = scenario
-        .closed_loop(reference.as_ref())
-        .unwrap()
-        .run(&mut run);
     let mut mpc = controller(scenario);
     let n = scenario.controller.mpc.horizon;
     let h = scenario.controller.mpc.dt;
@@ -134,12 +130,12 @@ fn the_one_step_prediction_matches_the_plant() {
             scenario = Scenario::preset("fast-circle-wheel").unwrap();
         }
         let reference = scenario.build_reference().unwrap();
-        let mut mpc = scenario.controller().unwrap();
+        let mut tracker = scenario.tracker().unwrap();
         let mut predicted: Vec<Vector2<f64>> = Vec::new();
         let sim = scenario
-            .closed_loop(reference.as_ref())
+            .closed_loop()
             .unwrap()
-            .run_with(&mut mpc, |_, plan| {
+            .run_with(&mut tracker, |_, plan| {
                 predicted.push(plan.expect("fl-mpc predicts").outputs[1])
             });
         assert_eq!(predicted.len(), sim.records.len());

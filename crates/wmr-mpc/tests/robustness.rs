@@ -2,20 +2,18 @@
 //! deterministic. Short runs: this suite runs in debug builds.
 
 use nalgebra::Vector2;
+use wmr_mpc::control::Odometry;
 use wmr_mpc::metrics::Metrics;
 use wmr_mpc::model::{RobotModel, RobotParams, RobotState};
 use wmr_mpc::scenario::Scenario;
 use wmr_mpc::sim::{
-    Disturbances, ForcePulse, Frame, Plant, Sensor, SensorNoise, Simulation, Wheel, WheelSlip,
+    Disturbances, DriveInput, ForcePulse, Frame, Plant, Sensor, SensorNoise, Simulation, Wheel,
+    WheelSlip,
 };
 use wmr_mpc::uncertainty::Distribution;
 
 fn simulate(s: &Scenario) -> Simulation {
-    let reference = s.build_reference().unwrap();
-    let mut controller = s.controller().unwrap();
-    s.closed_loop(reference.as_ref())
-        .unwrap()
-        .run(&mut controller)
+    s.simulate().unwrap()
 }
 
 fn short() -> Scenario {
@@ -65,7 +63,12 @@ fn zero_effect_settings_reproduce_the_nominal_run_bit_for_bit() {
     zero.validate().unwrap();
     let (a, b) = (simulate(&nominal), simulate(&zero));
     same_run(&a, &b);
-    assert!(a.records.iter().all(|r| r.measured == r.state));
+    // Without noise the controller sees the true pose (through base_link
+    // and back: to rounding) and the true wheel speeds.
+    assert!(a.records.iter().all(|r| {
+        (r.measured.q.fixed_rows::<3>(0) - r.state.q.fixed_rows::<3>(0)).amax() < 1e-12
+            && r.measured.nu == r.state.nu
+    }));
     assert!(a.records.iter().all(|r| r.motor_torque == r.tau));
 }
 
@@ -79,7 +82,7 @@ fn coast(plant: &Plant, start: RobotState, h: f64, steps: usize) -> Vec<RobotSta
     let mut x = plant.initial_state(start);
     let mut out = vec![x.robot];
     for k in 0..steps {
-        x = plant.step(k as f64 * h, &x, &Vector2::zeros(), h);
+        x = plant.step(k as f64 * h, &x, &DriveInput::Torque(Vector2::zeros()), h);
         out.push(x.robot);
     }
     out
@@ -143,8 +146,10 @@ fn a_delay_of_k_steps_delivers_the_state_of_k_steps_ago() {
     s.plant.delay = 3;
     let sim = simulate(&s);
     let r = &sim.records;
+    let params = RobotParams::default();
     for n in 0..r.len() {
-        let expected = r[n.saturating_sub(3)].state;
+        // The odometry of the state of 3 steps ago, as the controller sees it.
+        let expected = Odometry::of_state(&r[n.saturating_sub(3)].state, &params).to_state(&params);
         assert_eq!(r[n].measured, expected, "step {n}");
     }
     assert_ne!(r[10].measured, r[10].state);
@@ -161,22 +166,29 @@ fn noise_has_the_stated_std_and_is_seeded() {
     };
     let mut state = RobotState::at_rest(1.0, -2.0, 0.5);
     state.nu = Vector2::new(3.0, 4.0);
-    let mut sensor = Sensor::new(noise, 0);
+    let params = RobotParams::default();
+    let mut sensor = Sensor::new(noise, 0, params);
     let n = 20_000;
-    let samples: Vec<RobotState> = (0..n).map(|_| sensor.measure(&state)).collect();
-    let stats = |f: &dyn Fn(&RobotState) -> f64| {
+    let samples: Vec<Odometry> = (0..n).map(|_| sensor.measure(&state)).collect();
+    let stats = |f: &dyn Fn(&Odometry) -> f64| {
         let v: Vec<f64> = samples.iter().map(f).collect();
         let mean = v.iter().sum::<f64>() / n as f64;
         let var = v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (n - 1) as f64;
         (mean, var.sqrt())
     };
-    type Component<'a> = &'a dyn Fn(&RobotState) -> f64;
+    // The odometry is of base_link, d behind the centre of mass.
+    let (x0, y0) = (
+        1.0 - params.d * 0.5f64.cos(),
+        -2.0 - params.d * 0.5f64.sin(),
+    );
+    let wheel = |o: &Odometry, i: usize| o.wheel_speeds(&params)[i];
+    type Component<'a> = &'a dyn Fn(&Odometry) -> f64;
     let cases: [(Component, f64, f64); 5] = [
-        (&|s| s.q[0], 1.0, 0.01),
-        (&|s| s.q[1], -2.0, 0.02),
-        (&|s| s.q[2], 0.5, 0.03),
-        (&|s| s.nu[0], 3.0, 0.05),
-        (&|s| s.nu[1], 4.0, 0.05),
+        (&|o| o.pose.x, x0, 0.01),
+        (&|o| o.pose.y, y0, 0.02),
+        (&|o| o.pose.yaw, 0.5, 0.03),
+        (&|o| wheel(o, 0), 3.0, 0.05),
+        (&|o| wheel(o, 1), 4.0, 0.05),
     ];
     for (f, mean, std) in cases {
         let (m, s) = stats(f);
@@ -187,14 +199,13 @@ fn noise_has_the_stated_std_and_is_seeded() {
         );
         assert!((s / std - 1.0).abs() < 0.03, "{s} vs {std}");
     }
-    assert!(samples.iter().all(|s| s.q[3] == 0.0 && s.q[4] == 0.0));
     // The same seed gives the same numbers; another seed others.
-    let mut again = Sensor::new(noise, 0);
+    let mut again = Sensor::new(noise, 0, params);
     assert!(samples
         .iter()
         .take(100)
         .all(|s| *s == again.measure(&state)));
-    let mut other = Sensor::new(SensorNoise { seed: 43, ..noise }, 0);
+    let mut other = Sensor::new(SensorNoise { seed: 43, ..noise }, 0, params);
     assert_ne!(other.measure(&state), samples[0]);
     // In the loop: the true state is logged, the noisy one given; repeatable.
     let mut s = short();
@@ -214,7 +225,7 @@ fn motor_lag_step_response() {
     let h = 0.02;
     let mut x = plant.initial_state(RobotState::at_rest(0.0, 0.0, 0.0));
     for k in 1..=25 {
-        x = plant.step((k - 1) as f64 * h, &x, &command, h);
+        x = plant.step((k - 1) as f64 * h, &x, &DriveInput::Torque(command), h);
         let t = k as f64 * h;
         let tau = 5.0 * (1.0 - (-t / lag).exp());
         assert!((x.motor - Vector2::new(tau, tau)).amax() < 1e-12, "t = {t}");
@@ -239,7 +250,7 @@ fn hold_wheel_speeds(plant: &Plant, target: Vector2<f64>, h: f64, steps: usize) 
     let mut out = vec![x.robot];
     for k in 0..steps {
         let tau = m.torque_for(&x.robot, &((target - x.robot.nu) * 20.0));
-        x = plant.step(k as f64 * h, &x, &tau, h);
+        x = plant.step(k as f64 * h, &x, &DriveInput::Torque(tau), h);
         out.push(x.robot);
     }
     out
@@ -459,7 +470,8 @@ fn the_observer_predicts_over_the_delay_and_finds_a_mass_mismatch() {
         ..ObserverSettings::default()
     };
     let mut observer = Observer::new(model, &settings, h);
-    let mut sensor = Sensor::new(SensorNoise::default(), delay);
+    let mut sensor = Sensor::new(SensorNoise::default(), delay, *truth.params());
+    let measure = |sensor: &mut Sensor, x: &RobotState| sensor.measure(x).to_state(model.params());
     // Driving straight the velocity terms vanish and the disturbance is the
     // difference of the wheel accelerations of the two models under the
     // command; with the compensation the robot accelerates as the nominal
@@ -469,7 +481,7 @@ fn the_observer_predicts_over_the_delay_and_finds_a_mass_mismatch() {
     let mut estimate = x;
     let mut command = tau;
     for _ in 0..100 {
-        estimate = observer.update(&sensor.measure(&x));
+        estimate = observer.update(&measure(&mut sensor, &x));
         command = tau + observer.compensation();
         observer.commanded(&command);
         x = plant.advance(&x, &command, h);
@@ -486,14 +498,15 @@ fn the_observer_predicts_over_the_delay_and_finds_a_mass_mismatch() {
     // The estimate is of the current state, not of the delayed measurement
     // (the loop ended after advancing: compare with the state before).
     let current = x;
-    let next = observer.update(&sensor.measure(&x));
+    let next = observer.update(&measure(&mut sensor, &x));
     assert!(
         (next.nu - current.nu).amax() < 1e-6,
         "{} vs {}",
         next.nu,
         current.nu
     );
-    assert!((next.q - current.q).amax() < 1e-6);
+    // The pose (odometry carries no wheel angles).
+    assert!((next.q.fixed_rows::<3>(0) - current.q.fixed_rows::<3>(0)).amax() < 1e-6);
     assert!(
         (estimate.nu - current.nu).amax() > 1e-3,
         "the robot accelerates"

@@ -45,10 +45,9 @@ fn allocations_of_a_run(duration: f64) -> usize {
         delay: 2,
         ..ObserverSettings::default()
     });
-    let reference = s.build_reference().unwrap();
-    let mut controller = s.controller().unwrap();
-    let closed_loop = s.closed_loop(reference.as_ref()).unwrap();
-    let (sim, count) = allocations(|| closed_loop.run(&mut controller));
+    let mut tracker = s.tracker().unwrap();
+    let closed_loop = s.closed_loop().unwrap();
+    let (sim, count) = allocations(|| closed_loop.run(&mut tracker));
     assert_eq!(sim.records.len(), closed_loop.steps);
     count
 }

@@ -194,12 +194,7 @@ fn without_active_limits_the_coupled_qp_is_the_per_axis_qp() {
 }
 
 fn run(scenario: &Scenario) -> (Simulation, Metrics) {
-    let reference = scenario.build_reference().unwrap();
-    let mut controller = scenario.controller().unwrap();
-    let sim = scenario
-        .closed_loop(reference.as_ref())
-        .unwrap()
-        .run(&mut controller);
+    let sim = scenario.simulate().unwrap();
     let metrics = Metrics::of(&sim);
     (sim, metrics)
 }
@@ -339,7 +334,7 @@ fn wheel_speed_and_body_limits_hold_up_to_the_slack() {
     )
     .unwrap();
     // The closed loop by hand, to read the QP's slacks at every step.
-    let closed = scenario.closed_loop(reference.as_ref()).unwrap();
+    let closed = scenario.closed_loop().unwrap();
     let h = scenario.controller.mpc.dt;
     let mut state = scenario.initial.state();
     let (mut slack, mut peaks): (f64, [f64; 6]) = (0.0, [0.0; 6]);

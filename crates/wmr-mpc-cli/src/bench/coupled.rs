@@ -23,9 +23,9 @@ use std::time::Instant;
 
 use wmr_mpc::feedback::FeedbackLinearization;
 use wmr_mpc::model::{RobotModel, RobotState};
-use wmr_mpc::mpc::{CoupledQp, FlMpc, MpcSettings};
+use wmr_mpc::mpc::{CoupledQp, MpcSettings};
 use wmr_mpc::reference::RefSample;
-use wmr_mpc::scenario::Scenario;
+use wmr_mpc::scenario::{ControllerKind, Scenario};
 
 use super::instances::{Instance, Recording};
 use super::timing::{quantile, Repeats};
@@ -58,13 +58,11 @@ pub fn record(duration: f64) -> anyhow::Result<CoupledRecording> {
     let point = scenario.controller.output_point;
     let law = FeedbackLinearization::new(model, point)?;
     let reference = scenario.build_reference()?;
-    let mut controller = FlMpc::new(model, point, settings)?;
-    let mut measured = Vec::with_capacity(scenario.steps());
-    scenario
-        .closed_loop(reference.as_ref())?
-        .run_with(&mut controller, |r, _| measured.push((r.t, r.measured)));
-    let steps: Vec<Step> = measured
-        .into_iter()
+    let sim = scenario.simulate_with(ControllerKind::FlMpc)?;
+    let steps: Vec<Step> = sim
+        .records
+        .iter()
+        .map(|r| (r.t, r.measured))
         .map(|(t, state)| Step {
             t,
             state,

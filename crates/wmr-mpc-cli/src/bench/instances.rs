@@ -8,13 +8,12 @@
 //! This file depends on the library only: the criterion benchmark
 //! `crates/wmr-mpc/benches/qp_solve.rs` includes it too.
 
-use wmr_mpc::control::{Command, Controller};
+use wmr_mpc::control::Controller;
 use wmr_mpc::feedback::OutputPoint;
-use wmr_mpc::model::{RobotModel, RobotState};
+use wmr_mpc::model::RobotModel;
 use wmr_mpc::mpc::{AxisBounds, FlMpc, MpcSettings};
 use wmr_mpc::qp::QpProblem;
-use wmr_mpc::reference::Reference;
-use wmr_mpc::scenario::Scenario;
+use wmr_mpc::scenario::{ControllerKind, Scenario};
 
 /// The two instance classes of the bench.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -102,41 +101,15 @@ impl Recording {
     }
 }
 
-/// `FlMpc` that copies each axis' QP data after every step.
-struct Recorder {
-    mpc: FlMpc,
-    instances: Vec<Instance>,
-}
-
-impl Controller for Recorder {
-    fn name(&self) -> &'static str {
-        "fl-mpc"
-    }
-
-    fn reset(&mut self) {
-        self.mpc.reset();
-    }
-
-    fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {
-        let command = self.mpc.compute(t, state, reference);
-        for axis in self.mpc.axes().into_iter().flatten() {
-            let (f, lo, hi) = axis.data();
-            self.instances.push(Instance {
-                f: f.to_vec(),
-                lo: lo.to_vec(),
-                hi: hi.to_vec(),
-            });
-        }
-        command
-    }
-}
-
-/// Runs `scenario` in closed loop with `fl-mpc` and records its QPs.
+/// Runs `scenario` in closed loop with `fl-mpc` and records its QPs: the
+/// measured states of the run are replayed, in order, through a fresh
+/// `FlMpc` (the same sequence of solves and warm starts as in the run),
+/// which copies each axis' QP data after every step.
 pub fn record(scenario: &Scenario) -> wmr_mpc::Result<Recording> {
     let model = RobotModel::new(scenario.robot)?;
     let point: OutputPoint = scenario.controller.output_point;
     let settings: MpcSettings = scenario.controller.mpc;
-    let mpc = FlMpc::new(model, point, settings)?;
+    let mut mpc = FlMpc::new(model, point, settings)?;
     let Some([x, y]) = mpc.axes() else {
         return Err(wmr_mpc::Error::invalid(
             "controller.mpc.constraint_mode",
@@ -145,14 +118,22 @@ pub fn record(scenario: &Scenario) -> wmr_mpc::Result<Recording> {
         ));
     };
     let problems = vec![x.problem().clone(), y.problem().clone()];
-    let mut recorder = Recorder {
-        mpc,
-        instances: Vec::with_capacity(2 * scenario.steps()),
-    };
+    let sim = scenario.simulate_with(ControllerKind::FlMpc)?;
     let reference = scenario.build_reference()?;
-    scenario.closed_loop(reference.as_ref())?.run(&mut recorder);
+    let mut instances = Vec::with_capacity(2 * sim.records.len());
+    for r in &sim.records {
+        mpc.compute(r.t, &r.measured, reference.as_ref());
+        for axis in mpc.axes().into_iter().flatten() {
+            let (f, lo, hi) = axis.data();
+            instances.push(Instance {
+                f: f.to_vec(),
+                lo: lo.to_vec(),
+                hi: hi.to_vec(),
+            });
+        }
+    }
     Ok(Recording {
         problems,
-        instances: recorder.instances,
+        instances,
     })
 }

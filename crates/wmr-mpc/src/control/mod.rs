@@ -1,24 +1,36 @@
-//! The controller interface every tracking controller of the bench implements.
+//! The controller interface every tracking controller of the bench
+//! implements, and the robot-facing loop around it.
 //!
-//! Its shape follows what navigation stacks use: reset, compute the command
-//! for a measured state and the reference, report status. Every controller
-//! outputs wheel torques to the same dynamic plant.
+//! [`Controller`] is the model-level interface: reset, compute wheel
+//! torques for a state in the model's coordinates (centre of mass) and the
+//! reference, report status and the plan. Its shape follows what navigation
+//! stacks use. [`Tracker`] is what runs on a robot: it takes the odometry of
+//! `base_link` ([`odometry`]), runs a controller on the reference it owns
+//! (replaceable between calls) and returns wheel torques, wheel-speed
+//! set-points or a body twist ([`drive`]). The simulator runs the same
+//! `Tracker`.
 
+pub mod drive;
 pub mod fl_pd;
 pub mod inner_loop;
 pub mod kanayama;
 pub mod kinematic;
 pub mod ltv_mpc;
 pub mod nmpc;
+pub mod odometry;
 pub mod pure_pursuit;
+pub mod tracker;
 
+pub use drive::{DriveCommand, OutputMode, Setpoints};
 pub use fl_pd::{FlPd, FlPdSettings};
 pub use inner_loop::InnerLoop;
 pub use kanayama::{Kanayama, KanayamaSettings};
 pub use kinematic::ReferencePose;
 pub use ltv_mpc::{LtvMpc, LtvMpcSettings};
 pub use nmpc::{Nmpc, NmpcSettings};
+pub use odometry::{Motion, Odometry, Pose2};
 pub use pure_pursuit::{PurePursuit, PurePursuitSettings};
+pub use tracker::{Tracker, TrackerStep};
 
 use nalgebra::Vector2;
 

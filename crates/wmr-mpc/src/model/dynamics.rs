@@ -186,23 +186,33 @@ impl RobotModel {
         &self.reduced_mass_inv
     }
 
-    /// Reduced velocity terms `S' (M S' nu + V)`.
-    pub fn reduced_velocity_terms(&self, phi: f64, nu: &Vector2<f64>) -> Vector2<f64> {
-        let phi_dot = self.heading_rate(nu);
-        let s = self.null_space(phi);
-        let sd = self.null_space_dot(phi, phi_dot);
-        s.transpose() * (self.inertia(phi) * (sd * nu) + self.velocity_terms(phi, phi_dot))
+    /// Reduced velocity terms `S' (M S' nu + V)`. For this model they do not
+    /// depend on the pose: with `mu = m d - kappa` and `phi' = c (nu_r - nu_l)`,
+    ///
+    /// ```text
+    /// S' (M S' nu + V) = c mu phi' r (nu_l, -nu_r)
+    /// ```
+    ///
+    /// (multiply out `M S' nu + V`: its heading row is `-kappa phi' v`, its
+    /// position rows `phi' (m v + ...)` rotate with `S`, and the products
+    /// with `S'` lose every `phi`). They do no work: `nu' S'(M S' nu + V) = 0`.
+    /// `tests/model_identities.rs` checks the form against the matrices.
+    pub fn reduced_velocity_terms(&self, nu: &Vector2<f64>) -> Vector2<f64> {
+        let p = &self.params;
+        let mu = p.mass() * p.d - p.coupling_coefficient();
+        let k = p.c() * mu * p.r * self.heading_rate(nu);
+        Vector2::new(k * nu[1], -k * nu[0])
     }
 
     /// Wheel accelerations of the reduced model
     /// `nu' = (S'MS)^-1 (tau - S'(M S' nu + V))`.
     pub fn wheel_acceleration(&self, state: &RobotState, tau: &Vector2<f64>) -> Vector2<f64> {
-        self.reduced_mass_inv * (tau - self.reduced_velocity_terms(state.phi(), &state.nu))
+        self.reduced_mass_inv * (tau - self.reduced_velocity_terms(&state.nu))
     }
 
     /// Torques that produce wheel accelerations `nu_dot` (inverse dynamics).
     pub fn torque_for(&self, state: &RobotState, nu_dot: &Vector2<f64>) -> Vector2<f64> {
-        self.reduced_mass * nu_dot + self.reduced_velocity_terms(state.phi(), &state.nu)
+        self.reduced_mass * nu_dot + self.reduced_velocity_terms(&state.nu)
     }
 
     /// State derivative `(q', nu') = (S(q) nu, nu')` under torques `tau`.

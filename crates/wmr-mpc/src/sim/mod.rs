@@ -1,8 +1,11 @@
 //! The closed loop: the controller drives the full dynamic model.
 //!
-//! Every period `h`: measure the state (through the [`Sensor`]'s noise and
-//! delay), compute the torques from the measurement, saturate them in the
-//! plant, integrate the reduced dynamics over `h` with the command held
+//! Every period `h`: measure the robot's odometry (the [`Sensor`]: the
+//! `base_link` pose and wheel speeds of the true state, with noise and
+//! delay), hand it to the [`Tracker`] as a robot's loop would, pass its
+//! command to the plant's drive (torques, saturated; or wheel-speed
+//! set-points for the velocity drive, a twist converted with the plant's
+//! geometry), integrate the reduced dynamics over `h` with the command held
 //! (RK4 at `h / substeps`, with the motor lag and the disturbances of
 //! [`effects`]), record the step. The plant and the controller hold
 //! separate parameter sets. The controller never reads the true state; the
@@ -13,15 +16,15 @@ mod plant;
 mod sensor;
 
 pub use effects::{Disturbances, ForcePulse, Frame, Mismatch, SensorNoise, Wheel, WheelSlip};
-pub use plant::{rk4_step, Plant, PlantState};
+pub use plant::{rk4_step, Drive, DriveInput, Plant, PlantState};
 pub use sensor::Sensor;
 
 use nalgebra::Vector2;
 
-use crate::control::{Controller, Prediction, QpReport};
+use crate::control::odometry::wheel_speeds_of_twist;
+use crate::control::{DriveCommand, Prediction, QpReport, Setpoints, Tracker};
 use crate::feedback::FeedbackLinearization;
 use crate::model::RobotState;
-use crate::reference::Reference;
 
 /// Everything recorded about one control step (state at the start of the step).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -30,13 +33,18 @@ pub struct StepRecord {
     pub t: f64,
     /// True state of the plant.
     pub state: RobotState,
-    /// The state the controller was given (after noise and delay).
+    /// The odometry the controller was given (after noise and delay), as
+    /// the controller's model state (centre of mass, wheel angles zero).
     pub measured: RobotState,
     /// Output point `(x_p, y_p)` (m).
     pub point: Vector2<f64>,
     /// Reference `(x_ref, y_ref)` (m).
     pub reference: Vector2<f64>,
-    /// Commanded torques (N m).
+    /// The controller's command in every form: its torques and the
+    /// wheel-speed and twist set-points they integrate to.
+    pub setpoints: Setpoints,
+    /// Torques asked of the motors (N m): the controller's with the torque
+    /// drive, the velocity drive's PI loops' at the start of the step.
     pub tau_cmd: Vector2<f64>,
     /// Torques passed on to the motors after saturation (N m): delivered
     /// as they are without motor lag.
@@ -69,7 +77,7 @@ pub enum Outcome {
     NonFinite {
         /// Step index at which it happened.
         step: usize,
-        /// Which quantity (`"state"`, `"torque"`, `"reference"`).
+        /// Which quantity (`"state"`, `"command"`, `"torque"`, `"reference"`).
         quantity: &'static str,
     },
 }
@@ -85,18 +93,17 @@ pub struct Simulation {
     pub dt: f64,
 }
 
-/// What a closed-loop run needs besides the controller.
-pub struct ClosedLoop<'a> {
+/// What a closed-loop run needs besides the controller and its reference
+/// (both in the [`Tracker`]).
+pub struct ClosedLoop {
     /// The simulated robot.
     pub plant: Plant,
-    /// The reference of the output point.
-    pub reference: &'a dyn Reference,
     /// Where the tracking error is measured (the plant's geometry and the
     /// scenario's output point).
     pub measure: FeedbackLinearization,
     /// Initial state.
     pub initial: RobotState,
-    /// Noise of the measured state.
+    /// Noise of the measured odometry.
     pub noise: SensorNoise,
     /// Measurement delay (control periods).
     pub delay: usize,
@@ -106,64 +113,61 @@ pub struct ClosedLoop<'a> {
     pub steps: usize,
 }
 
-impl ClosedLoop<'_> {
-    /// Runs `controller` in the loop; calls `observe` after each step with
+impl ClosedLoop {
+    /// Runs `tracker` in the loop; calls `observe` after each step with
     /// the step's record and the controller's plan of that step
-    /// ([`Controller::prediction`]), e.g. to stream a log or keep the plans
+    /// ([`Tracker::prediction`]), e.g. to stream a log or keep the plans
     /// of chosen steps.
     pub fn run_with(
         &self,
-        controller: &mut dyn Controller,
+        tracker: &mut Tracker,
         mut observe: impl FnMut(&StepRecord, Option<Prediction<'_>>),
     ) -> Simulation {
         let mut records = Vec::with_capacity(self.steps);
-        let mut sensor = Sensor::new(self.noise, self.delay);
+        let mut sensor = Sensor::new(self.noise, self.delay, *self.plant.model().params());
         let mut plant = self.plant.initial_state(self.initial);
         let mut outcome = Outcome::Completed;
+        let non_finite = |step, quantity| Outcome::NonFinite { step, quantity };
         for k in 0..self.steps {
             let t = k as f64 * self.dt;
-            let reference = self.reference.sample(t).position;
+            let reference = tracker.reference().sample(t).position;
             if !reference.iter().all(|x| x.is_finite()) {
-                outcome = Outcome::NonFinite {
-                    step: k,
-                    quantity: "reference",
-                };
+                outcome = non_finite(k, "reference");
                 break;
             }
             let state = plant.robot;
-            let measured = sensor.measure(&state);
+            let odometry = sensor.measure(&state);
             let start = std::time::Instant::now();
-            let command = controller.compute(t, &measured, self.reference);
+            let command = tracker.compute(t, &odometry);
             let compute_us = start.elapsed().as_secs_f64() * 1e6;
-            let tau = self.plant.applied_torque(&command.tau, &plant.robot.nu);
+            let (Ok(command), Some(step)) = (command, tracker.last_step()) else {
+                outcome = non_finite(k, "command");
+                break;
+            };
+            let (tau_cmd, tau, input) = self.drive_input(&plant, &command, &step.setpoints);
             let record = StepRecord {
                 t,
                 state,
-                measured,
+                measured: step.state,
                 point: self.measure.output(&state),
                 reference,
-                tau_cmd: command.tau,
+                setpoints: step.setpoints,
+                tau_cmd,
                 tau,
                 motor_torque: self.plant.delivered_torque(&plant, &tau),
-                v: command.v,
-                qp: command.qp,
+                v: step.v,
+                qp: step.qp,
                 compute_us,
             };
             if !tau.iter().all(|x| x.is_finite()) {
-                outcome = Outcome::NonFinite {
-                    step: k,
-                    quantity: "torque",
-                };
+                outcome = non_finite(k, "torque");
                 break;
             }
             records.push(record);
-            observe(&record, controller.prediction());
-            plant = self.plant.step(t, &plant, &tau, self.dt);
+            observe(&record, tracker.prediction());
+            plant = self.plant.step(t, &plant, &input, self.dt);
             if !plant.robot.is_finite() {
-                outcome = Outcome::NonFinite {
-                    step: k + 1,
-                    quantity: "state",
-                };
+                outcome = non_finite(k + 1, "state");
                 break;
             }
         }
@@ -174,8 +178,35 @@ impl ClosedLoop<'_> {
         }
     }
 
-    /// Runs `controller` in the loop.
-    pub fn run(&self, controller: &mut dyn Controller) -> Simulation {
-        self.run_with(controller, |_, _| {})
+    /// Runs `tracker` in the loop.
+    pub fn run(&self, tracker: &mut Tracker) -> Simulation {
+        self.run_with(tracker, |_, _| {})
+    }
+
+    /// What the drive makes of `command`: the torques asked of the motors,
+    /// the torques they pass on at the start of the step, and the input held
+    /// over the period. The torque drive takes the controller's torques, the
+    /// velocity drive its wheel-speed set-points (a twist converted with the
+    /// robot's own geometry, as the robot's base does).
+    fn drive_input(
+        &self,
+        plant: &PlantState,
+        command: &DriveCommand,
+        setpoints: &Setpoints,
+    ) -> (Vector2<f64>, Vector2<f64>, DriveInput) {
+        if self.plant.drive() == Drive::Torque {
+            let tau = self
+                .plant
+                .applied_torque(&setpoints.torque, &plant.robot.nu);
+            return (setpoints.torque, tau, DriveInput::Torque(tau));
+        }
+        let target = match *command {
+            DriveCommand::Twist { v, w } => {
+                wheel_speeds_of_twist(&Vector2::new(v, w), self.plant.model().params())
+            }
+            _ => setpoints.wheel_speed,
+        };
+        let (raw, tau) = self.plant.drive_torque(plant, &target);
+        (raw, tau, DriveInput::WheelSpeed(target))
     }
 }

@@ -14,7 +14,30 @@ use nalgebra::{Vector2, Vector5};
 use super::effects::{self, Disturbances};
 use crate::model::{RobotModel, RobotState};
 
-/// The plant: its own (true) model, torque saturation, motor lag,
+/// How the wheels are driven.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub enum Drive {
+    /// The command is the wheel torques (the paper's robot). Default.
+    #[default]
+    Torque,
+    /// The command is wheel-speed set-points, tracked by a PI loop per wheel
+    /// of bandwidth `w_b` (rad/s) (module docs).
+    Velocity {
+        /// `w_b` (rad/s): both closed-loop poles of one wheel sit at `-w_b`.
+        bandwidth: f64,
+    },
+}
+
+/// What the plant is given for one control period, held over it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum DriveInput {
+    /// Wheel torques, already saturated ([`Plant::applied_torque`]) (N m).
+    Torque(Vector2<f64>),
+    /// Wheel-speed set-points of the velocity drive (rad/s).
+    WheelSpeed(Vector2<f64>),
+}
+
+/// The plant: its own (true) model, drive, torque saturation, motor lag,
 /// disturbances and the number of RK4 steps per control period.
 #[derive(Clone, Debug)]
 pub struct Plant {
@@ -24,6 +47,7 @@ pub struct Plant {
     substeps: usize,
     motor_lag: Option<f64>,
     disturbances: Disturbances,
+    drive: Drive,
 }
 
 /// The plant's state beyond the robot's: the motors' torques and the slip
@@ -38,6 +62,9 @@ pub struct PlantState {
     /// Effective-radius factors `(1 - s_r, 1 - s_l)` of the constraint the
     /// velocities satisfy.
     pub wheel_factors: Vector2<f64>,
+    /// Integrals of the wheel-speed errors of the velocity drive's PI loops
+    /// (rad); zero with the torque drive.
+    pub drive_integral: Vector2<f64>,
 }
 
 impl Plant {
@@ -51,7 +78,19 @@ impl Plant {
             substeps: substeps.max(1),
             motor_lag: None,
             disturbances: Disturbances::default(),
+            drive: Drive::Torque,
         }
+    }
+
+    /// The same plant with `drive`.
+    pub fn with_drive(mut self, drive: Drive) -> Self {
+        self.drive = drive;
+        self
+    }
+
+    /// The drive.
+    pub fn drive(&self) -> Drive {
+        self.drive
     }
 
     /// The same plant with a first-order motor lag of time constant
@@ -104,6 +143,26 @@ impl Plant {
         out
     }
 
+    /// The velocity drive's torques at `state` for the set-points `target`:
+    /// `(unsaturated, saturated)` (module docs); zero without a velocity drive.
+    pub fn drive_torque(
+        &self,
+        state: &PlantState,
+        target: &Vector2<f64>,
+    ) -> (Vector2<f64>, Vector2<f64>) {
+        let Drive::Velocity { bandwidth: w } = self.drive else {
+            return (Vector2::zeros(), Vector2::zeros());
+        };
+        let j = self.model.reduced_mass();
+        let e = target - state.robot.nu;
+        let z = state.drive_integral;
+        let raw = Vector2::new(
+            j[(0, 0)] * (2.0 * w * e[0] + w * w * z[0]),
+            j[(1, 1)] * (2.0 * w * e[1] + w * w * z[1]),
+        );
+        (raw, self.applied_torque(&raw, &state.robot.nu))
+    }
+
     /// The torque the motors deliver at the start of a step in `state` with
     /// the saturated command `tau`: `tau` itself without motor lag.
     pub fn delivered_torque(&self, state: &PlantState, tau: &Vector2<f64>) -> Vector2<f64> {
@@ -131,17 +190,19 @@ impl Plant {
             robot,
             motor: Vector2::zeros(),
             wheel_factors: self.disturbances.wheel_factors(0.0),
+            drive_integral: Vector2::zeros(),
         }
     }
 
-    /// Advances `state` from `t` to `t + h` under the saturated command
-    /// `tau` held constant, with every effect of the plant.
-    pub fn step(&self, t: f64, state: &PlantState, tau: &Vector2<f64>, h: f64) -> PlantState {
-        if self.motor_lag.is_none() && self.disturbances.is_empty() {
+    /// Advances `state` from `t` to `t + h` with `input` held over the
+    /// period, with every effect of the plant.
+    pub fn step(&self, t: f64, state: &PlantState, input: &DriveInput, h: f64) -> PlantState {
+        let simple = self.motor_lag.is_none() && self.disturbances.is_empty();
+        if let (DriveInput::Torque(tau), true) = (input, simple) {
             return PlantState {
                 robot: self.advance(&state.robot, tau, h),
                 motor: *tau,
-                wheel_factors: state.wheel_factors,
+                ..*state
             };
         }
         let dt = h / self.substeps as f64;
@@ -157,7 +218,7 @@ impl Plant {
                         effects::switch_constraint(&self.model, &x.robot, &x.wheel_factors, &k);
                     x.wheel_factors = k;
                 }
-                x = self.piece(&x, 0.5 * (a + b), b - a, tau);
+                x = self.piece(&x, 0.5 * (a + b), b - a, input);
                 a = b;
             }
         }
@@ -166,14 +227,10 @@ impl Plant {
 
     /// One RK4 step of length `dt` over a piece on which the pulses and slips
     /// do not change (`t_mid` inside it).
-    fn piece(&self, x: &PlantState, t_mid: f64, dt: f64, command: &Vector2<f64>) -> PlantState {
-        let motor_at = |s: f64| match self.motor_lag {
-            Some(lag) => command + (x.motor - command) * (-s / lag).exp(),
-            None => *command,
-        };
+    fn piece(&self, x: &PlantState, t_mid: f64, dt: f64, input: &DriveInput) -> PlantState {
         let k = x.wheel_factors;
         let rolling = k == Vector2::new(1.0, 1.0);
-        let f = |s: &RobotState, tau: &Vector2<f64>| {
+        let dynamics = |s: &RobotState, tau: &Vector2<f64>| {
             let force = self.disturbances.generalized_force(t_mid, s.phi());
             if rolling {
                 let tau_q = tau + self.model.null_space(s.phi()).transpose() * force;
@@ -182,43 +239,97 @@ impl Plant {
                 effects::derivative(&self.model, s, tau, &force, &k)
             }
         };
-        let tau_mid = motor_at(0.5 * dt);
-        let robot = rk4(&x.robot, dt, |s, stage| {
-            let tau = match stage {
-                0 => motor_at(0.0),
-                3 => motor_at(dt),
-                _ => tau_mid,
-            };
-            f(s, &tau)
-        });
-        PlantState {
-            robot,
-            motor: motor_at(dt),
-            wheel_factors: k,
+        match *input {
+            DriveInput::Torque(command) => {
+                let motor_at = |s: f64| match self.motor_lag {
+                    Some(lag) => command + (x.motor - command) * (-s / lag).exp(),
+                    None => command,
+                };
+                let tau_mid = motor_at(0.5 * dt);
+                let (robot, _) = rk4(&(x.robot, x.drive_integral), dt, |s, stage| {
+                    let tau = match stage {
+                        0 => motor_at(0.0),
+                        3 => motor_at(dt),
+                        _ => tau_mid,
+                    };
+                    (dynamics(&s.0, &tau), Vector2::zeros())
+                });
+                PlantState {
+                    robot,
+                    motor: motor_at(dt),
+                    ..*x
+                }
+            }
+            DriveInput::WheelSpeed(target) => {
+                let torque = |s: &(RobotState, Vector2<f64>)| {
+                    let state = PlantState {
+                        robot: s.0,
+                        drive_integral: s.1,
+                        ..*x
+                    };
+                    self.drive_torque(&state, &target)
+                };
+                let (robot, drive_integral) = rk4(&(x.robot, x.drive_integral), dt, |s, _| {
+                    let (raw, tau) = torque(s);
+                    let e = target - s.0.nu;
+                    // Anti-windup: no integration while saturated towards the error.
+                    let mut z_dot = e;
+                    for i in 0..2 {
+                        if tau[i] != raw[i] && raw[i] * e[i] > 0.0 {
+                            z_dot[i] = 0.0;
+                        }
+                    }
+                    (dynamics(&s.0, &tau), z_dot)
+                });
+                let end = (robot, drive_integral);
+                PlantState {
+                    robot,
+                    drive_integral,
+                    motor: torque(&end).1,
+                    ..*x
+                }
+            }
         }
     }
 }
 
 type Derivative = (Vector5<f64>, Vector2<f64>);
 
-/// Classical RK4 of `x' = f(x, stage)` (`stage` 0 to 3 tells the time: start,
-/// middle twice, end).
-fn rk4(x: &RobotState, dt: f64, f: impl Fn(&RobotState, usize) -> Derivative) -> RobotState {
-    let shift = |s: &RobotState, k: &Derivative, a: f64| RobotState {
-        q: s.q + k.0 * a,
-        nu: s.nu + k.1 * a,
+/// The robot's state plus the drive's integrators.
+type Augmented = (RobotState, Vector2<f64>);
+
+/// Classical RK4 of `x' = f(x, stage)` on the robot state and two extra
+/// states (`stage` 0 to 3 tells the time: start, middle twice, end).
+fn rk4(
+    x: &Augmented,
+    dt: f64,
+    f: impl Fn(&Augmented, usize) -> (Derivative, Vector2<f64>),
+) -> Augmented {
+    let shift = |s: &Augmented, k: &(Derivative, Vector2<f64>), a: f64| {
+        (
+            RobotState {
+                q: s.0.q + k.0 .0 * a,
+                nu: s.0.nu + k.0 .1 * a,
+            },
+            s.1 + k.1 * a,
+        )
     };
     let k1 = f(x, 0);
     let k2 = f(&shift(x, &k1, 0.5 * dt), 1);
     let k3 = f(&shift(x, &k2, 0.5 * dt), 2);
     let k4 = f(&shift(x, &k3, dt), 3);
-    RobotState {
-        q: x.q + (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0) * (dt / 6.0),
-        nu: x.nu + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * (dt / 6.0),
-    }
+    let w = dt / 6.0;
+    (
+        RobotState {
+            q: x.0.q + (k1.0 .0 + 2.0 * k2.0 .0 + 2.0 * k3.0 .0 + k4.0 .0) * w,
+            nu: x.0.nu + (k1.0 .1 + 2.0 * k2.0 .1 + 2.0 * k3.0 .1 + k4.0 .1) * w,
+        },
+        x.1 + (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1) * w,
+    )
 }
 
 /// One classical Runge-Kutta step of the reduced model.
 pub fn rk4_step(model: &RobotModel, x: &RobotState, tau: &Vector2<f64>, dt: f64) -> RobotState {
-    rk4(x, dt, |s, _| model.derivative(s, tau))
+    let f = |s: &Augmented, _| (model.derivative(&s.0, tau), Vector2::zeros());
+    rk4(&(*x, Vector2::zeros()), dt, f).0
 }

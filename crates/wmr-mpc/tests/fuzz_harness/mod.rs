@@ -23,10 +23,7 @@ pub fn run_scenario(text: &str) -> Result<usize, wmr_mpc::Error> {
     let mut scenario = Scenario::from_toml(text)?;
     let dt = scenario.controller.mpc.dt;
     scenario.duration = scenario.duration.min(MAX_STEPS * dt);
-    let reference = scenario.build_reference()?;
-    let mut controller = scenario.controller()?;
-    let closed_loop = scenario.closed_loop(reference.as_ref())?;
-    let sim = closed_loop.run(controller.as_mut());
+    let sim = scenario.simulate()?;
     Ok(sim.records.len())
 }
 
