@@ -7,8 +7,9 @@
 //! * random small QPs from random bytes, solved several times by the dual
 //!   active-set solver, pass the KKT check and are never called infeasible
 //!   when Clarabel solves them (the fuzz target's harness);
-//! * the findings of the fuzz target (`fuzz/findings/`), replayed, and the
-//!   smallest of them written out.
+//! * the findings of the fuzz target (`fuzz/findings/`), replayed (the
+//!   first of them is also written out as a test of the solver's own suite,
+//!   `crates/wmr-qp/tests/dual_active_set_degenerate.rs`).
 
 mod fuzz_harness;
 
@@ -290,34 +291,4 @@ fn the_fuzz_findings_pass() {
         count += 1;
     }
     assert!(count >= 5, "{count} findings");
-}
-
-/// The first finding of the `qp` fuzz target (docs/fuzzing.md), once a
-/// false `Infeasible`. One variable, `H = 0.001`, `f = 0`, three rows
-/// `3u = 1` (hard), `9u = 1` (soft, `rho1 = 1e4`), `3u = 1` (hard, a copy
-/// of the first); `u = 1/3` is feasible. The primal point `u0 - H^-1 G' y`
-/// cancels terms of size 1e8 against a solution of 1/3, which left
-/// `3u - 1 = -1.49e-8` (= -2^-26), outside the primal tolerance; the copy
-/// then looked violated, entered as a dependent row, and its null-space
-/// step found no breakpoint. Now the refinement moves `u` by its exact
-/// correction and runs before a row enters, and a copy of a working row
-/// whose target lies within the copy's bounds never enters.
-#[test]
-fn a_duplicated_hard_row_with_large_multipliers_is_solved() {
-    use nalgebra::DMatrix;
-    use wmr_mpc::qp::SoftPenalty;
-    use wmr_mpc::qp::{DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver, QpStatus};
-    let soft = SoftPenalty {
-        linear: 1e4,
-        quadratic: 0.0,
-    };
-    let problem = QpProblem {
-        h: DMatrix::from_element(1, 1, 0.001),
-        g: DMatrix::from_column_slice(3, 1, &[3.0, 9.0, 3.0]),
-        soft: vec![None, Some(soft), None],
-    };
-    let mut solver = DualActiveSet::new(&problem, DualActiveSetSettings::default()).unwrap();
-    let info = solver.solve(&[0.0], &[1.0; 3], &[1.0; 3]);
-    assert_eq!(info.status, QpStatus::Solved);
-    assert!((3.0 * solver.solution()[0] - 1.0).abs() < 1e-10);
 }

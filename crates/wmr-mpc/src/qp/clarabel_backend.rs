@@ -10,7 +10,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::DMatrix;
 
-use super::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
+use wmr_qp::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
 /// Settings of [`ClarabelQp`].
 #[derive(Clone, Copy, Debug, PartialEq)]

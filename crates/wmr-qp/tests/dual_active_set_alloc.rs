@@ -9,8 +9,8 @@ mod common;
 
 use common::{random_instance, Mpc, Reference, Rng, INF};
 use nalgebra::DMatrix;
-use wmr_mpc::qp::problem::{QpSolver, QpStatus};
-use wmr_mpc::qp::{DualActiveSet, DualActiveSetSettings};
+use wmr_qp::problem::{QpSolver, QpStatus};
+use wmr_qp::{DualActiveSet, DualActiveSetSettings};
 
 mod alloc_counter;
 use alloc_counter::allocations;
@@ -77,7 +77,7 @@ fn degenerate_and_failing_solves_do_not_allocate() {
     let (info, count) = allocations(|| qp.solve(&inst.f, &lo, &hi));
     assert_eq!((info.status, count), (QpStatus::Infeasible, 0));
     let g = DMatrix::from_row_slice(3, 2, &[1.0, 0.0, 0.0, 1.0, 1.0, 1.0]);
-    let tri = wmr_mpc::qp::problem::QpProblem {
+    let tri = wmr_qp::problem::QpProblem {
         h: DMatrix::identity(2, 2),
         g,
         soft: vec![None; 3],

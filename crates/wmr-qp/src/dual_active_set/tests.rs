@@ -2,8 +2,8 @@
 
 use nalgebra::DMatrix;
 
-use super::super::problem::{QpError, QpProblem, QpSolver, QpStatus, SoftPenalty};
 use super::{DualActiveSet, DualActiveSetSettings};
+use crate::problem::{QpError, QpProblem, QpSolver, QpStatus, SoftPenalty};
 
 const INF: f64 = f64::INFINITY;
 
@@ -21,9 +21,9 @@ fn soft(linear: f64, quadratic: f64) -> Option<SoftPenalty> {
 }
 
 /// Largest relative violation of the KKT conditions at the solver's output
-/// ([`crate::qp::kkt_residual`]).
+/// ([`crate::kkt_residual`]).
 fn kkt(p: &QpProblem, f: &[f64], lo: &[f64], hi: &[f64], qp: &DualActiveSet) -> f64 {
-    crate::qp::kkt_residual(p, f, lo, hi, qp.solution(), qp.multipliers(), qp.slacks())
+    crate::kkt_residual(p, f, lo, hi, qp.solution(), qp.multipliers(), qp.slacks())
 }
 
 /// Solves, asserts `Solved` and KKT below 1e-9, returns the solver.

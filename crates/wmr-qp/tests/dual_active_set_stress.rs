@@ -1,5 +1,5 @@
 //! Long randomized runs of the dual active-set solver (ignored by default;
-//! run with `cargo test --release --test dual_active_set_stress -- --ignored`).
+//! run with `cargo test --release -p wmr-qp --test dual_active_set_stress -- --ignored`).
 //!
 //! * random, partly degenerate instances (duplicated, negated and summed
 //!   rows): KKT < 1e-9, the settings variants agree, and an `Infeasible`
@@ -14,8 +14,8 @@ use common::{
     clarabel_reference, kkt_residual, random_instance, rel_diff, Instance, Mpc, Reference, Rng, INF,
 };
 use nalgebra::DMatrix;
-use wmr_mpc::qp::problem::{QpSolver, QpStatus};
-use wmr_mpc::qp::{DualActiveSet, DualActiveSetSettings};
+use wmr_qp::problem::{QpSolver, QpStatus};
+use wmr_qp::{DualActiveSet, DualActiveSetSettings};
 
 fn cold() -> DualActiveSetSettings {
     DualActiveSetSettings {

@@ -8,8 +8,8 @@ use common::{
     clarabel_reference_with, kkt_residual, random_instance, rel_diff, Instance, Rng, INF,
 };
 use nalgebra::DMatrix;
-use wmr_mpc::qp::problem::{QpProblem, QpSolver, QpStatus, SoftPenalty};
-use wmr_mpc::qp::{DualActiveSet, DualActiveSetSettings};
+use wmr_qp::problem::{QpProblem, QpSolver, QpStatus, SoftPenalty};
+use wmr_qp::{DualActiveSet, DualActiveSetSettings};
 
 /// Settings variants every degenerate case is solved with.
 fn variants() -> [DualActiveSetSettings; 3] {
@@ -365,4 +365,31 @@ fn soft_rows_absorb_the_same_conflict() {
 fn full_working_set_null_space_step() {
     let inst = random_instance(&mut Rng::new(12063099748892911132), 5, 13, 3);
     solve_checked(&inst);
+}
+
+/// The first finding of the `qp` fuzz target (docs/fuzzing.md), once a
+/// false `Infeasible`. One variable, `H = 0.001`, `f = 0`, three rows
+/// `3u = 1` (hard), `9u = 1` (soft, `rho1 = 1e4`), `3u = 1` (hard, a copy
+/// of the first); `u = 1/3` is feasible. The primal point `u0 - H^-1 G' y`
+/// cancels terms of size 1e8 against a solution of 1/3, which left
+/// `3u - 1 = -1.49e-8` (= -2^-26), outside the primal tolerance; the copy
+/// then looked violated, entered as a dependent row, and its null-space
+/// step found no breakpoint. Now the refinement moves `u` by its exact
+/// correction and runs before a row enters, and a copy of a working row
+/// whose target lies within the copy's bounds never enters.
+#[test]
+fn a_duplicated_hard_row_with_large_multipliers_is_solved() {
+    let soft = SoftPenalty {
+        linear: 1e4,
+        quadratic: 0.0,
+    };
+    let problem = QpProblem {
+        h: DMatrix::from_element(1, 1, 0.001),
+        g: DMatrix::from_column_slice(3, 1, &[3.0, 9.0, 3.0]),
+        soft: vec![None, Some(soft), None],
+    };
+    let mut solver = DualActiveSet::new(&problem, DualActiveSetSettings::default()).unwrap();
+    let info = solver.solve(&[0.0], &[1.0; 3], &[1.0; 3]);
+    assert_eq!(info.status, QpStatus::Solved);
+    assert!((3.0 * solver.solution()[0] - 1.0).abs() < 1e-10);
 }

@@ -10,7 +10,7 @@ use clarabel::solver::{
     ZeroConeT,
 };
 use nalgebra::DMatrix;
-use wmr_mpc::qp::problem::{QpProblem, SoftPenalty};
+use wmr_qp::problem::{QpProblem, SoftPenalty};
 
 pub const INF: f64 = f64::INFINITY;
 
@@ -389,9 +389,9 @@ pub fn clarabel_reference_with(inst: &Instance, eps: f64) -> Option<Vec<f64>> {
 }
 
 /// Largest relative violation of the KKT conditions of the instance at
-/// `(u, y, s)` ([`wmr_mpc::qp::kkt_residual`]).
+/// `(u, y, s)` ([`wmr_qp::kkt_residual`]).
 pub fn kkt_residual(inst: &Instance, u: &[f64], y: &[f64], s: &[f64]) -> f64 {
-    wmr_mpc::qp::kkt_residual(&inst.problem, &inst.f, &inst.lo, &inst.hi, u, y, s)
+    wmr_qp::kkt_residual(&inst.problem, &inst.f, &inst.lo, &inst.hi, u, y, s)
 }
 
 /// Relative distance `max_i |a_i - b_i| / (1 + max |b|)`.

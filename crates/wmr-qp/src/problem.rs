@@ -121,28 +121,37 @@ impl QpProblem {
 }
 
 /// Misuse of a QP backend (bad set-up data). Outcomes of a solve are [`QpStatus`].
-#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum QpError {
     /// Matrix or vector sizes do not agree.
-    #[error("QP shape mismatch: {what}")]
     Shape {
         /// Which sizes disagree.
         what: &'static str,
     },
     /// `H` or `G` holds a NaN or infinite entry.
-    #[error("QP data holds a NaN or infinite entry")]
     NotFinite,
     /// `H` is not symmetric.
-    #[error("QP Hessian is not symmetric")]
     NotSymmetric,
     /// `H` is not positive definite (its Cholesky factorization failed).
-    #[error("QP Hessian is not positive definite")]
     NotPositiveDefinite,
     /// A soft-row penalty is not positive and finite.
-    #[error("soft-row penalty must be positive and finite")]
     BadPenalty,
 }
+
+impl std::fmt::Display for QpError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            QpError::Shape { what } => write!(f, "QP shape mismatch: {what}"),
+            QpError::NotFinite => write!(f, "QP data holds a NaN or infinite entry"),
+            QpError::NotSymmetric => write!(f, "QP Hessian is not symmetric"),
+            QpError::NotPositiveDefinite => write!(f, "QP Hessian is not positive definite"),
+            QpError::BadPenalty => write!(f, "soft-row penalty must be positive and finite"),
+        }
+    }
+}
+
+impl std::error::Error for QpError {}
 
 /// Outcome of one solve.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]

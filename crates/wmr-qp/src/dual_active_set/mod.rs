@@ -1,5 +1,5 @@
 //! Dense dual active-set QP solver (Goldfarb-Idnani / DAQP family) for the
-//! problem class of [`super::problem`].
+//! problem class of [`crate::problem`].
 //!
 //! # Method
 //!
@@ -106,7 +106,7 @@
 
 use nalgebra::DMatrix;
 
-use super::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
+use crate::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
 mod factor;
 mod row_matrix;

@@ -6,8 +6,8 @@ mod common;
 
 use common::{kkt_residual, random_instance, rel_diff, Instance, Mpc, Reference, Rng};
 use nalgebra::DMatrix;
-use wmr_mpc::qp::problem::{QpProblem, QpSolver, QpStatus};
-use wmr_mpc::qp::{DualActiveSet, DualActiveSetSettings};
+use wmr_qp::problem::{QpProblem, QpSolver, QpStatus};
+use wmr_qp::{DualActiveSet, DualActiveSetSettings};
 
 fn cold_settings() -> DualActiveSetSettings {
     DualActiveSetSettings {

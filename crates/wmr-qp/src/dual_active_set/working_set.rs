@@ -2,9 +2,9 @@
 //! breakpoint ratio test, adding rows (with the null-space step for
 //! dependent rows), primal check and refinement.
 
-use super::super::problem::QpStatus;
 use super::factor::axpy;
 use super::{DualActiveSet, Kind, RowState, Side};
+use crate::problem::QpStatus;
 
 /// The working-set factor is rebuilt from scratch after this many warm
 /// starts that updated it, to keep rounding errors from accumulating.

@@ -5,8 +5,8 @@ mod common;
 
 use common::{clarabel_reference, kkt_residual, random_instance, rel_diff, Instance, Rng};
 use proptest::prelude::*;
-use wmr_mpc::qp::problem::{QpSolver, QpStatus};
-use wmr_mpc::qp::{DualActiveSet, DualActiveSetSettings};
+use wmr_qp::problem::{QpSolver, QpStatus};
+use wmr_qp::{DualActiveSet, DualActiveSetSettings};
 
 /// Solves cold, checks status, KKT (< 1e-9) and the distance to Clarabel
 /// (< 1e-7 relative, Clarabel's own accuracy). Returns that distance, or
