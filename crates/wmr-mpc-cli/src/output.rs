@@ -45,6 +45,10 @@ pub const LOG_COLUMNS: &[&str] = &[
     "active_rows",
     "tau_motor_r",
     "tau_motor_l",
+    "omega_cmd_r",
+    "omega_cmd_l",
+    "v_cmd",
+    "w_cmd",
 ];
 
 /// `summary.json`.
@@ -54,6 +58,10 @@ pub struct RunSummary {
     pub scenario: String,
     /// Controller name.
     pub controller: String,
+    /// What the controller sends: `torque`, `wheel-speed` or `twist`.
+    pub output: &'static str,
+    /// The simulated drive: `torque` or `velocity`.
+    pub drive: &'static str,
     /// Version of the tool.
     pub version: &'static str,
     /// Wall-clock time of the closed loop (s), file output excluded.
@@ -71,6 +79,8 @@ impl RunSummary {
         RunSummary {
             scenario: scenario.name.clone(),
             controller: controller.to_string(),
+            output: scenario.controller.output.as_str(),
+            drive: scenario.drive_kind().as_str(),
             version: env!("CARGO_PKG_VERSION"),
             wall_time_s: wall,
             realtime_factor: if wall > 0.0 {
@@ -225,7 +235,16 @@ pub fn write_log(dir: &Path, sim: &Simulation) -> Result<()> {
             }
             None => row.extend(["0", "none", "0", "0"].map(String::from)),
         }
-        row.extend(r.motor_torque.iter().map(|x| format!("{x}")));
+        let sp = &r.setpoints;
+        let tail = [
+            r.motor_torque[0],
+            r.motor_torque[1],
+            sp.wheel_speed[0],
+            sp.wheel_speed[1],
+            sp.twist[0],
+            sp.twist[1],
+        ];
+        row.extend(tail.iter().map(|x| format!("{x}")));
         w.write_record(&row)?;
     }
     w.flush()

@@ -54,7 +54,7 @@ pub fn run(
     let sim = closed_loop.run(&mut tracker);
     let wall = start.elapsed().as_secs_f64();
     let metrics = Metrics::of(&sim);
-    let summary = RunSummary::new(&scenario, tracker.controller().name(), &metrics, wall);
+    let summary = RunSummary::new(&scenario, scenario.controller.kind.as_str(), &metrics, wall);
     write_run_folder(&out, &scenario, &sim, &summary, png)
         .with_context(|| format!("writing the run folder {}", out.display()))?;
     print_table(&scenario, &summary, &out);

@@ -37,6 +37,16 @@ pub enum DriveKind {
     Velocity,
 }
 
+impl DriveKind {
+    /// The name used in scenario files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            DriveKind::Torque => "torque",
+            DriveKind::Velocity => "velocity",
+        }
+    }
+}
+
 /// The simulated robot.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]

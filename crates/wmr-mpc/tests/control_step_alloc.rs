@@ -71,3 +71,52 @@ fn control_step_with_output_bounds_does_not_allocate() {
     let active = check(&scenario);
     assert!(active > 100, "bounds active on {active} steps only");
 }
+
+/// The robot-facing step (`Tracker::compute`: odometry conversion,
+/// controller, set-points) allocates nothing either, in box mode, wheel
+/// mode and with the observer, for the three outputs (the observer only
+/// with torques, which is what it supports).
+#[test]
+fn tracker_step_does_not_allocate_in_any_mode_or_output() {
+    use wmr_mpc::control::{Odometry, OutputMode};
+    let observer = {
+        let mut s = Scenario::preset("paper-circle-robust").unwrap();
+        s.duration = 10.0;
+        s
+    };
+    let wheel = Scenario::preset("fast-circle-wheel").unwrap();
+    let cases = [
+        (Scenario::default(), true),
+        (wheel, true),
+        (observer, false),
+    ];
+    for (base, velocity_outputs) in cases {
+        assert!(base.controller.mpc.observer.is_some() != velocity_outputs);
+        let outputs: &[OutputMode] = if velocity_outputs {
+            &[
+                OutputMode::Torque,
+                OutputMode::WheelSpeed,
+                OutputMode::Twist,
+            ]
+        } else {
+            &[OutputMode::Torque]
+        };
+        for &output in outputs {
+            let mut scenario = base.clone();
+            scenario.controller.output = output;
+            let sim = scenario.simulate().unwrap();
+            let mut tracker = scenario.tracker().unwrap();
+            let odometry: Vec<Odometry> = sim
+                .records
+                .iter()
+                .map(|r| Odometry::of_state(&r.measured, &scenario.robot))
+                .collect();
+            tracker.compute(0.0, &odometry[0]).unwrap();
+            for (r, o) in sim.records.iter().zip(&odometry).skip(1) {
+                let (command, count) = allocations(|| tracker.compute(r.t, o));
+                assert_eq!(count, 0, "{} {output:?} t = {}", scenario.name, r.t);
+                assert_eq!(command.unwrap().mode(), output);
+            }
+        }
+    }
+}
