@@ -180,8 +180,8 @@ pub fn run_qp(data: &[u8], check_infeasible: bool) -> QpOutcome {
     }
     let mut problem = QpProblem { h, g, soft };
     let settings = DualActiveSetSettings {
-        warm_start: r.byte() % 4 != 0,
-        seed_simple_bounds: r.byte() % 2 == 0,
+        warm_start: !r.byte().is_multiple_of(4),
+        seed_simple_bounds: r.byte().is_multiple_of(2),
         shift_stride: r.pick(&[0, 0, 1, 2]),
         shift_block: r.pick(&[0, 0, 3, 5]),
         ..DualActiveSetSettings::default()

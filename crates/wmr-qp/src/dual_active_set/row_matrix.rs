@@ -110,7 +110,7 @@ mod tests {
             // Sparse pattern: a diagonal, a block, scattered entries, an empty column.
             if c == 4 {
                 0.0
-            } else if i == c || (10..16).contains(&i) || (i * 7 + c * 3) % 11 == 0 {
+            } else if i == c || (10..16).contains(&i) || (i * 7 + c * 3).is_multiple_of(11) {
                 1.0 + (i * n + c) as f64 * 0.01
             } else {
                 0.0
