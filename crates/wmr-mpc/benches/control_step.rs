@@ -7,7 +7,10 @@
 //! iteration in the order of the run (so the warm start sees the real
 //! sequence): default settings, and with the output bounds of the bench's
 //! class (a). `plant_advance`: one control period (10 RK4 substeps) of
-//! `Plant::advance` on the default plant.
+//! `Plant::advance` on the default plant. `closed_loop`: the whole 30 s
+//! paper circle (600 steps: sensor, `Tracker::compute`, plant, records),
+//! set-up included; its time over 30 s is the inverse of the real-time
+//! factor `wmr-mpc run` prints.
 
 #![allow(missing_docs)]
 
@@ -79,5 +82,17 @@ fn plant_advance(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, control_step, plant_advance);
+fn closed_loop(c: &mut Criterion) {
+    let scenario = Scenario::default();
+    let mut g = c.benchmark_group("closed_loop");
+    g.warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(3))
+        .sample_size(20);
+    g.bench_function("paper_circle_30s", |b| {
+        b.iter(|| scenario.simulate().unwrap().records.len())
+    });
+    g.finish();
+}
+
+criterion_group!(benches, control_step, plant_advance, closed_loop);
 criterion_main!(benches);

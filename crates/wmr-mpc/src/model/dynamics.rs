@@ -99,6 +99,11 @@ impl RobotModel {
 
     fn null_space_of(p: &RobotParams, phi: f64) -> Matrix5x2 {
         let (s, co) = phi.sin_cos();
+        Self::null_space_at(p, s, co)
+    }
+
+    /// `S` for the heading whose sine and cosine are `s`, `co`.
+    fn null_space_at(p: &RobotParams, s: f64, co: f64) -> Matrix5x2 {
         let c = p.c();
         let (b, d) = (p.b, p.d);
         Matrix5x2::new(
@@ -223,6 +228,20 @@ impl RobotModel {
     ) -> (Vector5<f64>, Vector2<f64>) {
         (
             self.null_space(state.phi()) * state.nu,
+            self.wheel_acceleration(state, tau),
+        )
+    }
+
+    /// [`derivative`](Self::derivative) with the sine and cosine of the
+    /// heading given (`(sin phi, cos phi)`), for integrators that have them.
+    pub(crate) fn derivative_at(
+        &self,
+        state: &RobotState,
+        tau: &Vector2<f64>,
+        (s, c): (f64, f64),
+    ) -> (Vector5<f64>, Vector2<f64>) {
+        (
+            Self::null_space_at(&self.params, s, c) * state.nu,
             self.wheel_acceleration(state, tau),
         )
     }

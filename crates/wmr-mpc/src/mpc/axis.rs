@@ -217,21 +217,20 @@ impl AxisQp {
 }
 
 impl AxisQp {
-    /// The output acceleration `v_j` (m/s^2) that the last solution plans for
-    /// step `j` of the horizon (`j < N`; `refs` as given to
-    /// [`solve`](Self::solve)). Step 0 is what [`solve`](Self::solve)
-    /// returned; a non-finite solution plans zero corrections.
-    pub fn planned_input(&self, j: usize, refs: &[AxisRef]) -> f64 {
-        let u = self.solver.solution()[j];
-        let u = if u.is_finite() { u } else { 0.0 };
-        let u = if j == 0 {
-            u.max(self.lo[0]).min(self.hi[0])
-        } else {
-            u
-        };
-        match self.formulation {
-            Formulation::Error => u + refs[j].a,
-            Formulation::Literal => u,
+    /// Writes the output accelerations `v_j` (m/s^2) that the last solution
+    /// plans over the horizon into component `axis` of `plan` (`N` entries;
+    /// `refs` as given to [`solve`](Self::solve)). Step 0 is what
+    /// [`solve`](Self::solve) returned; a non-finite solution plans zero
+    /// corrections.
+    pub fn write_plan(&self, refs: &[AxisRef], axis: usize, plan: &mut [Vector2<f64>]) {
+        let u = self.solver.solution();
+        let error = self.formulation == Formulation::Error;
+        for (j, (planned, &uj)) in plan.iter_mut().zip(u).enumerate() {
+            let mut uj = if uj.is_finite() { uj } else { 0.0 };
+            if j == 0 {
+                uj = uj.max(self.lo[0]).min(self.hi[0]);
+            }
+            planned[axis] = if error { uj + refs[j].a } else { uj };
         }
     }
 

@@ -132,9 +132,7 @@ impl FlMpc {
         reference: &dyn Reference,
     ) -> (Vector2<f64>, QpReport) {
         let h = self.settings.dt;
-        for (j, s) in self.samples.iter_mut().enumerate() {
-            *s = reference.sample(t + j as f64 * h);
-        }
+        reference.sample_grid(t, h, &mut self.samples);
         let axes = match &mut self.qps {
             Qps::Box(axes) => axes,
             Qps::Wheel(qp) => {
@@ -176,9 +174,7 @@ impl FlMpc {
             let (vi, info) = axis.solve(&self.refs);
             report.solve_us += start.elapsed().as_secs_f64() * 1e6;
             v[i] = vi;
-            for (j, planned) in self.plan.inputs.iter_mut().enumerate() {
-                planned[i] = axis.planned_input(j, &self.refs);
-            }
+            axis.write_plan(&self.refs, i, &mut self.plan.inputs);
             report.status = report.status.max(info.status);
             report.iterations += info.iterations;
             report.active_rows += info.active_rows;

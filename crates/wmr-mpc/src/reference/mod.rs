@@ -54,4 +54,14 @@ impl RefSample {
 pub trait Reference: Send + Sync {
     /// Position, velocity and acceleration at time `t` (s).
     fn sample(&self, t: f64) -> RefSample;
+
+    /// The samples at `t0 + j dt` for `j = 0 .. out.len()` (the MPC's
+    /// preview), into `out`. The default calls [`sample`](Self::sample) at
+    /// each time; a reference may do it cheaper (a circle rotates its first
+    /// sample instead of evaluating `sin` and `cos` at every time).
+    fn sample_grid(&self, t0: f64, dt: f64, out: &mut [RefSample]) {
+        for (j, s) in out.iter_mut().enumerate() {
+            *s = self.sample(t0 + j as f64 * dt);
+        }
+    }
 }

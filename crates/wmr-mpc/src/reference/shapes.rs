@@ -28,6 +28,24 @@ impl Reference for Circle {
             acceleration: Vector2::new(-r * w * w * c, -r * w * w * s),
         }
     }
+
+    /// Rotates the unit vector of the first time by `w dt` per sample: one
+    /// `sin_cos` for the whole grid (the rounding grows by about one unit in
+    /// the last place per sample).
+    fn sample_grid(&self, t0: f64, dt: f64, out: &mut [RefSample]) {
+        let (s0, c0) = (self.rate * t0 + self.phase).sin_cos();
+        let (sd, cd) = (self.rate * dt).sin_cos();
+        let (r, w) = (self.radius, self.rate);
+        let (mut s, mut c) = (s0, c0);
+        for sample in out.iter_mut() {
+            *sample = RefSample {
+                position: self.center + Vector2::new(r * c, r * s),
+                velocity: Vector2::new(-r * w * s, r * w * c),
+                acceleration: Vector2::new(-r * w * w * c, -r * w * w * s),
+            };
+            (s, c) = (s * cd + c * sd, c * cd - s * sd);
+        }
+    }
 }
 
 /// Smooth figure-eight (lemniscate of Gerono)
@@ -132,5 +150,33 @@ mod tests {
         assert_eq!(s.velocity, Vector2::new(0.0, 2.0));
         assert_eq!(s.acceleration, Vector2::new(-2.0, 0.0));
         assert!((s.turn_rate() - 1.0).abs() < 1e-15);
+    }
+
+    /// The circle's rotated grid is its samples at the grid's times.
+    #[test]
+    fn the_circle_grid_is_its_samples() {
+        for (rate, phase, t0, dt) in [
+            (1.0, 0.0, 0.0, 0.05),
+            (-1.6, 2.0, 17.35, 0.05),
+            (0.3, -1.0, 1e4, 0.01),
+        ] {
+            let c = Circle {
+                center: Vector2::new(0.5, -1.0),
+                radius: 2.0,
+                rate,
+                phase,
+            };
+            let mut grid = [c.sample(0.0); 51];
+            c.sample_grid(t0, dt, &mut grid);
+            for (j, g) in grid.iter().enumerate() {
+                let s = c.sample(t0 + j as f64 * dt);
+                // Rounding of the rotation, and of the time t0 + j dt (up
+                // to |w| t0 eps in the angle).
+                let tol = 1e-14 * (1.0 + (rate * t0).abs()) * (1.0 + j as f64);
+                assert!((g.position - s.position).amax() < 2.0 * tol, "{j}");
+                assert!((g.velocity - s.velocity).amax() < 4.0 * tol, "{j}");
+                assert!((g.acceleration - s.acceleration).amax() < 8.0 * tol, "{j}");
+            }
+        }
     }
 }

@@ -328,8 +328,71 @@ fn rk4(
     )
 }
 
-/// One classical Runge-Kutta step of the reduced model.
+/// One classical Runge-Kutta step of the reduced model. The heading's sine
+/// and cosine are evaluated once, at the start; the stages' headings differ
+/// from it by `delta = phi - phi_0` (a fraction of `dt phi'`), whose sine and
+/// cosine come from [`small_angle`] and the addition theorems.
 pub fn rk4_step(model: &RobotModel, x: &RobotState, tau: &Vector2<f64>, dt: f64) -> RobotState {
-    let f = |s: &Augmented, _| (model.derivative(&s.0, tau), Vector2::zeros());
+    let phi0 = x.phi();
+    let start = phi0.sin_cos();
+    let f = |s: &Augmented, _| {
+        let trig = rotated(start, phi0, s.0.phi());
+        (model.derivative_at(&s.0, tau, trig), Vector2::zeros())
+    };
     rk4(&(*x, Vector2::zeros()), dt, f).0
+}
+
+/// `(sin phi, cos phi)` from `(sin phi_0, cos phi_0)`: by the addition
+/// theorems with [`small_angle`] of `phi - phi_0` when that is small, else
+/// directly.
+fn rotated((s0, c0): (f64, f64), phi0: f64, phi: f64) -> (f64, f64) {
+    let delta = phi - phi0;
+    if delta == 0.0 {
+        return (s0, c0);
+    }
+    match small_angle(delta) {
+        Some((sd, cd)) => (s0 * cd + c0 * sd, c0 * cd - s0 * sd),
+        None => phi.sin_cos(),
+    }
+}
+
+/// `(sin d, cos d)` by their Taylor series for `|d| <= 0.1`: the first
+/// omitted terms, `d^11 / 11!` and `d^12 / 12!`, are below `2.6e-19`, far
+/// below the rounding of the result. `None` for larger angles.
+fn small_angle(d: f64) -> Option<(f64, f64)> {
+    if d.abs() > 0.1 {
+        return None;
+    }
+    let d2 = d * d;
+    // Horner forms of sin d / d and cos d in d^2.
+    let sin = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
+    let cos = 1.0
+        - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0))));
+    Some((sin, cos))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn small_angles_are_exact_to_rounding() {
+        for i in -1000..=1000 {
+            let d = 1e-4 * i as f64;
+            let (s, c) = small_angle(d).unwrap();
+            assert!(
+                (s - d.sin()).abs() <= 2.0 * f64::EPSILON * d.abs(),
+                "sin {d}"
+            );
+            assert!((c - d.cos()).abs() <= 2.0 * f64::EPSILON, "cos {d}");
+        }
+        assert!(small_angle(0.1001).is_none());
+        // Rotation from a far heading agrees with evaluating it directly.
+        let phi0: f64 = 123.456;
+        for delta in [0.0, 1e-9, -0.03, 0.0999, 0.5] {
+            let (s, c) = rotated(phi0.sin_cos(), phi0, phi0 + delta);
+            let (es, ec) = (phi0 + delta).sin_cos();
+            assert!((s - es).abs() < 4.0 * f64::EPSILON && (c - ec).abs() < 4.0 * f64::EPSILON);
+        }
+    }
 }
