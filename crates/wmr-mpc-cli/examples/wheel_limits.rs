@@ -122,8 +122,8 @@ fn table(rows: &[(String, Vec<Run>)]) -> String {
                 m.max_error_last_5s,
                 m.saturated_steps,
                 peak,
-                m.solve_us_p50,
-                m.solve_us_p99,
+                m.solve_us_p50.unwrap_or(f64::NAN),
+                m.solve_us_p99.unwrap_or(f64::NAN),
             ));
         }
     }

@@ -244,8 +244,8 @@ fn columns() -> Vec<Column> {
         }),
         ("peak tau (N m)", |m| format!("{:.2}", m.peak_torque)),
         ("saturated steps", |m| m.saturated_steps.to_string()),
-        ("compute p50 (us)", |m| format!("{:.1}", m.compute_us_p50)),
-        ("compute p99 (us)", |m| format!("{:.1}", m.compute_us_p99)),
+        ("compute p50 (us)", |m| fmt_opt(m.compute_us_p50, 1)),
+        ("compute p99 (us)", |m| fmt_opt(m.compute_us_p99, 1)),
     ]
 }
 
@@ -386,11 +386,11 @@ mod tests {
     /// Everything but the wall-clock timings.
     fn numbers(m: &Metrics) -> Metrics {
         Metrics {
-            solve_us_p50: 0.0,
-            solve_us_p99: 0.0,
-            solve_us_max: 0.0,
-            compute_us_p50: 0.0,
-            compute_us_p99: 0.0,
+            solve_us_p50: None,
+            solve_us_p99: None,
+            solve_us_max: None,
+            compute_us_p50: None,
+            compute_us_p99: None,
             ..m.clone()
         }
     }

@@ -129,10 +129,10 @@ fn print_table(scenario: &Scenario, s: &RunSummary, out: &Path) {
         ),
         (
             "solve time p50 / p99 / max",
-            format!(
-                "{:.1} / {:.1} / {:.1} us",
-                m.solve_us_p50, m.solve_us_p99, m.solve_us_max
-            ),
+            match (m.solve_us_p50, m.solve_us_p99, m.solve_us_max) {
+                (Some(p50), Some(p99), Some(max)) => format!("{p50:.1} / {p99:.1} / {max:.1} us"),
+                _ => "-".into(),
+            },
         ),
         (
             "simulation",

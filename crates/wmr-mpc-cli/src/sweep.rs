@@ -92,9 +92,9 @@ struct Stats {
     name: &'static str,
     unit: &'static str,
     runs: usize,
-    p50: f64,
-    p95: f64,
-    max: f64,
+    p50: Option<f64>,
+    p95: Option<f64>,
+    max: Option<f64>,
 }
 
 #[derive(Serialize)]
@@ -240,7 +240,7 @@ fn summarize<'a>(
                 runs: v.len(),
                 p50: percentile(&v, 0.5),
                 p95: percentile(&v, 0.95),
-                max: v.iter().copied().fold(0.0, f64::max),
+                max: percentile(&v, 1.0),
             }
         })
         .collect();
@@ -410,10 +410,15 @@ fn table(s: &Summary, kind: ControllerKind) -> String {
         } else {
             format!(" ({})", st.unit)
         };
+        let f = |v: Option<f64>| v.map_or("-".into(), |x| format!("{x:.4}"));
         let _ = writeln!(
             o,
-            "| {}{unit} | {} | {:.4} | {:.4} | {:.4} |",
-            st.name, st.runs, st.p50, st.p95, st.max
+            "| {}{unit} | {} | {} | {} | {} |",
+            st.name,
+            st.runs,
+            f(st.p50),
+            f(st.p95),
+            f(st.max)
         );
     }
     for f in &s.failures {

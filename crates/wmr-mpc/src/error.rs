@@ -89,6 +89,53 @@ pub(crate) fn non_negative(field: &str, value: f64) -> Result<()> {
     }
 }
 
+/// Largest accepted distance from the origin of a position (each
+/// coordinate of an initial pose, a reference's centre or start point) and
+/// largest accepted length (a reference's radius, amplitude or side, the
+/// output point's offset), in metres: 1000 km, beyond any tracking
+/// scenario. Within it the tracking error stays below a few 10^6 m, so its
+/// square and its integrals over the longest accepted run stay finite, and
+/// positions keep a resolution of about 1e-10 m in `f64`.
+pub const MAX_POSITION: f64 = 1e6;
+
+/// Largest accepted external force (N) and yaw torque (N m) of a push on
+/// the platform: a meganewton, beyond any collision a robot survives.
+/// Larger finite pushes moved a 30 kg robot beyond 1e150 m, where the
+/// squared tracking error overflows while the state is still finite.
+pub const MAX_PUSH: f64 = 1e6;
+
+/// Checks that `value` is finite with `|value| <= max`; `unit` is the unit
+/// of `max` in the message.
+pub(crate) fn within(field: &str, value: f64, max: f64, unit: &str) -> Result<()> {
+    if value.is_finite() && value.abs() <= max {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            field,
+            value,
+            format!("must be finite and within +-{max:e} {unit}"),
+        ))
+    }
+}
+
+/// Checks that `value` is a position coordinate within [`MAX_POSITION`].
+pub(crate) fn position(field: &str, value: f64) -> Result<()> {
+    within(field, value, MAX_POSITION, "m")
+}
+
+/// Checks that `value` is a positive length of at most [`MAX_POSITION`].
+pub(crate) fn length(field: &str, value: f64) -> Result<()> {
+    if value.is_finite() && value > 0.0 && value <= MAX_POSITION {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            field,
+            value,
+            format!("must be positive and at most {MAX_POSITION:e} m"),
+        ))
+    }
+}
+
 /// Checks that `value` is finite.
 pub(crate) fn finite(field: &str, value: f64) -> Result<()> {
     if value.is_finite() {

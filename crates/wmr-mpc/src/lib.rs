@@ -35,6 +35,7 @@ pub mod control;
 pub mod discrete;
 pub mod error;
 pub mod feedback;
+mod fixed_array;
 pub mod metrics;
 pub mod model;
 pub mod mpc;

@@ -9,6 +9,13 @@
 //! the error stays inside the tube until the end of the run. It is
 //! undefined (`None`) if the run ends outside the tube or entered it less
 //! than [`SETTLE_HOLD`] before the end (too short to tell).
+//!
+//! **Completed or failed**: a run counts as completed when it ran for its
+//! whole duration (no NaN or infinity, [`Outcome::Completed`]), every metric
+//! is finite, and its QPs failed (the controller applied its fallback
+//! input) on at most [`MAX_FALLBACK_SHARE`] of the steps that solved one.
+//! Otherwise [`Metrics::failure`] says why. Statistics over an empty set
+//! (solve times of a controller without QPs) are `None`.
 
 use std::collections::BTreeMap;
 
@@ -23,13 +30,19 @@ pub const TUBE_MIN: f64 = 0.01;
 /// How long before the end of the run the error must have entered the tube
 /// for the run to count as settled (s).
 pub const SETTLE_HOLD: f64 = 1.0;
+/// Largest share of the QP steps on which the QP may fail (the controller
+/// applying its fallback input) for the run to count as completed: 10 %.
+/// Beyond it the run shows the fallback law, not the controller under
+/// test; a few failed solves (a transient at a bound) are tolerated.
+pub const MAX_FALLBACK_SHARE: f64 = 0.1;
 
 /// Metrics of one run (SI units; times of the solver in microseconds).
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Metrics {
     /// Control steps recorded.
     pub steps: usize,
-    /// Whether the run completed (no NaN or divergence).
+    /// Whether the run completed: ran to the end, finite metrics, QP
+    /// fallback within [`MAX_FALLBACK_SHARE`] (module docs).
     pub completed: bool,
     /// Why it did not complete, if it did not.
     pub failure: Option<String>,
@@ -68,29 +81,32 @@ pub struct Metrics {
     /// Steps on which a QP did not solve (iteration cap, numerical error,
     /// ...), so the controller applied its fallback input.
     pub qp_fallback_steps: usize,
-    /// QP iterations per step: mean.
-    pub qp_iterations_mean: f64,
-    /// Solve time per step: median (us).
-    pub solve_us_p50: f64,
-    /// Solve time per step: 99th percentile (us).
-    pub solve_us_p99: f64,
-    /// Solve time per step: largest (us).
-    pub solve_us_max: f64,
-    /// Controller compute time per step (whole `compute` call): median (us).
-    pub compute_us_p50: f64,
-    /// Controller compute time per step: 99th percentile (us).
-    pub compute_us_p99: f64,
+    /// QP iterations per step: mean (`None` without QP steps).
+    pub qp_iterations_mean: Option<f64>,
+    /// Solve time per step: median (us; `None` without QP steps).
+    pub solve_us_p50: Option<f64>,
+    /// Solve time per step: 99th percentile (us; `None` without QP steps).
+    pub solve_us_p99: Option<f64>,
+    /// Solve time per step: largest (us; `None` without QP steps).
+    pub solve_us_max: Option<f64>,
+    /// Controller compute time per step (whole `compute` call): median (us;
+    /// `None` without steps).
+    pub compute_us_p50: Option<f64>,
+    /// Controller compute time per step: 99th percentile (us; `None`
+    /// without steps).
+    pub compute_us_p99: Option<f64>,
 }
 
-/// Percentile `p` in `[0, 1]` of `values` (nearest rank on a sorted copy); 0 if empty.
-pub fn percentile(values: &[f64], p: f64) -> f64 {
+/// Percentile `p` in `[0, 1]` of `values` (nearest rank on a sorted copy);
+/// `None` if empty.
+pub fn percentile(values: &[f64], p: f64) -> Option<f64> {
     if values.is_empty() {
-        return 0.0;
+        return None;
     }
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
     let idx = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
-    v[idx]
+    Some(v[idx])
 }
 
 impl Metrics {
@@ -102,15 +118,7 @@ impl Metrics {
         let n = err.len();
         let e0 = err.first().copied().unwrap_or(0.0);
         let tube = (TUBE_FRACTION * e0).max(TUBE_MIN);
-        let completed = sim.outcome == Outcome::Completed;
-        // Last index outside the tube.
-        let settle_idx = match err.iter().rposition(|&e| e > tube) {
-            None => Some(0),
-            Some(i) if i + 1 < n => Some(i + 1),
-            Some(_) => None,
-        };
         let t_end = r.last().map_or(0.0, |s| s.t);
-        let settle_idx = settle_idx.filter(|&i| completed && r[i].t <= t_end - SETTLE_HOLD + 1e-9);
         let last5: Vec<f64> = r
             .iter()
             .zip(&err)
@@ -144,9 +152,9 @@ impl Metrics {
                 }
             }
         }
-        Metrics {
+        let mut m = Metrics {
             steps: n,
-            completed,
+            completed: false,
             failure: match &sim.outcome {
                 Outcome::Completed => None,
                 Outcome::NonFinite { step, quantity } => Some(format!(
@@ -157,8 +165,8 @@ impl Metrics {
             rmse: rms(&err),
             max_error: max(&err),
             settling_tube: tube,
-            settling_time: settle_idx.map(|i| r[i].t),
-            max_error_after_settling: settle_idx.map(|i| max(&err[i..])),
+            settling_time: None,
+            max_error_after_settling: None,
             rmse_last_5s: rms(&last5),
             max_error_last_5s: max(&last5),
             iae: err.iter().sum::<f64>() * h,
@@ -174,16 +182,178 @@ impl Metrics {
             steps_with_active_bound: active,
             qp_status,
             qp_fallback_steps: fallback,
-            qp_iterations_mean: if solve.is_empty() {
-                0.0
-            } else {
-                iterations as f64 / solve.len() as f64
-            },
+            qp_iterations_mean: (!solve.is_empty()).then(|| iterations as f64 / solve.len() as f64),
             solve_us_p50: percentile(&solve, 0.5),
             solve_us_p99: percentile(&solve, 0.99),
-            solve_us_max: max(&solve),
+            solve_us_max: percentile(&solve, 1.0),
             compute_us_p50: percentile(&compute, 0.5),
             compute_us_p99: percentile(&compute, 0.99),
+        };
+        if m.failure.is_none() {
+            m.failure = m
+                .non_finite()
+                .or_else(|| fallback_failure(fallback, solve.len()));
         }
+        m.completed = m.failure.is_none();
+        if m.completed {
+            // Last index outside the tube.
+            let settle_idx = match err.iter().rposition(|&e| e > tube) {
+                None => Some(0),
+                Some(i) if i + 1 < n => Some(i + 1),
+                Some(_) => None,
+            };
+            if let Some(i) = settle_idx.filter(|&i| r[i].t <= t_end - SETTLE_HOLD + 1e-9) {
+                m.settling_time = Some(r[i].t);
+                m.max_error_after_settling = Some(max(&err[i..]));
+            }
+        }
+        m
+    }
+
+    /// The first metric that is not finite, as a failure reason.
+    fn non_finite(&self) -> Option<String> {
+        let values = [
+            ("rmse", self.rmse),
+            ("max_error", self.max_error),
+            ("rmse_last_5s", self.rmse_last_5s),
+            ("max_error_last_5s", self.max_error_last_5s),
+            ("iae", self.iae),
+            ("ise", self.ise),
+            ("itae", self.itae),
+            ("torque_squared_integral", self.torque_squared_integral),
+            ("peak_torque", self.peak_torque),
+            ("peak_wheel_speed", self.peak_wheel_speed),
+        ];
+        values
+            .iter()
+            .find(|(_, v)| !v.is_finite())
+            .map(|(name, v)| {
+                format!("metric {name} = {v} is not finite (the error or torque is too large)")
+            })
+    }
+}
+
+/// The failure reason of `fallback` failed QP steps out of `qp_steps`, if
+/// their share exceeds [`MAX_FALLBACK_SHARE`].
+fn fallback_failure(fallback: usize, qp_steps: usize) -> Option<String> {
+    let share = fallback as f64 / qp_steps.max(1) as f64;
+    (share > MAX_FALLBACK_SHARE).then(|| {
+        format!(
+            "the QP failed and the fallback input was applied on {fallback} of {qp_steps} steps \
+             ({:.0} %, more than the {:.0} % allowed)",
+            100.0 * share,
+            100.0 * MAX_FALLBACK_SHARE
+        )
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use nalgebra::Vector2;
+
+    use super::*;
+    use crate::control::QpReport;
+    use crate::model::RobotState;
+    use crate::qp::QpStatus;
+    use crate::sim::StepRecord;
+
+    /// `n` steps of 0.1 s with tracking error `error` along x and the QP
+    /// status `status(k)` of step `k` (no QP when `None`).
+    fn sim(n: usize, error: f64, status: impl Fn(usize) -> Option<QpStatus>) -> Simulation {
+        let state = RobotState::at_rest(0.0, 0.0, 0.0);
+        let records = (0..n)
+            .map(|k| StepRecord {
+                t: k as f64 * 0.1,
+                state,
+                measured: state,
+                point: Vector2::new(error, 0.0),
+                reference: Vector2::zeros(),
+                tau_cmd: Vector2::new(1.0, -1.0),
+                tau: Vector2::new(1.0, -1.0),
+                motor_torque: Vector2::new(1.0, -1.0),
+                v: Vector2::zeros(),
+                qp: status(k).map(|status| QpReport {
+                    status,
+                    iterations: 2,
+                    active_rows: 0,
+                    solve_us: k as f64,
+                }),
+                compute_us: 1.0,
+            })
+            .collect();
+        Simulation {
+            records,
+            outcome: Outcome::Completed,
+            dt: 0.1,
+        }
+    }
+
+    #[test]
+    fn percentile_of_nothing_is_none() {
+        assert_eq!(percentile(&[], 0.5), None);
+        // Nearest rank: the ceil(p n)-th smallest.
+        assert_eq!(percentile(&[3.0, 1.0, 2.0, 4.0], 0.5), Some(2.0));
+        assert_eq!(percentile(&[3.0, 1.0, 2.0, 4.0], 1.0), Some(4.0));
+    }
+
+    #[test]
+    fn without_qps_the_solve_statistics_are_none() {
+        let m = Metrics::of(&sim(30, 0.0, |_| None));
+        assert!(m.completed, "{:?}", m.failure);
+        assert_eq!(m.solve_us_p50, None);
+        assert_eq!(m.solve_us_max, None);
+        assert_eq!(m.qp_iterations_mean, None);
+        assert_eq!(m.compute_us_p50, Some(1.0));
+    }
+
+    #[test]
+    fn an_error_whose_square_overflows_fails_the_run() {
+        // |e| = 1e200 is finite, |e|^2 = inf: ISE and RMSE cannot be.
+        let m = Metrics::of(&sim(30, 1e200, |_| None));
+        assert!(!m.completed);
+        let why = m.failure.unwrap();
+        assert!(why.contains("rmse") && why.contains("not finite"), "{why}");
+        assert_eq!(m.settling_time, None);
+    }
+
+    #[test]
+    fn qp_fallback_beyond_the_share_fails_the_run() {
+        let failing = |every: usize| {
+            move |k: usize| {
+                Some(if k % every == 0 {
+                    QpStatus::MaxIterations
+                } else {
+                    QpStatus::Solved
+                })
+            }
+        };
+        // 100 QP steps: failed on 100, 20, 10 (exactly the share) and 5 of them.
+        let all = Metrics::of(&sim(100, 0.0, failing(1)));
+        assert!(!all.completed);
+        assert!(all.failure.unwrap().contains("100 of 100 steps (100 %"));
+        let many = Metrics::of(&sim(100, 0.0, failing(5)));
+        assert_eq!(many.qp_fallback_steps, 20);
+        assert!(!many.completed);
+        for every in [10, 20] {
+            let m = Metrics::of(&sim(100, 0.0, failing(every)));
+            assert_eq!(m.qp_fallback_steps, 100 / every);
+            assert!(m.completed, "{every}: {:?}", m.failure);
+        }
+        assert_eq!(all.solve_us_max, Some(99.0));
+        assert_eq!(all.qp_iterations_mean, Some(2.0));
+    }
+
+    #[test]
+    fn the_outcome_comes_first() {
+        let mut s = sim(10, 1e200, |_| Some(QpStatus::MaxIterations));
+        s.outcome = Outcome::NonFinite {
+            step: 10,
+            quantity: "state",
+        };
+        let why = Metrics::of(&s).failure.unwrap();
+        assert!(
+            why.starts_with("state became NaN or infinite at step 10"),
+            "{why}"
+        );
     }
 }

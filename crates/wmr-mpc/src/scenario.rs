@@ -9,7 +9,7 @@ use crate::control::{
     Controller, FlPd, FlPdSettings, Kanayama, KanayamaSettings, LtvMpc, LtvMpcSettings, Nmpc,
     NmpcSettings, PurePursuit, PurePursuitSettings,
 };
-use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::error::{finite, non_negative, position, positive, Error, Result, MAX_POSITION};
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotParams, RobotState};
 use crate::mpc::{FlMpc, MpcSettings};
@@ -212,9 +212,9 @@ pub struct ControllerSettings {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct InitialState {
-    /// `x_c` (m). Default 2.5.
+    /// `x_c` (m), within +-[`MAX_POSITION`]. Default 2.5.
     pub x_c: f64,
-    /// `y_c` (m). Default 0.
+    /// `y_c` (m), within +-[`MAX_POSITION`]. Default 0.
     pub y_c: f64,
     /// Heading `phi` (rad). Default `pi/2`.
     pub phi: f64,
@@ -255,7 +255,8 @@ impl InitialState {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Scenario {
-    /// Name, used for the output folder. Default `paper-circle`.
+    /// Name, used for the output folder: letters, digits, `-`, `_` and
+    /// `.`, not starting with `.`. Default `paper-circle`.
     pub name: String,
     /// Simulated time (s). Default 30.
     pub duration: f64,
@@ -371,7 +372,11 @@ impl Scenario {
 
     /// Checks every value; the error names the field and the value.
     pub fn validate(&self) -> Result<()> {
+        // The name becomes a folder name (`runs/<name>`): no path
+        // separator, and no leading '.', which would allow `.`, `..` (the
+        // folder itself, its parent) and hidden names.
         if self.name.is_empty()
+            || self.name.starts_with('.')
             || !self
                 .name
                 .chars()
@@ -380,7 +385,8 @@ impl Scenario {
             return Err(Error::invalid(
                 "name",
                 format!("{:?}", self.name),
-                "must be non-empty and use only letters, digits, '-', '_' and '.'",
+                "must be non-empty, use only letters, digits, '-', '_' and '.', \
+                 and not start with '.'",
             ));
         }
         positive("duration", self.duration)?;
@@ -435,6 +441,9 @@ impl Scenario {
         self.controller
             .pure_pursuit
             .validate("controller.pure_pursuit")?;
+        let point = &self.controller.output_point;
+        position("controller.output_point.x_r", point.x_r)?;
+        position("controller.output_point.y_r", point.y_r)?;
         FeedbackLinearization::new(robot, self.controller.output_point)?;
         // The measuring point on the plant must be regular too.
         let plant_model = RobotModel::new(plant)?;
@@ -465,9 +474,28 @@ impl Scenario {
         }
         self.reference.validate()?;
         self.uncertainty.validate("uncertainty")?;
+        // Every initial position a sweep can draw stays within the limit.
+        let offsets = &self.uncertainty.initial;
+        for (name, start, offset) in [
+            ("x_c", self.initial.x_c, offsets.x_c),
+            ("y_c", self.initial.y_c, offsets.y_c),
+        ] {
+            let Some(d) = offset else { continue };
+            for end in d.support() {
+                if !(start + end).is_finite() || (start + end).abs() > MAX_POSITION {
+                    return Err(Error::Inconsistent {
+                        fields: format!("initial.{name}, uncertainty.initial.{name}"),
+                        reason: format!(
+                            "{start} + {d} reaches {}, beyond the limit +-{MAX_POSITION:e} m",
+                            start + end
+                        ),
+                    });
+                }
+            }
+        }
         let i = &self.initial;
-        finite("initial.x_c", i.x_c)?;
-        finite("initial.y_c", i.y_c)?;
+        position("initial.x_c", i.x_c)?;
+        position("initial.y_c", i.y_c)?;
         finite("initial.phi", i.phi)?;
         finite("initial.omega_r", i.omega_r)?;
         finite("initial.omega_l", i.omega_l)?;

@@ -49,7 +49,9 @@ pub enum Distribution {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawDistribution {
+    #[serde(default, deserialize_with = "crate::fixed_array::exact_option")]
     uniform: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "crate::fixed_array::exact_option")]
     normal: Option<[f64; 2]>,
 }
 
@@ -109,6 +111,16 @@ impl Distribution {
                 finite(&format!("{field}.normal[0]"), mean)?;
                 non_negative(&format!("{field}.normal[1]"), std)?;
             }
+        }
+        // A draw is `low + (high - low) u` or `mean + std z` with
+        // `|z| <= 3`: both stay finite when the width and the support do.
+        let [low, high] = self.support();
+        if !(high - low).is_finite() || !low.is_finite() || !high.is_finite() {
+            return Err(Error::invalid(
+                field,
+                self,
+                "its draws can overflow: the width of its support must be finite",
+            ));
         }
         Ok(())
     }

@@ -136,7 +136,7 @@ fn nominal(controller: &mut dyn Controller) -> Metrics {
         m.max_error_last_5s,
         m.peak_torque,
         timed.total.as_secs_f64() * 1e6 / f64::from(timed.calls.max(1)),
-        m.solve_us_p50
+        m.solve_us_p50.unwrap_or(f64::NAN)
     );
     assert!(m.completed, "{:?}", m.failure);
     m
@@ -579,7 +579,7 @@ fn summary_table() {
                 m.peak_torque,
                 m.saturated_steps,
                 timed.total.as_secs_f64() * 1e6 / f64::from(timed.calls.max(1)),
-                m.solve_us_p50,
+                m.solve_us_p50.unwrap_or(f64::NAN),
                 m.qp_status
             );
         }

@@ -80,8 +80,10 @@ pub struct LtvMpcSettings {
     /// control period. Default 0.05.
     pub dt: f64,
     /// State weights `(q_x, q_y, q_phi)` (1/m^2, 1/m^2, 1/rad^2). Default `[1, 1, 0.5]`.
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub q: [f64; 3],
     /// Input weights `(r_v, r_omega)` (s^2/m^2, s^2/rad^2). Default `[0.1, 0.1]`.
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub r: [f64; 2],
     /// Bound on the forward speed `|v|` (m/s). Default 4.
     pub v_max: f64,

@@ -95,6 +95,7 @@ pub struct NmpcSettings {
     /// Stage weight on the heading error term `2 (1 - cos e_phi)`. Default 0.5.
     pub q_heading: f64,
     /// Weights on the squared input deviations `(v - v*, omega - omega*)`. Default `[0.1, 0.1]`.
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub r: [f64; 2],
     /// Terminal weight on the squared position error (1/m^2). Default 100.
     pub terminal_position: f64,

@@ -39,8 +39,10 @@ pub type Interval = [f64; 2];
 #[serde(deny_unknown_fields)]
 pub struct AxisBounds {
     /// Bounds on the x axis `[min, max]`.
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub x: Interval,
     /// Bounds on the y axis `[min, max]`.
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub y: Interval,
 }
 

@@ -4,9 +4,14 @@ use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
 use super::{Circle, FigureEight, Lemniscate, Line, Reference, RoundedSquare, TwoCircles};
-use crate::error::{finite, positive, Error, Result};
+use crate::error::{finite, length, position, positive, Error, Result};
 
 /// A reference trajectory as a scenario names it (`kind = "circle"`, ...).
+///
+/// [`validate`](Self::validate) accepts centres and start points with
+/// coordinates within +-[`MAX_POSITION`](crate::error::MAX_POSITION) and
+/// radii, amplitudes and sides up to it, so that the tracking error of a
+/// run stays finite.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "kebab-case", try_from = "RawReference")]
 #[non_exhaustive]
@@ -109,13 +114,16 @@ enum RawKind {
 #[serde(deny_unknown_fields)]
 struct RawReference {
     kind: RawKind,
+    #[serde(default, deserialize_with = "crate::fixed_array::exact_option")]
     center: Option<[f64; 2]>,
     radius: Option<f64>,
     rate: Option<f64>,
     phase: Option<f64>,
     amplitude_x: Option<f64>,
     amplitude_y: Option<f64>,
+    #[serde(default, deserialize_with = "crate::fixed_array::exact_option")]
     start: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "crate::fixed_array::exact_option")]
     velocity: Option<[f64; 2]>,
     amplitude: Option<f64>,
     side: Option<f64>,
@@ -226,6 +234,12 @@ fn finite2(field: &str, v: [f64; 2]) -> Result<()> {
     finite(&format!("{field}[1]"), v[1])
 }
 
+/// A point within [`MAX_POSITION`](crate::error::MAX_POSITION).
+fn position2(field: &str, v: [f64; 2]) -> Result<()> {
+    position(&format!("{field}[0]"), v[0])?;
+    position(&format!("{field}[1]"), v[1])
+}
+
 fn nonzero_rate(field: &str, rate: f64) -> Result<()> {
     if rate.is_finite() && rate != 0.0 {
         Ok(())
@@ -313,8 +327,8 @@ impl ReferenceSpec {
                 rate,
                 phase,
             } => {
-                finite2("reference.center", center)?;
-                positive("reference.radius", radius)?;
+                position2("reference.center", center)?;
+                length("reference.radius", radius)?;
                 nonzero_rate("reference.rate", rate)?;
                 finite("reference.phase", phase)
             }
@@ -324,13 +338,13 @@ impl ReferenceSpec {
                 amplitude_y,
                 rate,
             } => {
-                finite2("reference.center", center)?;
-                positive("reference.amplitude_x", amplitude_x)?;
-                positive("reference.amplitude_y", amplitude_y)?;
+                position2("reference.center", center)?;
+                length("reference.amplitude_x", amplitude_x)?;
+                length("reference.amplitude_y", amplitude_y)?;
                 nonzero_rate("reference.rate", rate)
             }
             ReferenceSpec::Line { start, velocity } => {
-                finite2("reference.start", start)?;
+                position2("reference.start", start)?;
                 finite2("reference.velocity", velocity)
             }
             ReferenceSpec::Lemniscate {
@@ -338,12 +352,12 @@ impl ReferenceSpec {
                 amplitude,
                 rate,
             } => {
-                finite2("reference.center", center)?;
-                positive("reference.amplitude", amplitude)?;
+                position2("reference.center", center)?;
+                length("reference.amplitude", amplitude)?;
                 nonzero_rate("reference.rate", rate)
             }
             ReferenceSpec::TwoCircles { radius, rate } => {
-                positive("reference.radius", radius)?;
+                length("reference.radius", radius)?;
                 positive("reference.rate", rate)
             }
             ReferenceSpec::RoundedSquare {
@@ -352,9 +366,9 @@ impl ReferenceSpec {
                 corner_radius,
                 speed,
             } => {
-                finite2("reference.center", center)?;
-                positive("reference.side", side)?;
-                positive("reference.corner_radius", corner_radius)?;
+                position2("reference.center", center)?;
+                length("reference.side", side)?;
+                length("reference.corner_radius", corner_radius)?;
                 positive("reference.speed", speed)
             }
         }

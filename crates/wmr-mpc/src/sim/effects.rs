@@ -39,7 +39,7 @@
 use nalgebra::{Matrix2, Vector2, Vector5};
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::error::{non_negative, positive, within, Error, Result, MAX_PUSH};
 use crate::model::{Matrix5x2, RobotModel, RobotParams, RobotState};
 
 /// Multiplicative factors of the plant's parameters against the base set
@@ -188,11 +188,13 @@ pub struct ForcePulse {
     pub start: f64,
     /// Duration (s). Default 0.1.
     pub duration: f64,
-    /// Force `(F_x, F_y)` at the centre of mass (N). Default `[0, 0]`.
+    /// Force `(F_x, F_y)` at the centre of mass (N), each within
+    /// +-[`MAX_PUSH`]. Default `[0, 0]`.
+    #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub force: [f64; 2],
     /// Frame of `force`. Default `world`.
     pub frame: Frame,
-    /// Yaw torque about the vertical axis (N m). Default 0.
+    /// Yaw torque about the vertical axis (N m), within +-[`MAX_PUSH`]. Default 0.
     pub torque: f64,
 }
 
@@ -234,9 +236,9 @@ impl ForcePulse {
 
     fn validate(&self, prefix: &str) -> Result<()> {
         interval(prefix, self.start, self.duration)?;
-        finite(&format!("{prefix}.force[0]"), self.force[0])?;
-        finite(&format!("{prefix}.force[1]"), self.force[1])?;
-        finite(&format!("{prefix}.torque"), self.torque)
+        within(&format!("{prefix}.force[0]"), self.force[0], MAX_PUSH, "N")?;
+        within(&format!("{prefix}.force[1]"), self.force[1], MAX_PUSH, "N")?;
+        within(&format!("{prefix}.torque"), self.torque, MAX_PUSH, "N m")
     }
 }
 

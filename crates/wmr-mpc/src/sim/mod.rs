@@ -6,7 +6,10 @@
 //! (RK4 at `h / substeps`, with the motor lag and the disturbances of
 //! [`effects`]), record the step. The plant and the controller hold
 //! separate parameter sets. The controller never reads the true state; the
-//! records and the tracking error use it.
+//! records and the tracking error use it. A run stops early, with
+//! [`Outcome::NonFinite`], at the first step whose reference, tracking
+//! error, commanded or applied torque, or integrated state is NaN or
+//! infinite; the records end before that step.
 
 pub mod effects;
 mod plant;
@@ -69,7 +72,9 @@ pub enum Outcome {
     NonFinite {
         /// Step index at which it happened.
         step: usize,
-        /// Which quantity (`"state"`, `"torque"`, `"reference"`).
+        /// Which quantity: `"reference"`, `"tracking error"`, `"commanded
+        /// torque"`, `"torque"` (after saturation) at the start of step
+        /// `step`, or `"state"` after integrating step `step - 1`.
         quantity: &'static str,
     },
 }
@@ -146,11 +151,17 @@ impl ClosedLoop<'_> {
                 qp: command.qp,
                 compute_us,
             };
-            if !tau.iter().all(|x| x.is_finite()) {
-                outcome = Outcome::NonFinite {
-                    step: k,
-                    quantity: "torque",
-                };
+            // The error first: finite positions far apart can overflow it.
+            let checks = [
+                ("tracking error", record.error()),
+                ("commanded torque", record.tau_cmd),
+                ("torque", tau),
+            ];
+            if let Some(&(quantity, _)) = checks
+                .iter()
+                .find(|(_, v)| !v.iter().all(|x| x.is_finite()))
+            {
+                outcome = Outcome::NonFinite { step: k, quantity };
                 break;
             }
             records.push(record);
