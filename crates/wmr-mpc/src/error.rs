@@ -104,6 +104,17 @@ pub const MAX_POSITION: f64 = 1e6;
 /// squared tracking error overflows while the state is still finite.
 pub const MAX_PUSH: f64 = 1e6;
 
+/// `value` as a message shows it: in exponent form when very large or
+/// small (`1e308`, not its 309 digits).
+pub(crate) fn number(value: f64) -> String {
+    let a = value.abs();
+    if a != 0.0 && a.is_finite() && !(1e-4..1e16).contains(&a) {
+        format!("{value:e}")
+    } else {
+        value.to_string()
+    }
+}
+
 /// Checks that `value` is finite with `|value| <= max`; `unit` is the unit
 /// of `max` in the message.
 pub(crate) fn within(field: &str, value: f64, max: f64, unit: &str) -> Result<()> {
@@ -112,7 +123,7 @@ pub(crate) fn within(field: &str, value: f64, max: f64, unit: &str) -> Result<()
     } else {
         Err(Error::invalid(
             field,
-            value,
+            number(value),
             format!("must be finite and within +-{max:e} {unit}"),
         ))
     }
@@ -130,7 +141,7 @@ pub(crate) fn length(field: &str, value: f64) -> Result<()> {
     } else {
         Err(Error::invalid(
             field,
-            value,
+            number(value),
             format!("must be positive and at most {MAX_POSITION:e} m"),
         ))
     }

@@ -9,7 +9,7 @@ use crate::control::{
     Controller, FlPd, FlPdSettings, Kanayama, KanayamaSettings, LtvMpc, LtvMpcSettings, Nmpc,
     NmpcSettings, PurePursuit, PurePursuitSettings,
 };
-use crate::error::{finite, non_negative, position, positive, Error, Result, MAX_POSITION};
+use crate::error::{finite, non_negative, number, position, positive, Error, Result, MAX_POSITION};
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotParams, RobotState};
 use crate::mpc::{FlMpc, MpcSettings};
@@ -486,8 +486,9 @@ impl Scenario {
                     return Err(Error::Inconsistent {
                         fields: format!("initial.{name}, uncertainty.initial.{name}"),
                         reason: format!(
-                            "{start} + {d} reaches {}, beyond the limit +-{MAX_POSITION:e} m",
-                            start + end
+                            "{} + {d} reaches {}, beyond the limit +-{MAX_POSITION:e} m",
+                            number(start),
+                            number(start + end)
                         ),
                     });
                 }

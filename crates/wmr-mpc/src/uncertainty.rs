@@ -25,9 +25,10 @@ use rand::{Rng, RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::error::{finite, non_negative, number, positive, Error, Result};
+use crate::metrics::Metrics;
 use crate::scenario::Scenario;
-use crate::sim::{Mismatch, Outcome, Simulation};
+use crate::sim::{Mismatch, Simulation};
 
 /// Truncation of the normal distribution (standard deviations).
 pub const NORMAL_TRUNCATION: f64 = 3.0;
@@ -131,8 +132,12 @@ impl Distribution {
 impl std::fmt::Display for Distribution {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Distribution::Uniform([low, high]) => write!(f, "{{ uniform = [{low}, {high}] }}"),
-            Distribution::Normal([mean, std]) => write!(f, "{{ normal = [{mean}, {std}] }}"),
+            Distribution::Uniform([low, high]) => {
+                write!(f, "{{ uniform = [{}, {}] }}", number(*low), number(*high))
+            }
+            Distribution::Normal([mean, std]) => {
+                write!(f, "{{ normal = [{}, {}] }}", number(*mean), number(*std))
+            }
         }
     }
 }
@@ -192,9 +197,10 @@ impl SuccessCriterion {
         Ok(())
     }
 
-    /// Judges `sim`.
-    pub fn judge(&self, sim: &Simulation) -> Verdict {
-        if sim.outcome != Outcome::Completed {
+    /// Judges `sim`, whose metrics are `metrics` ([`Metrics::of`]): a run
+    /// that did not complete ([`Metrics::completed`]) fails.
+    pub fn judge(&self, sim: &Simulation, metrics: &Metrics) -> Verdict {
+        if !metrics.completed {
             return Verdict {
                 success: false,
                 max_error_after: f64::INFINITY,
