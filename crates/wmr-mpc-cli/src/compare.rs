@@ -21,7 +21,6 @@ use wmr_mpc::scenario::{ControllerKind, Scenario};
 use wmr_mpc::sim::Simulation;
 
 use crate::console::{out, outln};
-use crate::output::Staging;
 use crate::plot::{write_figure, Figure, LineKind, Series};
 use crate::run::load_scenario;
 use crate::UserError;
@@ -168,18 +167,12 @@ pub fn compare(
         .map(|n| load_scenario(Some(n)))
         .collect::<Result<_>>()?;
     let kinds = parse_controllers(controllers)?;
-    if jobs == Some(0) {
-        return Err(UserError("--jobs = 0: must be at least 1".into()).into());
-    }
-    let out = out.unwrap_or_else(|| PathBuf::from("runs/compare"));
-    crate::output::check_target(&out)?;
     let grid: Vec<(usize, ControllerKind)> = (0..scenarios.len())
         .flat_map(|s| kinds.iter().map(move |&k| (s, k)))
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.unwrap_or(0))
-        .build()
-        .context("starting the thread pool")?;
+    let pool = crate::pool::build(crate::pool::threads(jobs, grid.len())?)?;
+    let out = out.unwrap_or_else(|| PathBuf::from("runs/compare"));
+    let staging = crate::out_dir::prepare(&out, "compare")?;
     let bar = ProgressBar::new(grid.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs {elapsed} {msg}")
@@ -197,7 +190,6 @@ pub fn compare(
     bar.finish_and_clear();
     let table = markdown_table(&cells);
     out!("{table}");
-    let staging = Staging::new(&out)?;
     let dir = staging.path();
     fs::write(dir.join("results.md"), &table).context("writing results.md")?;
     write_csv(&dir.join("results.csv"), &cells)?;
@@ -209,12 +201,7 @@ pub fn compare(
     for s in &scenarios {
         write_overlays(dir, &s.name, &cells, png)?;
     }
-    // The marker that makes the folder replaceable by the next run.
-    fs::write(
-        dir.join("summary.json"),
-        serde_json::to_string_pretty(&cells)? + "\n",
-    )?;
-    staging.commit(&out)?;
+    staging.commit()?;
     outln!("wrote {}", out.display());
     Ok(crate::Finished::Ok)
 }

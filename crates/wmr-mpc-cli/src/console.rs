@@ -1,9 +1,14 @@
-//! Standard output that survives a closed pipe.
+//! Standard output and standard error that survive a closed pipe or a full
+//! disk.
 //!
-//! `print!` panics when standard output is a pipe whose reader has exited
-//! (`wmr-mpc run | head`). Output here goes through [`write`]: a closed pipe
-//! ends it quietly (the run folder is written either way), any other write
-//! error is reported once on standard error.
+//! `print!` and `eprint!` panic when a write fails: standard output a pipe
+//! whose reader has exited (`wmr-mpc run | head`), standard error a full
+//! device (`2>/dev/full`). Output here goes through [`write`] and
+//! [`write_err`] instead: a write to standard output that fails ends
+//! quietly on a closed pipe (the output folder is written either way) and
+//! is reported once on standard error otherwise; a write to standard
+//! error that fails is dropped (there is nowhere left to report it). The
+//! exit code is the same either way.
 
 use std::fmt;
 use std::io::{ErrorKind, Write};
@@ -13,9 +18,17 @@ pub fn write(args: fmt::Arguments) {
     let mut out = std::io::stdout().lock();
     if let Err(e) = out.write_fmt(args).and_then(|()| out.flush()) {
         if e.kind() != ErrorKind::BrokenPipe {
-            eprintln!("warning: cannot write to standard output: {e}");
+            write_err(format_args!(
+                "warning: cannot write to standard output: {e}\n"
+            ));
         }
     }
+}
+
+/// Writes `args` to standard error, ignoring a failure (module docs).
+pub fn write_err(args: fmt::Arguments) {
+    let mut err = std::io::stderr().lock();
+    let _ = err.write_fmt(args).and_then(|()| err.flush());
 }
 
 /// `print!` through [`write`].
@@ -32,4 +45,11 @@ macro_rules! outln {
     };
 }
 
-pub(crate) use {out, outln};
+/// `eprintln!` through [`write_err`].
+macro_rules! errln {
+    ($($arg:tt)*) => {
+        $crate::console::write_err(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
+pub(crate) use {errln, out, outln};

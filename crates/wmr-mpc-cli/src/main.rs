@@ -1,15 +1,18 @@
 //! `wmr-mpc`: run tracking-control scenarios of a differential-drive robot
 //! and write logs, figures and metrics.
 //!
-//! Exit codes: 0 success, 1 a run that failed (NaN or divergence; its log is
-//! kept), 2 bad input (scenario, arguments, output folder).
+//! Exit codes: 0 success, 1 a run that failed (NaN or divergence, too many
+//! QP fallbacks; its log is kept), 2 bad input (scenario, arguments, output
+//! folder).
 
 mod bench;
 mod compare;
 mod console;
 mod figures;
+mod out_dir;
 mod output;
 mod plot;
+mod pool;
 mod run;
 mod sweep;
 
@@ -33,8 +36,8 @@ enum Command {
         /// Scenario file (TOML) or the name of a built-in scenario; default
         /// the built-in `paper-circle`.
         scenario: Option<String>,
-        /// Output folder; default `runs/<scenario name>`. An existing run
-        /// folder there is replaced.
+        /// Output folder; default `runs/<scenario name>`. A folder written by
+        /// wmr-mpc there is replaced; any other existing path is refused.
         #[arg(long)]
         out: Option<PathBuf>,
         /// Do not write PNG copies of the figures (SVG only).
@@ -52,10 +55,11 @@ enum Command {
         /// Controller names, or `all` (default).
         #[arg(long, num_args = 1.., value_delimiter = ',')]
         controllers: Vec<String>,
-        /// Output folder; default `runs/compare`.
+        /// Output folder; default `runs/compare` (replaced if wmr-mpc wrote it).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Worker threads; default one per core.
+        /// Worker threads (at most 256, and no more than the cells are
+        /// used); default one per core.
         #[arg(long)]
         jobs: Option<usize>,
         /// Do not write PNG copies of the figures (SVG only).
@@ -67,19 +71,21 @@ enum Command {
     Sweep {
         /// Scenario file (TOML) or the name of a built-in scenario.
         scenario: String,
-        /// Number of runs.
+        /// Number of runs (1 to 1000000).
         #[arg(long, default_value_t = 100)]
         runs: u64,
         /// Seed: run i draws from (seed, i) only.
         #[arg(long, default_value_t = 0)]
         seed: u64,
-        /// Worker threads; default one per core.
+        /// Worker threads (at most 256, and no more than the runs are
+        /// used); default one per core.
         #[arg(long)]
         jobs: Option<usize>,
         /// Controller name; default the scenario's.
         #[arg(long)]
         controller: Option<String>,
-        /// Output folder; default `runs/<scenario name>-sweep`.
+        /// Output folder; default `runs/<scenario name>-sweep` (replaced if
+        /// wmr-mpc wrote it).
         #[arg(long)]
         out: Option<PathBuf>,
         /// Do not write PNG copies of the figures (SVG only).
@@ -92,7 +98,8 @@ enum Command {
         /// Fewer instances and replays (a smoke test, e.g. for CI).
         #[arg(long)]
         quick: bool,
-        /// Also write the table to this file (markdown).
+        /// Also write the table to this file (markdown), replacing the file
+        /// if it exists (checked before the benchmark starts).
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -164,7 +171,7 @@ fn main() -> ExitCode {
         Ok(Finished::Ok) => ExitCode::SUCCESS,
         Ok(Finished::RunFailed) => ExitCode::from(1),
         Err(e) => {
-            eprintln!("error: {e:#}");
+            console::errln!("error: {e:#}");
             ExitCode::from(2)
         }
     }

@@ -1,20 +1,16 @@
-//! The run folder: `config.toml`, `log.csv`, `summary.json` and the figures,
-//! written to a temporary sibling folder and renamed into place at the end,
-//! so that a failed run leaves no half-written folder.
+//! The run folder: `config.toml`, `log.csv`, `summary.json` and the
+//! figures, written into the staging folder of [`crate::out_dir`], which
+//! puts it in place at the end, so that a failed command leaves no
+//! half-written folder.
 
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use anyhow::{Context, Result};
 use serde::Serialize;
 use wmr_mpc::metrics::Metrics;
 use wmr_mpc::scenario::Scenario;
 use wmr_mpc::sim::Simulation;
-
-use crate::UserError;
-
-/// The marker file of a run folder (a folder holding it may be replaced).
-const MARKER: &str = "summary.json";
 
 /// Columns of `log.csv`, in order.
 pub const LOG_COLUMNS: &[&str] = &[
@@ -47,9 +43,24 @@ pub const LOG_COLUMNS: &[&str] = &[
     "tau_motor_l",
 ];
 
+/// How a run ended, as `summary.json` states it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Ran to the end with finite results ([`Metrics::completed`]).
+    Completed,
+    /// Did not: `failure` says why.
+    Failed,
+}
+
 /// `summary.json`.
 #[derive(Serialize)]
 pub struct RunSummary {
+    /// Whether the run completed.
+    pub status: Status,
+    /// Why it failed (absent when it completed).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
     /// Scenario name.
     pub scenario: String,
     /// Controller name.
@@ -69,6 +80,12 @@ impl RunSummary {
     pub fn new(scenario: &Scenario, controller: &str, metrics: &Metrics, wall: f64) -> Self {
         let simulated = metrics.steps as f64 * scenario.controller.mpc.dt;
         RunSummary {
+            status: if metrics.completed {
+                Status::Completed
+            } else {
+                Status::Failed
+            },
+            failure: metrics.failure.clone(),
             scenario: scenario.name.clone(),
             controller: controller.to_string(),
             version: env!("CARGO_PKG_VERSION"),
@@ -79,104 +96,6 @@ impl RunSummary {
                 f64::INFINITY
             },
             metrics: metrics.clone(),
-        }
-    }
-}
-
-/// Refuses an output path that exists and is not a previous run folder, or
-/// whose parent cannot be created.
-pub fn check_target(out: &Path) -> Result<()> {
-    if out.exists() && !(out.is_dir() && (out.join(MARKER).exists() || is_empty_dir(out))) {
-        return Err(UserError(format!(
-            "output folder {} exists and is not a wmr-mpc run folder (no {MARKER}); \
-             choose another --out or remove it",
-            out.display()
-        ))
-        .into());
-    }
-    let parent = parent_of(out);
-    // `create_dir_all` would only say "File exists" here.
-    if let Some(file) = parent.ancestors().find(|a| a.exists() && !a.is_dir()) {
-        return Err(UserError(format!(
-            "cannot create output folder {}: {} is not a folder",
-            out.display(),
-            file.display()
-        ))
-        .into());
-    }
-    fs::create_dir_all(&parent).map_err(|e| {
-        UserError(format!(
-            "cannot create output folder {}: {e}",
-            parent.display()
-        ))
-    })?;
-    // The run is written to a staging folder next to `out`: make sure one
-    // can be created (and remove it again) before the run starts.
-    drop(Staging::new(out)?);
-    Ok(())
-}
-
-fn is_empty_dir(p: &Path) -> bool {
-    fs::read_dir(p)
-        .map(|mut d| d.next().is_none())
-        .unwrap_or(false)
-}
-
-fn parent_of(out: &Path) -> PathBuf {
-    match out.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => PathBuf::from("."),
-    }
-}
-
-/// A temporary folder next to `out`, removed on drop unless kept.
-pub struct Staging {
-    path: PathBuf,
-    keep: bool,
-}
-
-impl Staging {
-    /// Creates the staging folder for `out`.
-    pub fn new(out: &Path) -> Result<Self> {
-        let name = out
-            .file_name()
-            .map_or("run".into(), |n| n.to_string_lossy().into_owned());
-        let path = parent_of(out).join(format!(".{name}.tmp-{}", std::process::id()));
-        if path.exists() {
-            fs::remove_dir_all(&path).ok();
-        }
-        fs::create_dir_all(&path).map_err(|e| {
-            UserError(format!(
-                "cannot create the staging folder {} of output folder {}: {e}",
-                path.display(),
-                out.display()
-            ))
-        })?;
-        Ok(Staging { path, keep: false })
-    }
-
-    /// The staging folder.
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
-    /// Moves the staging folder to `out`, replacing a previous run folder.
-    pub fn commit(mut self, out: &Path) -> Result<()> {
-        if out.exists() {
-            fs::remove_dir_all(out)
-                .with_context(|| format!("removing the previous run folder {}", out.display()))?;
-        }
-        fs::rename(&self.path, out)
-            .with_context(|| format!("moving {} to {}", self.path.display(), out.display()))?;
-        self.keep = true;
-        Ok(())
-    }
-}
-
-impl Drop for Staging {
-    fn drop(&mut self) {
-        if !self.keep {
-            fs::remove_dir_all(&self.path).ok();
         }
     }
 }
@@ -233,20 +152,17 @@ pub fn write_log(dir: &Path, sim: &Simulation) -> Result<()> {
     Ok(())
 }
 
-/// Writes the whole run folder `out` atomically.
+/// Writes the files of the run folder into `dir` (the staging folder).
 pub fn write_run_folder(
-    out: &Path,
+    dir: &Path,
     scenario: &Scenario,
     sim: &Simulation,
     summary: &RunSummary,
     png: bool,
 ) -> Result<()> {
-    let staging = Staging::new(out)?;
-    let dir = staging.path();
     fs::write(dir.join("config.toml"), scenario.to_toml()).context("writing config.toml")?;
     write_log(dir, sim)?;
     crate::figures::write_run_figures(dir, scenario, sim, png)?;
     let json = serde_json::to_string_pretty(summary)?;
-    fs::write(dir.join(MARKER), json + "\n").context("writing summary.json")?;
-    staging.commit(out)
+    fs::write(dir.join("summary.json"), json + "\n").context("writing summary.json")
 }

@@ -1,9 +1,10 @@
 //! `wmr-mpc run`: one scenario, one run folder.
 
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use wmr_mpc::metrics::Metrics;
 use wmr_mpc::scenario::{Scenario, PRESETS};
 
@@ -44,8 +45,6 @@ pub fn run(
         return Ok(Finished::Ok);
     }
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
-    // Refuse an unusable output folder before spending time on the run.
-    crate::output::check_target(&out)?;
     let reference = scenario
         .build_reference()
         .map_err(|e| UserError(e.to_string()))?;
@@ -55,13 +54,18 @@ pub fn run(
     let closed_loop = scenario
         .closed_loop(reference.as_ref())
         .map_err(|e| UserError(e.to_string()))?;
+    // Refuse an unusable output folder before spending time on the run.
+    let staging = crate::out_dir::prepare(&out, "run")?;
     let start = Instant::now();
-    let sim = closed_loop.run(&mut controller);
+    let mut progress = StepProgress::new(closed_loop.steps);
+    let sim = closed_loop.run_with(controller.as_mut(), |_| progress.step());
+    progress.finish();
     let wall = start.elapsed().as_secs_f64();
     let metrics = Metrics::of(&sim);
     let summary = RunSummary::new(&scenario, controller.name(), &metrics, wall);
-    write_run_folder(&out, &scenario, &sim, &summary, png)
+    write_run_folder(staging.path(), &scenario, &sim, &summary, png)
         .with_context(|| format!("writing the run folder {}", out.display()))?;
+    staging.commit()?;
     print_table(&scenario, &summary, &out);
     Ok(if metrics.completed {
         Finished::Ok
@@ -70,10 +74,57 @@ pub fn run(
     })
 }
 
+/// A progress bar on standard error for a run that takes more than
+/// [`SHOW_AFTER`]: hidden until then (most runs take less), and only where
+/// standard error is a terminal.
+struct StepProgress {
+    bar: ProgressBar,
+    start: Instant,
+    shown: bool,
+    steps: u64,
+}
+
+/// How long a run goes before its progress bar appears.
+const SHOW_AFTER: Duration = Duration::from_secs(2);
+
+impl StepProgress {
+    fn new(steps: usize) -> Self {
+        let bar = ProgressBar::with_draw_target(Some(steps as u64), ProgressDrawTarget::hidden());
+        bar.set_style(
+            ProgressStyle::with_template("{bar:40} {pos}/{len} steps, {elapsed} (eta {eta})")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        StepProgress {
+            bar,
+            start: Instant::now(),
+            shown: false,
+            steps: 0,
+        }
+    }
+
+    /// Called after every control step; looks at the clock every 64 steps.
+    fn step(&mut self) {
+        self.steps += 1;
+        if self.steps % 64 != 0 {
+            return;
+        }
+        if !self.shown && self.start.elapsed() > SHOW_AFTER {
+            self.bar.set_draw_target(ProgressDrawTarget::stderr());
+            self.shown = true;
+        }
+        self.bar.set_position(self.steps);
+    }
+
+    fn finish(self) {
+        self.bar.finish_and_clear();
+    }
+}
+
 fn print_table(scenario: &Scenario, s: &RunSummary, out: &Path) {
     let m = &s.metrics;
-    let opt =
-        |v: Option<f64>, unit: &str| v.map_or("never".to_string(), |x| format!("{x:.3} {unit}"));
+    // A failed run has no settling time ("-"); a completed one may never settle.
+    let none = if m.completed { "never" } else { "-" };
+    let opt = |v: Option<f64>, unit: &str| v.map_or(none.to_string(), |x| format!("{x:.3} {unit}"));
     outln!(
         "scenario {} ({} steps of {} s, controller {})",
         scenario.name,
@@ -121,11 +172,15 @@ fn print_table(scenario: &Scenario, s: &RunSummary, out: &Path) {
         ("saturated steps", format!("{}", m.saturated_steps)),
         (
             "QP status",
-            m.qp_status
-                .iter()
-                .map(|(k, v)| format!("{k}: {v}"))
-                .collect::<Vec<_>>()
-                .join(", "),
+            if m.qp_status.is_empty() {
+                "-".into()
+            } else {
+                m.qp_status
+                    .iter()
+                    .map(|(k, v)| format!("{k}: {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            },
         ),
         (
             "solve time p50 / p99 / max",
@@ -142,7 +197,9 @@ fn print_table(scenario: &Scenario, s: &RunSummary, out: &Path) {
             ),
         ),
     ];
-    for (k, v) in rows {
+    for (i, (k, v)) in rows.into_iter().enumerate() {
+        // Without a single step, every statistic is over an empty set.
+        let v = if m.steps == 0 && i > 0 { "-".into() } else { v };
         outln!("  {k:<28} {v}");
     }
     outln!("wrote {}", out.display());

@@ -23,8 +23,7 @@ use wmr_mpc::metrics::{percentile, Metrics};
 use wmr_mpc::scenario::{ControllerKind, Scenario};
 use wmr_mpc::uncertainty::{SuccessCriterion, Verdict};
 
-use crate::console::{out, outln};
-use crate::output::{check_target, Staging};
+use crate::console::{errln, out, outln};
 use crate::plot::histogram::{write_histogram, Histogram, Sample};
 use crate::run::load_scenario;
 use crate::{Finished, UserError};
@@ -47,16 +46,49 @@ pub struct SweepArgs {
     pub png: bool,
 }
 
-/// One run of the sweep.
+/// Largest accepted `--runs`. A run's row holds 160 bytes (plus 8 per
+/// drawn quantity, and the reason of a failed run) until the folder is
+/// written, so a million runs take about 200 MB; the runs themselves take
+/// hours at that count.
+pub const MAX_RUNS: u64 = 1_000_000;
+
+/// One run of the sweep: what its row of `runs.csv` and the summary report,
+/// nothing more (the run's scenario is drawn again for `worst.toml`).
 struct Row {
     index: u64,
     values: Vec<f64>,
     noise_seed: u64,
     verdict: Verdict,
     final_error: f64,
-    metrics: Option<Metrics>,
+    metrics: Option<Reported>,
     failure: Option<String>,
-    scenario: Scenario,
+}
+
+/// The metrics of a run that the sweep reports.
+struct Reported {
+    completed: bool,
+    rmse: f64,
+    max_error: f64,
+    rmse_last_5s: f64,
+    settling_time: Option<f64>,
+    peak_torque: f64,
+    saturated_steps: usize,
+    qp_fallback_steps: usize,
+}
+
+impl Reported {
+    fn of(m: &Metrics) -> Self {
+        Reported {
+            completed: m.completed,
+            rmse: m.rmse,
+            max_error: m.max_error,
+            rmse_last_5s: m.rmse_last_5s,
+            settling_time: m.settling_time,
+            peak_torque: m.peak_torque,
+            saturated_steps: m.saturated_steps,
+            qp_fallback_steps: m.qp_fallback_steps,
+        }
+    }
 }
 
 /// The metrics summarized over the runs: name, unit, value of a row.
@@ -136,16 +168,14 @@ fn run_one(base: &Scenario, kind: ControllerKind, seed: u64, index: u64) -> Row 
         final_error: f64::INFINITY,
         metrics: None,
         failure: None,
-        scenario: sample.scenario,
     };
-    let scenario = &row.scenario;
-    match crate::compare::simulate_guarded(scenario, kind) {
+    match crate::compare::simulate_guarded(&sample.scenario, kind) {
         Ok(Ok(sim)) => {
             let metrics = Metrics::of(&sim);
-            row.verdict = base.uncertainty.success.judge(&sim);
+            row.verdict = base.uncertainty.success.judge(&sim, &metrics);
             row.final_error = sim.records.last().map_or(f64::NAN, |r| r.error().norm());
             row.failure = metrics.failure.clone();
-            row.metrics = Some(metrics);
+            row.metrics = Some(Reported::of(&metrics));
         }
         Ok(Err(e)) => row.failure = Some(format!("invalid sample: {e}")),
         Err(panic) => row.failure = Some(panic),
@@ -160,23 +190,23 @@ pub fn sweep(args: SweepArgs) -> Result<Finished> {
         Some(name) => crate::compare::parse_controller("--controller", name)?,
         None => base.controller.kind,
     };
-    if args.runs == 0 {
-        return Err(UserError("--runs = 0: must be at least 1".into()).into());
+    if args.runs == 0 || args.runs > MAX_RUNS {
+        return Err(UserError(format!(
+            "--runs = {}: must be between 1 and {MAX_RUNS}",
+            args.runs
+        ))
+        .into());
     }
     if args.seed > i64::MAX as u64 {
         return Err(UserError(format!("--seed = {}: must be at most 2^63 - 1", args.seed)).into());
     }
-    let jobs = match args.jobs {
-        Some(0) => return Err(UserError("--jobs = 0: must be at least 1".into()).into()),
-        Some(j) => j,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+    let jobs = crate::pool::threads(args.jobs, args.runs as usize)?;
     base.uncertainty
         .success
         .check_duration("uncertainty.success", base.duration)
         .map_err(|e| UserError(format!("invalid scenario {}: {e}", args.scenario)))?;
     if base.uncertainty.is_empty() {
-        eprintln!(
+        errln!(
             "note: scenario {} declares no [uncertainty]: every run differs only in its noise seed",
             base.name
         );
@@ -185,11 +215,8 @@ pub fn sweep(args: SweepArgs) -> Result<Finished> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-sweep", base.name)));
-    check_target(&out)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .context("starting the worker threads")?;
+    let staging = crate::out_dir::prepare(&out, "sweep")?;
+    let pool = crate::pool::build(jobs)?;
     let bar = ProgressBar::new(args.runs);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} (eta {eta})")
@@ -209,9 +236,8 @@ pub fn sweep(args: SweepArgs) -> Result<Finished> {
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let summary = summarize(&base, kind, &args, jobs, &rows, wall);
-    let staging = Staging::new(&out)?;
     write_folder(staging.path(), &base, &rows, &summary, args.png)?;
-    staging.commit(&out)?;
+    staging.commit()?;
     out!("{}", table(&summary, kind));
     outln!("wrote {}", out.display());
     Ok(Finished::Ok)
@@ -293,7 +319,10 @@ fn write_folder(
     fs::write(dir.join("config.toml"), base.to_toml()).context("writing config.toml")?;
     write_csv(dir, base, rows)?;
     if let Some(w) = summary.worst_run.and_then(|i| rows.get(i as usize)) {
-        let mut worst = w.scenario.clone();
+        let mut worst = base
+            .uncertainty
+            .sample(base, summary.seed, w.index)
+            .scenario;
         worst.name = format!("{}-run{}", base.name, w.index);
         let text = format!(
             "# Run {} of the sweep of {} (seed {}): the largest error after {} s.\n{}",
@@ -425,4 +454,18 @@ fn table(s: &Summary, kind: ControllerKind) -> String {
         let _ = writeln!(o, "run {} failed: {}", f.run, f.reason);
     }
     o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The memory per run that `MAX_RUNS` and the docs state: a row is
+    /// at most 256 bytes besides its drawn values and failure text.
+    #[test]
+    fn a_row_is_small() {
+        let size = std::mem::size_of::<Row>();
+        eprintln!("size_of::<Row>() = {size}");
+        assert!(size <= 256, "{size}");
+    }
 }

@@ -130,6 +130,21 @@ cases! {
         ["line 3", "center", "invalid length 1"];
     short_weight_array: "two weights where three are needed",
         Toml("[controller.ltv_mpc]\nq = [1.0, 1.0]\n"), ["line 2", "q = [1.0, 1.0]", "invalid length 2"];
+    long_array: "a point with three coordinates",
+        Toml("[reference]\nkind = \"circle\"\ncenter = [1.0, 2.0, 3.0]\n"),
+        ["line 3", "center", "invalid length 3", "length 2"];
+    long_weight_array: "four weights where three are needed",
+        Toml("[controller.ltv_mpc]\nq = [1.0, 1.0, 1.0, 1.0]\n"), ["line 2", "q = ", "invalid length 4"];
+    long_input_weight_array: "three input weights of `nmpc`",
+        Toml("[controller.nmpc]\nr = [0.1, 0.1, 0.1]\n"), ["line 2", "r = ", "invalid length 3"];
+    long_force_array: "a force with three components",
+        Toml("[[plant.pulses]]\nforce = [1.0, 2.0, 3.0]\n"), ["line 2", "force", "invalid length 3"];
+    long_bounds_array: "a bound interval with three values",
+        Toml("[controller.mpc]\nposition_bounds = { x = [0.0, 1.0, 2.0], y = [0.0, 1.0] }\n"),
+        ["line 2", "position_bounds", "invalid length 3"];
+    long_distribution_array: "a uniform distribution with three values",
+        Toml("[uncertainty]\nm_c = { uniform = [0.9, 1.1, 1.2] }\n"),
+        ["line 2", "uniform", "invalid length 3"];
     negative_count: "a negative horizon",
         Toml("[controller.mpc]\nhorizon = -1\n"), ["line 2", "horizon", "integer `-1`"];
     fractional_count: "a fractional horizon",
@@ -143,6 +158,10 @@ cases! {
     // Values out of range, NaN and infinity.
     bad_name: "a name with a path separator",
         Toml("name = \"a/b\"\n"), ["name = \"a/b\""];
+    dot_name: "the name `..` (the parent folder)",
+        Toml("name = \"..\"\n"), ["name = \"..\"", "not start with '.'"];
+    hidden_name: "a name starting with `.`",
+        Toml("name = \".hidden\"\n"), ["name = \".hidden\"", "not start with '.'"];
     nan_duration: "NaN duration",
         Toml("duration = nan\n"), ["duration = NaN"];
     infinite_duration: "infinite duration",
@@ -213,6 +232,34 @@ cases! {
     initial_heading_infinite: "infinite initial heading",
         Toml("[initial]\nphi = inf\n"), ["initial.phi = inf"];
 
+    // Finite values so large that the tracking error could not be.
+    initial_position_huge: "initial position 1e308 m",
+        Toml("[initial]\nx_c = 1e308\n"), ["initial.x_c = 1e308", "within +-1e6 m"];
+    reference_centre_huge: "a reference centre at 1e154 m",
+        Toml("[reference]\nkind = \"circle\"\ncenter = [1e154, 0.0]\n"),
+        ["reference.center[0] = 1e154", "within +-1e6 m"];
+    reference_radius_huge: "a circle of radius 10^7 m",
+        Toml("[reference]\nkind = \"circle\"\nradius = 1e7\n"),
+        ["reference.radius = 10000000", "at most 1e6 m"];
+    output_point_far: "an output point 1e300 m ahead",
+        Toml("[controller.output_point]\nx_r = 1e300\n"),
+        ["controller.output_point.x_r = 1e300", "within +-1e6 m"];
+    push_huge: "a push of 1e200 N",
+        Toml("[[plant.pulses]]\nforce = [1e200, 0.0]\n"),
+        ["plant.pulses[0].force[0] = 1e200", "within +-1e6 N"];
+    push_torque_huge: "a yaw torque of 1e7 N m",
+        Toml("[[plant.pulses]]\ntorque = -1e7\n"),
+        ["plant.pulses[0].torque = -10000000", "within +-1e6 N m"];
+    uncertainty_uniform_overflow: "a uniform distribution whose draws overflow",
+        Toml("[uncertainty.initial]\nx_c = { uniform = [-1.7e308, 1.7e308] }\n"),
+        ["uncertainty.initial.x_c = { uniform = [-1.7e308, 1.7e308] }", "overflow"];
+    uncertainty_normal_overflow: "a normal distribution whose draws overflow",
+        Toml("[uncertainty]\nm_c = { normal = [1.0, 1e308] }\n"),
+        ["uncertainty.m_c = { normal = [1, 1e308] }", "overflow"];
+    uncertainty_initial_beyond: "an initial offset that can leave the position limit",
+        Toml("[uncertainty.initial]\ny_c = { uniform = [0.0, 2e6] }\n"),
+        ["initial.y_c, uncertainty.initial.y_c", "reaches 2000000"];
+
     // Settings of the baseline controllers.
     ltv_mpc_horizon: "`ltv-mpc` horizon 0",
         Toml("[controller.ltv_mpc]\nhorizon = 0\n"), ["controller.ltv_mpc.horizon = 0"];
@@ -282,15 +329,38 @@ cases! {
         Args(&["run", "tiny.toml", "--out", "regular/out"]),
         ["regular/out", "regular is not a folder"];
     out_is_a_file: "`--out` is a regular file",
-        Args(&["run", "tiny.toml", "--out", "regular"]), ["regular", "not a wmr-mpc run folder"];
-    out_is_another_folder: "`--out` is a folder that is not a run folder",
-        Args(&["run", "tiny.toml", "--out", "notrun"]), ["notrun", "not a wmr-mpc run folder"];
+        Args(&["run", "tiny.toml", "--out", "regular"]), ["regular", "exists and is not a folder"];
+    out_is_another_folder: "`--out` is a folder that wmr-mpc did not write",
+        Args(&["run", "tiny.toml", "--out", "notrun"]),
+        ["notrun", "not a wmr-mpc output folder", ".wmr-mpc.json"];
+    out_parent_component: "`--out` with a `..` component",
+        Args(&["run", "tiny.toml", "--out", "new/../notrun"]),
+        ["new/../notrun", "`..` is not accepted"];
+    out_dots_only: "`--out` named `...`",
+        Args(&["run", "tiny.toml", "--out", "..."]), ["...", "is not a folder name"];
+    out_working_directory: "`--out .` (the working directory)",
+        Args(&["run", "tiny.toml", "--out", "."]), ["output folder .", "working directory"];
+    out_root: "`--out /`",
+        Args(&["run", "tiny.toml", "--out", "/"]), ["output folder /", "root folder"];
+    out_staging_name: "`--out` named like a staging folder",
+        Args(&["run", "tiny.toml", "--out", "runs/.r.old-7"]), [".r.old-7", "reserved"];
     out_not_writable: "`--out` where no folder can be created (Linux `/proc`)",
         Args(&["run", "tiny.toml", "--out", "/proc/wmr-mpc-errors-out"]),
         ["/proc/wmr-mpc-errors-out", "staging folder"];
-    compare_out_is_another_folder: "`compare --out` is a folder that is not a run folder",
+    compare_out_is_another_folder: "`compare --out` is a folder that wmr-mpc did not write",
         Args(&["compare", "--scenarios", "tiny.toml", "--controllers", "fl-pd", "--out", "notrun"]),
-        ["notrun", "not a wmr-mpc run folder"];
+        ["notrun", "not a wmr-mpc output folder"];
+    compare_out_parent_component: "`compare --out` with a `..` component",
+        Args(&["compare", "--scenarios", "tiny.toml", "--controllers", "fl-pd", "--out", "new/../notrun"]),
+        ["new/../notrun", "`..` is not accepted"];
+    sweep_out_parent_component: "`sweep --out` with a `..` component",
+        Args(&["sweep", "short.toml", "--runs", "2", "--out", "new/../notrun"]),
+        ["new/../notrun", "`..` is not accepted"];
+    bench_out_is_a_folder: "`bench --out` is a folder",
+        Args(&["bench", "--quick", "--out", "adir"]), ["output file adir", "is a folder"];
+    bench_out_missing_folder: "`bench --out` in a folder that does not exist",
+        Args(&["bench", "--quick", "--out", "nodir/bench.md"]),
+        ["nodir/bench.md", "its folder nodir does not exist"];
 
     // Command-line arguments.
     unknown_subcommand: "unknown subcommand",
@@ -306,12 +376,21 @@ cases! {
     compare_jobs_zero: "`compare --jobs 0`",
         Args(&["compare", "--scenarios", "tiny.toml", "--jobs", "0", "--out", "out"]),
         ["--jobs = 0"];
+    compare_jobs_huge: "`compare --jobs 100000`",
+        Args(&["compare", "--scenarios", "tiny.toml", "--jobs", "100000", "--out", "out"]),
+        ["--jobs = 100000", "at most 256"];
     sweep_runs_zero: "`sweep --runs 0`",
         Args(&["sweep", "tiny.toml", "--runs", "0", "--out", "out"]), ["--runs = 0"];
+    sweep_runs_huge: "`sweep --runs 2^64 - 1`",
+        Args(&["sweep", "short.toml", "--runs", "18446744073709551615", "--out", "out"]),
+        ["--runs = 18446744073709551615", "between 1 and 1000000"];
     sweep_runs_negative: "`sweep --runs -1`",
         Args(&["sweep", "tiny.toml", "--runs=-1", "--out", "out"]), ["'-1'", "--runs"];
     sweep_jobs_zero: "`sweep --jobs 0`",
         Args(&["sweep", "tiny.toml", "--jobs", "0", "--out", "out"]), ["--jobs = 0"];
+    sweep_jobs_huge: "`sweep --jobs 1000`",
+        Args(&["sweep", "short.toml", "--jobs", "1000", "--out", "out"]),
+        ["--jobs = 1000", "at most 256"];
     sweep_seed: "`sweep --seed` above 2^63 - 1",
         Args(&["sweep", "tiny.toml", "--seed", "9223372036854775808", "--out", "out"]),
         ["--seed = 9223372036854775808"];
@@ -328,12 +407,16 @@ cases! {
 /// A valid scenario of 4 steps.
 const TINY: &str = "name = \"tiny\"\nduration = 0.2\n";
 
-/// The fixtures every case finds in its folder: a valid scenario, a
+/// A valid scenario of 4 steps that a sweep accepts.
+const SHORT: &str = "name = \"short\"\nduration = 0.2\n[uncertainty.success]\nafter = 0.1\n";
+
+/// The fixtures every case finds in its folder: valid scenarios, a
 /// directory, a regular file and a folder that is not a run folder.
-const FIXTURES: &[&str] = &["adir", "notrun", "regular", "tiny.toml"];
+const FIXTURES: &[&str] = &["adir", "notrun", "regular", "short.toml", "tiny.toml"];
 
 fn make_fixtures(dir: &Path) {
     std::fs::write(dir.join("tiny.toml"), TINY).unwrap();
+    std::fs::write(dir.join("short.toml"), SHORT).unwrap();
     std::fs::create_dir(dir.join("adir")).unwrap();
     std::fs::write(dir.join("regular"), "not a folder\n").unwrap();
     std::fs::create_dir(dir.join("notrun")).unwrap();
@@ -437,7 +520,8 @@ fn check(case: &Case) {
     expected.sort();
     assert_eq!(listing(&dir), expected, "{}: files left behind", case.id);
     if let Args(args) = case.input {
-        for a in args.iter().filter(|a| a.starts_with('/')) {
+        // Absolute paths other than the root: none was created.
+        for a in args.iter().filter(|a| a.starts_with('/') && a.len() > 1) {
             let p = Path::new(a);
             assert!(!p.exists(), "{}: {a} was created", case.id);
             if let (Some(parent), Some(name)) = (p.parent(), p.file_name()) {

@@ -18,6 +18,11 @@ fn text(o: &Output) -> String {
     )
 }
 
+/// The `summary.json` of the folder `dir`.
+fn summary(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
 fn temp(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("wmr-mpc-sweep-{}-{name}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
@@ -79,9 +84,7 @@ fn a_sweep_gives_the_same_runs_whatever_the_thread_count() {
             assert!(out.join(f).exists(), "{f} missing");
         }
         csv.push(std::fs::read_to_string(out.join("runs.csv")).unwrap());
-        let summary: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap())
-                .unwrap();
+        let summary = summary(&out);
         assert_eq!(summary["runs"], 5);
         assert_eq!(summary["success"]["tube"], 1.0);
         assert!(summary["success_rate"].as_f64().is_some());
@@ -138,15 +141,17 @@ fn sweep_refuses_bad_arguments_with_exit_code_2() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// A push that sends the state to infinity: exit code 1, the log up to the
-/// failure kept, the summary saying what failed and when.
+/// A push that sends the state to infinity (1 MN for 1000 s, no torque or
+/// speed limit): exit code 1, the log up to the failure kept, the summary
+/// saying what failed and when.
 #[test]
 fn a_run_that_blows_up_fails_loudly_and_keeps_its_log() {
     let dir = temp("boom");
     let scenario = dir.join("boom.toml");
     std::fs::write(
         &scenario,
-        "name = \"boom\"\nduration = 2.0\n[[plant.pulses]]\nstart = 1.0\nforce = [1e308, 1e308]\n",
+        "name = \"boom\"\nduration = 2.0\n[plant]\ntorque_limit = inf\nwheel_speed_limit = inf\n\
+         [[plant.pulses]]\nstart = 1.0\nduration = 1e3\nforce = [1e6, 1e6]\n",
     )
     .unwrap();
     let out = dir.join("run");
@@ -158,20 +163,94 @@ fn a_run_that_blows_up_fails_loudly_and_keeps_its_log() {
         out.to_str().unwrap(),
     ]);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
-    assert!(text(&o).contains("FAILED: state became NaN or infinite at step 21"));
+    assert!(text(&o).contains("FAILED: state became NaN or infinite at step 22"));
     let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
     assert_eq!(
         log.lines().count(),
-        1 + 21,
-        "header and the 21 steps before"
+        1 + 22,
+        "header and the 22 steps before"
     );
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary = summary(&out);
+    assert_eq!(summary["status"], "failed");
     assert_eq!(summary["metrics"]["completed"], false);
-    let failure = summary["metrics"]["failure"].as_str().unwrap();
+    let failure = summary["failure"].as_str().unwrap();
     assert!(
-        failure.contains("state") && failure.contains("step 21"),
+        failure.contains("state") && failure.contains("step 22"),
         "{failure}"
     );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A controller whose QP fails on every step (Clarabel on a weight of
+/// 1e300) runs on its fallback input: a failed run, not a good RMSE.
+const ON_FALLBACK: &str = "name = \"fallback\"\nduration = 3.0\n[controller.mpc]\n\
+     solver = \"clarabel\"\nq_pos = 1e300\n[uncertainty.success]\nafter = 1.0\ntube = 10.0\n";
+
+#[test]
+fn a_run_on_the_fallback_input_fails() {
+    let dir = temp("fallback");
+    let scenario = dir.join("fallback.toml");
+    std::fs::write(&scenario, ON_FALLBACK).unwrap();
+    let out = dir.join("run");
+    let o = run(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--no-png",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    assert!(
+        text(&o)
+            .contains("FAILED: the QP failed and the fallback input was applied on 60 of 60 steps"),
+        "{}",
+        text(&o)
+    );
+    let summary = summary(&out);
+    assert_eq!(summary["status"], "failed");
+    assert_eq!(summary["metrics"]["qp_fallback_steps"], 60);
+    assert!(summary["failure"]
+        .as_str()
+        .unwrap()
+        .contains("more than the 10 % allowed"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A sweep whose runs all fail: no run settles, so the statistics of the
+/// settling time are over an empty set: null in summary.json, "-" printed.
+#[test]
+fn statistics_over_no_runs_are_null_and_printed_as_a_dash() {
+    let dir = temp("empty-stats");
+    let scenario = dir.join("fallback.toml");
+    std::fs::write(&scenario, ON_FALLBACK).unwrap();
+    let out = dir.join("sweep");
+    let o = run(&[
+        "sweep",
+        scenario.to_str().unwrap(),
+        "--runs",
+        "2",
+        "--no-png",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert!(
+        text(&o).contains("| settling_time (s) | 0 | - | - | - |"),
+        "{}",
+        text(&o)
+    );
+    let summary = summary(&out);
+    assert_eq!(summary["successes"], 0);
+    assert_eq!(summary["completed"], 0);
+    let settling = summary["metrics"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|m| m["name"] == "settling_time")
+        .unwrap();
+    assert_eq!(settling["runs"], 0);
+    for k in ["p50", "p95", "max"] {
+        assert!(settling[k].is_null(), "{k}: {settling}");
+    }
     std::fs::remove_dir_all(&dir).ok();
 }

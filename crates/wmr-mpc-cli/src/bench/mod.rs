@@ -24,7 +24,8 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 
-use crate::console::out;
+use crate::console::{errln, out};
+use crate::out_dir::OutFile;
 use crate::Finished;
 use instances::{record, Class};
 use timing::{exact_solutions, machine, measure, Builder, Measured, Repeats, EXACT_KKT};
@@ -95,6 +96,10 @@ fn osqp_builder() -> Option<Builder> {
 /// Runs the command: records, replays, prints the table and writes it to
 /// `out` (markdown) if given.
 pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
+    // Refuse an unusable --out before the benchmark, not after it.
+    let out = out
+        .map(|p| OutFile::decide(&p).map(|f| (p, f)))
+        .transpose()?;
     let duration = if quick { 3.0 } else { 30.0 };
     let mut text = String::new();
     let command = if quick {
@@ -169,7 +174,7 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
                     m.repeats
                 )?;
             }
-            eprintln!("bench: class {} N={n} done", class.id());
+            errln!("bench: class {} N={n} done", class.id());
         }
     }
     writeln!(
@@ -181,9 +186,9 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
     }
     coupled_table(quick, &mut text)?;
     out!("{text}");
-    if let Some(path) = out {
-        std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;
-        eprintln!("wrote {}", path.display());
+    if let Some((path, file)) = out {
+        file.write(text.as_bytes())?;
+        errln!("wrote {}", path.display());
     }
     Ok(Finished::Ok)
 }
@@ -253,6 +258,6 @@ fn coupled_table(quick: bool, text: &mut String) -> Result<()> {
     for row in rows {
         writeln!(text, "{row}")?;
     }
-    eprintln!("bench: coupled QP done");
+    errln!("bench: coupled QP done");
     Ok(())
 }

@@ -1,0 +1,336 @@
+//! Output folders that never lose a user's file: every command that writes
+//! a folder (`run`, `compare`, `sweep`, and any new one) goes through here.
+//!
+//! # Use
+//!
+//! ```ignore
+//! // 1. Before the work: decide on the path (exit 2 if it is refused),
+//! //    create its missing parents and the staging folder.
+//! let staging = out_dir::prepare(&out, "run")?;
+//! // 2. The work; write every file into the staging folder.
+//! let sim = closed_loop.run(&mut controller);
+//! std::fs::write(staging.path().join("log.csv"), log)?;
+//! // 3. Re-check the output folder and put the new one in its place.
+//! staging.commit()?;
+//! ```
+//!
+//! Dropping the [`Staging`] without committing (an error, a panic) removes
+//! the staging folder and the parents [`prepare`] created. A command writing
+//! several folders (one per run of a compare, say) writes them as
+//! subfolders of one staging folder.
+//!
+//! # Rules
+//!
+//! [`prepare`] decides once, before anything is created:
+//! - The path is normalized lexically (`.` and repeated separators
+//!   dropped). `..` components are refused: before the folders they follow
+//!   exist, nobody can tell where they lead (`new/../victim`). So are names
+//!   made only of dots, and names of the form of the temporary folders below.
+//! - Never the root, the working directory or a folder holding it, the home
+//!   folder or a folder holding it; never below a file.
+//! - The path may be missing, an empty folder, or a folder holding the
+//!   marker [`MARKER`] that only this tool writes (tool name and format
+//!   version, `{"tool":"wmr-mpc","format":1,...}`): any other existing path
+//!   (a file, a symbolic link, a folder of the user's) is refused. A
+//!   `summary.json` proves nothing.
+//! - Then the missing parents are created, the temporary folders of killed
+//!   runs next to the output are cleaned up ([`stale`]), and the staging
+//!   folder `.NAME.tmp-PID` is created, holding the marker.
+//!
+//! [`Staging::commit`] checks the output path again right before touching
+//! it: if it changed into something that is not this tool's (a user created
+//! a folder there during a long run), nothing is replaced and the results
+//! are kept as `NAME.kept-PID`, with exit code 2. A missing path or empty
+//! folder is replaced by one `rename` (which the kernel refuses if the
+//! folder is no longer empty). A marked folder is replaced in three steps,
+//! so that a kill at any moment leaves the previous folder or the new one
+//! complete, never a mix:
+//!
+//! 1. `NAME` is renamed to `.NAME.old-PID` (and checked to be marked: what
+//!    moved is what was checked);
+//! 2. the staging folder is renamed to `NAME`;
+//! 3. `.NAME.old-PID` is renamed to `.NAME.del-PID` and removed, its marker
+//!    last.
+//!
+//! Killed between 1 and 2, `NAME` is missing for a moment and the next run
+//! moves `.NAME.old-PID` back before it starts ([`stale`]).
+//!
+//! # Test hook
+//!
+//! For the tests only (kill -9 at each phase, a folder appearing during a
+//! run): with the environment variable `WMR_MPC_TEST_PAUSE_AT` set to a
+//! phase, the process prints `wmr-mpc: paused at PHASE` on standard error
+//! when it reaches that phase and waits: until the file named by
+//! `WMR_MPC_TEST_RESUME` exists (then it goes on), or until it is killed; it
+//! aborts after 60 s. The phases, in order: `staged` (end of [`prepare`]),
+//! `written` (start of [`Staging::commit`]), `checked` (a marked folder is
+//! to be replaced), `aside` (after step 1), `renamed` (after step 2),
+//! `deleting` (during step 3, after the first file). Not for any other use.
+
+mod file;
+mod marker;
+mod path;
+pub(crate) mod stale;
+
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use anyhow::Result;
+
+pub use file::OutFile;
+pub use marker::MARKER;
+use path::Resolved;
+use stale::Role;
+
+use crate::console::errln;
+use crate::UserError;
+
+/// The test hook (module docs): pauses at `phase` if asked to.
+fn pause_point(phase: &str) {
+    if !matches!(std::env::var_os("WMR_MPC_TEST_PAUSE_AT"), Some(v) if v == phase) {
+        return;
+    }
+    errln!("wmr-mpc: paused at {phase}");
+    let resume = std::env::var_os("WMR_MPC_TEST_RESUME").map(PathBuf::from);
+    let start = std::time::Instant::now();
+    while start.elapsed().as_secs() < 60 {
+        if resume.as_ref().is_some_and(|f| f.exists()) {
+            return;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(10));
+    }
+    std::process::abort();
+}
+
+/// What is at the output path now.
+enum State {
+    /// Nothing, or an empty folder: replaced by one rename.
+    Free,
+    /// A folder holding the marker.
+    Ours,
+    /// Anything else: never touched.
+    Foreign(String),
+}
+
+fn state(path: &Path) -> State {
+    let Ok(meta) = fs::symlink_metadata(path) else {
+        return State::Free;
+    };
+    if meta.file_type().is_symlink() {
+        return State::Foreign("is a symbolic link".into());
+    }
+    if !meta.is_dir() {
+        return State::Foreign("exists and is not a folder".into());
+    }
+    if marker::is_marked(path) {
+        return State::Ours;
+    }
+    match fs::read_dir(path).map(|mut d| d.next().is_none()) {
+        Ok(true) => State::Free,
+        Ok(false) => State::Foreign(format!(
+            "exists and is not a wmr-mpc output folder (it has no {MARKER} written by wmr-mpc)"
+        )),
+        Err(e) => State::Foreign(format!("cannot be read: {e}")),
+    }
+}
+
+/// The working directory and the home folder, physical.
+fn places() -> Result<(PathBuf, Option<PathBuf>)> {
+    let cwd = std::env::current_dir()
+        .and_then(fs::canonicalize)
+        .map_err(|e| UserError(format!("cannot read the working directory: {e}")))?;
+    let home = std::env::var_os("HOME").and_then(|h| fs::canonicalize(h).ok());
+    Ok((cwd, home))
+}
+
+/// Decides on the output folder `out` of `command` and prepares its
+/// staging folder (module docs). Errors are [`UserError`]s naming `out`.
+pub fn prepare(out: &Path, command: &'static str) -> Result<Staging> {
+    let (cwd, home) = places()?;
+    let resolved = path::resolve(out, &cwd, home.as_deref())?;
+    if let State::Foreign(why) = state(&resolved.path()) {
+        return Err(UserError(format!(
+            "output folder {} {why}; choose another --out or remove it",
+            out.display()
+        ))
+        .into());
+    }
+    let mut staging = Staging {
+        shown: out.to_path_buf(),
+        dir: resolved.parent.join(stale::name(
+            &resolved.name,
+            Role::Staging,
+            std::process::id(),
+        )),
+        resolved,
+        created: Vec::new(),
+        done: false,
+    };
+    staging.create(command)?;
+    pause_point("staged");
+    Ok(staging)
+}
+
+/// The staging folder of an output folder: write into [`path`](Self::path),
+/// then [`commit`](Self::commit). Dropped uncommitted, it removes itself and
+/// the parents [`prepare`] created.
+pub struct Staging {
+    /// The output path as the user gave it (for messages).
+    shown: PathBuf,
+    resolved: Resolved,
+    /// The staging folder.
+    dir: PathBuf,
+    /// Parents created by [`prepare`], outermost first.
+    created: Vec<PathBuf>,
+    /// Committed or kept: not to be removed on drop.
+    done: bool,
+}
+
+impl Staging {
+    /// The staging folder: write the output's files here.
+    pub fn path(&self) -> &Path {
+        &self.dir
+    }
+
+    fn create(&mut self, command: &str) -> Result<()> {
+        for dir in self.resolved.missing.clone() {
+            match fs::create_dir(&dir) {
+                Ok(()) => self.created.push(dir),
+                Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists && dir.is_dir() => {}
+                Err(e) => {
+                    return Err(UserError(format!(
+                        "cannot create output folder {}: {}: {e}",
+                        self.shown.display(),
+                        dir.display()
+                    ))
+                    .into())
+                }
+            }
+        }
+        stale::clean(&self.resolved.parent);
+        fs::create_dir(&self.dir)
+            .and_then(|()| marker::write(&self.dir, command))
+            .map_err(|e| {
+                UserError(format!(
+                    "cannot create the staging folder {} of output folder {}: {e}",
+                    self.dir.display(),
+                    self.shown.display()
+                ))
+                .into()
+            })
+    }
+
+    /// Puts the staging folder in place of the output folder (module docs).
+    pub fn commit(mut self) -> Result<()> {
+        pause_point("written");
+        let out = self.resolved.path();
+        let parent = &self.resolved.parent;
+        if fs::canonicalize(parent).ok().as_ref() != Some(parent) {
+            return Err(self.keep(&format!(
+                "its folder {} was moved or replaced during the run",
+                parent.display()
+            )));
+        }
+        match state(&out) {
+            State::Free => {
+                if let Err(e) = fs::rename(&self.dir, &out) {
+                    return Err(self.keep(&format!("cannot be written: {e}")));
+                }
+                self.done = true;
+                Ok(())
+            }
+            State::Ours => self.replace(&out),
+            State::Foreign(why) => Err(self.keep(&format!("changed during the run and {why}"))),
+        }
+    }
+
+    /// Replaces the marked folder `out` (module docs, steps 1 to 3).
+    fn replace(&mut self, out: &Path) -> Result<()> {
+        pause_point("checked");
+        let pid = std::process::id();
+        let name = &self.resolved.name;
+        let aside = self
+            .resolved
+            .parent
+            .join(stale::name(name, Role::Aside, pid));
+        if let Err(e) = fs::rename(out, &aside) {
+            return Err(self.keep(&format!("cannot be moved aside: {e}")));
+        }
+        if !marker::is_marked(&aside) {
+            // Swapped between the check and the rename: put it back.
+            let back = fs::rename(&aside, out);
+            let why = match back {
+                Ok(()) => "changed while being replaced; it was left as it was".to_string(),
+                Err(e) => format!(
+                    "changed while being replaced; it is now {} (cannot move it back: {e})",
+                    aside.display()
+                ),
+            };
+            return Err(self.keep(&why));
+        }
+        pause_point("aside");
+        if let Err(e) = fs::rename(&self.dir, out) {
+            let why = match fs::rename(&aside, out) {
+                Ok(()) => format!("cannot be replaced: {e}"),
+                Err(_) => format!(
+                    "cannot be replaced: {e}; the previous folder is {}",
+                    aside.display()
+                ),
+            };
+            return Err(self.keep(&why));
+        }
+        self.done = true;
+        pause_point("renamed");
+        let del = self
+            .resolved
+            .parent
+            .join(stale::name(name, Role::Deleting, pid));
+        if let Err(e) = fs::rename(&aside, &del).and_then(|()| marker::remove_marked(&del)) {
+            errln!(
+                "warning: cannot remove the previous output folder (now {}): {e}",
+                del.display()
+            );
+        }
+        Ok(())
+    }
+
+    /// Keeps the results when the output folder cannot be written: the
+    /// staging folder becomes `NAME.kept-PID` (or stays, unmarked, where it
+    /// is). The error says why and where the results are.
+    fn keep(&mut self, why: &str) -> anyhow::Error {
+        self.done = true;
+        let kept = self.resolved.parent.join(format!(
+            "{}.kept-{}",
+            self.resolved.name,
+            std::process::id()
+        ));
+        let place = if fs::symlink_metadata(&kept).is_err() && fs::rename(&self.dir, &kept).is_ok()
+        {
+            kept
+        } else {
+            // Unmarked, so that no later run removes it as left behind.
+            let _ = fs::remove_file(self.dir.join(MARKER));
+            self.dir.clone()
+        };
+        UserError(format!(
+            "output folder {} {why}: nothing was replaced; the results are in {}",
+            self.shown.display(),
+            place.display()
+        ))
+        .into()
+    }
+}
+
+impl Drop for Staging {
+    fn drop(&mut self) {
+        if self.done {
+            return;
+        }
+        // Only what this process created: its staging folder, then the
+        // parents it made, if they are still empty.
+        let _ = fs::remove_dir_all(&self.dir);
+        for dir in self.created.iter().rev() {
+            let _ = fs::remove_dir(dir);
+        }
+    }
+}
