@@ -102,13 +102,15 @@ impl StepProgress {
         }
     }
 
-    /// Called after every control step; looks at the clock every 64 steps.
+    /// Called after every control step (a clock reading, tens of
+    /// nanoseconds, until the bar is shown; then indicatif's update, which
+    /// redraws at most 20 times a second).
     fn step(&mut self) {
         self.steps += 1;
-        if self.steps % 64 != 0 {
-            return;
-        }
-        if !self.shown && self.start.elapsed() > SHOW_AFTER {
+        if !self.shown {
+            if self.start.elapsed() <= SHOW_AFTER {
+                return;
+            }
             self.bar.set_draw_target(ProgressDrawTarget::stderr());
             self.shown = true;
         }
