@@ -45,24 +45,19 @@ pub fn run(
         return Ok(Finished::Ok);
     }
     let out = out.unwrap_or_else(|| PathBuf::from("runs").join(&scenario.name));
-    let reference = scenario
-        .build_reference()
-        .map_err(|e| UserError(e.to_string()))?;
-    let mut controller = scenario
-        .controller()
-        .map_err(|e| UserError(e.to_string()))?;
+    let mut tracker = scenario.tracker().map_err(|e| UserError(e.to_string()))?;
     let closed_loop = scenario
-        .closed_loop(reference.as_ref())
+        .closed_loop()
         .map_err(|e| UserError(e.to_string()))?;
     // Refuse an unusable output folder before spending time on the run.
     let staging = crate::out_dir::prepare(&out, "run")?;
     let start = Instant::now();
     let mut progress = StepProgress::new(closed_loop.steps);
-    let sim = closed_loop.run_with(controller.as_mut(), |_| progress.step());
+    let sim = closed_loop.run_with(&mut tracker, |_, _| progress.step());
     progress.finish();
     let wall = start.elapsed().as_secs_f64();
     let metrics = Metrics::of(&sim);
-    let summary = RunSummary::new(&scenario, controller.name(), &metrics, wall);
+    let summary = RunSummary::new(&scenario, tracker.controller().name(), &metrics, wall);
     write_run_folder(staging.path(), &scenario, &sim, &summary, png)
         .with_context(|| format!("writing the run folder {}", out.display()))?;
     staging.commit()?;

@@ -465,7 +465,6 @@ mod tests {
     #[test]
     fn a_row_is_small() {
         let size = std::mem::size_of::<Row>();
-        eprintln!("size_of::<Row>() = {size}");
         assert!(size <= 256, "{size}");
     }
 }

@@ -252,7 +252,7 @@ mod tests {
     use nalgebra::Vector2;
 
     use super::*;
-    use crate::control::QpReport;
+    use crate::control::{QpReport, Setpoints};
     use crate::model::RobotState;
     use crate::qp::QpStatus;
     use crate::sim::StepRecord;
@@ -268,6 +268,11 @@ mod tests {
                 measured: state,
                 point: Vector2::new(error, 0.0),
                 reference: Vector2::zeros(),
+                setpoints: Setpoints {
+                    torque: Vector2::new(1.0, -1.0),
+                    wheel_speed: Vector2::zeros(),
+                    twist: Vector2::zeros(),
+                },
                 tau_cmd: Vector2::new(1.0, -1.0),
                 tau: Vector2::new(1.0, -1.0),
                 motor_torque: Vector2::new(1.0, -1.0),

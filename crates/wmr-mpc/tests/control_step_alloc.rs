@@ -22,12 +22,8 @@ fn the_counter_sees_allocations() {
 /// a fresh `FlMpc` and counts the allocations of every step after the
 /// first. Returns the number of steps with an active QP row.
 fn check(scenario: &Scenario) -> usize {
+    let sim = scenario.simulate().unwrap();
     let reference = scenario.build_reference().unwrap();
-    let mut run = scenario.controller().unwrap();
-    let sim = scenario
-        .closed_loop(reference.as_ref())
-        .unwrap()
-        .run(&mut run);
     assert!(sim.records.len() > 100);
     let model = RobotModel::new(scenario.robot).unwrap();
     let mut mpc = FlMpc::new(
@@ -40,8 +36,12 @@ fn check(scenario: &Scenario) -> usize {
     mpc.compute(first.t, &first.measured, reference.as_ref());
     let mut active = 0;
     for r in &sim.records[1..] {
-        let (command, count) = allocations(|| mpc.compute(r.t, &r.measured, reference.as_ref()));
+        let ((command, horizon), count) = allocations(|| {
+            let command = mpc.compute(r.t, &r.measured, reference.as_ref());
+            (command, mpc.prediction().map(|p| p.outputs.len()))
+        });
         assert_eq!(count, 0, "t = {}: {count} allocations", r.t);
+        assert_eq!(horizon, Some(scenario.controller.mpc.horizon + 1));
         let qp = command.qp.expect("fl-mpc reports its QPs");
         assert!(qp.status.is_solved(), "t = {}: {qp:?}", r.t);
         active += usize::from(qp.active_rows > 0);
