@@ -225,3 +225,61 @@ impl ClosedLoop {
         (raw, tau, DriveInput::WheelSpeed(target))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::control::{OutputMode, Tracker};
+    use crate::model::RobotModel;
+    use crate::reference::{RefSample, Reference};
+    use crate::scenario::{ControllerKind, Scenario};
+
+    /// A reference standing still at `(x, 0)`.
+    struct At(f64);
+
+    impl Reference for At {
+        fn sample(&self, _t: f64) -> RefSample {
+            RefSample {
+                position: Vector2::new(self.0, 0.0),
+                velocity: Vector2::zeros(),
+                acceleration: Vector2::zeros(),
+            }
+        }
+    }
+
+    /// The robot at `x_c` tracking [`At`]`(x_ref)` with `fl-mpc`, whose
+    /// bounded input keeps its command finite whatever the error.
+    fn run(x_c: f64, x_ref: f64) -> Simulation {
+        let s = Scenario {
+            duration: 0.5,
+            ..Scenario::default()
+        };
+        let controller = s.build_controller(ControllerKind::FlMpc).unwrap();
+        let model = RobotModel::new(s.robot).unwrap();
+        let reference: Arc<dyn Reference> = Arc::new(At(x_ref));
+        let mut tracker =
+            Tracker::new(controller, model, reference, OutputMode::Torque, 0.05).unwrap();
+        let mut closed_loop = s.closed_loop().unwrap();
+        closed_loop.initial = RobotState::at_rest(x_c, 0.0, 0.0);
+        closed_loop.run(&mut tracker)
+    }
+
+    #[test]
+    fn a_tracking_error_that_overflows_stops_the_run() {
+        // Both positions finite, their difference not.
+        let sim = run(1.5e308, -1.5e308);
+        assert_eq!(
+            sim.outcome,
+            Outcome::NonFinite {
+                step: 0,
+                quantity: "tracking error"
+            }
+        );
+        assert!(sim.records.is_empty());
+        // Far apart but finite: the run goes on.
+        let sim = run(1e6, -1e6);
+        assert_eq!(sim.records.len(), 10, "{:?}", sim.outcome);
+    }
+}
