@@ -70,7 +70,7 @@
 mod file;
 mod marker;
 mod path;
-pub(crate) mod stale;
+mod stale;
 
 use std::fs;
 use std::path::{Path, PathBuf};
