@@ -21,7 +21,6 @@ use wmr_mpc::scenario::{ControllerKind, Scenario};
 use wmr_mpc::sim::Simulation;
 
 use crate::console::{out, outln};
-use crate::output::Staging;
 use crate::plot::{write_figure, Figure, LineKind, Series};
 use crate::run::load_scenario;
 use crate::UserError;
@@ -163,18 +162,12 @@ pub fn compare(
         .map(|n| load_scenario(Some(n)))
         .collect::<Result<_>>()?;
     let kinds = parse_controllers(controllers)?;
-    if jobs == Some(0) {
-        return Err(UserError("--jobs = 0: must be at least 1".into()).into());
-    }
-    let out = out.unwrap_or_else(|| PathBuf::from("runs/compare"));
-    crate::output::check_target(&out)?;
     let grid: Vec<(usize, ControllerKind)> = (0..scenarios.len())
         .flat_map(|s| kinds.iter().map(move |&k| (s, k)))
         .collect();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs.unwrap_or(0))
-        .build()
-        .context("starting the thread pool")?;
+    let pool = crate::pool::build(crate::pool::threads(jobs, grid.len())?)?;
+    let out = out.unwrap_or_else(|| PathBuf::from("runs/compare"));
+    let staging = crate::out_dir::prepare(&out, "compare")?;
     let bar = ProgressBar::new(grid.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs {elapsed} {msg}")
@@ -192,7 +185,6 @@ pub fn compare(
     bar.finish_and_clear();
     let table = markdown_table(&cells);
     out!("{table}");
-    let staging = Staging::new(&out)?;
     let dir = staging.path();
     fs::write(dir.join("results.md"), &table).context("writing results.md")?;
     write_csv(&dir.join("results.csv"), &cells)?;
@@ -204,12 +196,7 @@ pub fn compare(
     for s in &scenarios {
         write_overlays(dir, &s.name, &cells, png)?;
     }
-    // The marker that makes the folder replaceable by the next run.
-    fs::write(
-        dir.join("summary.json"),
-        serde_json::to_string_pretty(&cells)? + "\n",
-    )?;
-    staging.commit(&out)?;
+    staging.commit()?;
     outln!("wrote {}", out.display());
     Ok(crate::Finished::Ok)
 }
@@ -239,8 +226,8 @@ fn columns() -> Vec<Column> {
         }),
         ("peak tau (N m)", |m| format!("{:.2}", m.peak_torque)),
         ("saturated steps", |m| m.saturated_steps.to_string()),
-        ("compute p50 (us)", |m| format!("{:.1}", m.compute_us_p50)),
-        ("compute p99 (us)", |m| format!("{:.1}", m.compute_us_p99)),
+        ("compute p50 (us)", |m| fmt_opt(m.compute_us_p50, 1)),
+        ("compute p99 (us)", |m| fmt_opt(m.compute_us_p99, 1)),
     ]
 }
 
@@ -381,11 +368,11 @@ mod tests {
     /// Everything but the wall-clock timings.
     fn numbers(m: &Metrics) -> Metrics {
         Metrics {
-            solve_us_p50: 0.0,
-            solve_us_p99: 0.0,
-            solve_us_max: 0.0,
-            compute_us_p50: 0.0,
-            compute_us_p99: 0.0,
+            solve_us_p50: None,
+            solve_us_p99: None,
+            solve_us_max: None,
+            compute_us_p50: None,
+            compute_us_p99: None,
             ..m.clone()
         }
     }

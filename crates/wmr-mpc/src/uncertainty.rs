@@ -25,9 +25,10 @@ use rand::{Rng, RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use serde::{Deserialize, Serialize};
 
-use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::error::{finite, non_negative, number, positive, Error, Result};
+use crate::metrics::Metrics;
 use crate::scenario::Scenario;
-use crate::sim::{Mismatch, Outcome, Simulation};
+use crate::sim::{Mismatch, Simulation};
 
 /// Truncation of the normal distribution (standard deviations).
 pub const NORMAL_TRUNCATION: f64 = 3.0;
@@ -49,7 +50,9 @@ pub enum Distribution {
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
 struct RawDistribution {
+    #[serde(default, deserialize_with = "crate::fixed_array::exact_option")]
     uniform: Option<[f64; 2]>,
+    #[serde(default, deserialize_with = "crate::fixed_array::exact_option")]
     normal: Option<[f64; 2]>,
 }
 
@@ -110,6 +113,16 @@ impl Distribution {
                 non_negative(&format!("{field}.normal[1]"), std)?;
             }
         }
+        // A draw is `low + (high - low) u` or `mean + std z` with
+        // `|z| <= 3`: both stay finite when the width and the support do.
+        let [low, high] = self.support();
+        if !(high - low).is_finite() || !low.is_finite() || !high.is_finite() {
+            return Err(Error::invalid(
+                field,
+                self,
+                "its draws can overflow: the width of its support must be finite",
+            ));
+        }
         Ok(())
     }
 }
@@ -119,8 +132,12 @@ impl Distribution {
 impl std::fmt::Display for Distribution {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            Distribution::Uniform([low, high]) => write!(f, "{{ uniform = [{low}, {high}] }}"),
-            Distribution::Normal([mean, std]) => write!(f, "{{ normal = [{mean}, {std}] }}"),
+            Distribution::Uniform([low, high]) => {
+                write!(f, "{{ uniform = [{}, {}] }}", number(*low), number(*high))
+            }
+            Distribution::Normal([mean, std]) => {
+                write!(f, "{{ normal = [{}, {}] }}", number(*mean), number(*std))
+            }
         }
     }
 }
@@ -180,9 +197,10 @@ impl SuccessCriterion {
         Ok(())
     }
 
-    /// Judges `sim`.
-    pub fn judge(&self, sim: &Simulation) -> Verdict {
-        if sim.outcome != Outcome::Completed {
+    /// Judges `sim`, whose metrics are `metrics` ([`Metrics::of`]): a run
+    /// that did not complete ([`Metrics::completed`]) fails.
+    pub fn judge(&self, sim: &Simulation, metrics: &Metrics) -> Verdict {
+        if !metrics.completed {
             return Verdict {
                 success: false,
                 max_error_after: f64::INFINITY,
