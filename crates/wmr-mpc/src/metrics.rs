@@ -325,7 +325,7 @@ mod tests {
     fn qp_fallback_beyond_the_share_fails_the_run() {
         let failing = |every: usize| {
             move |k: usize| {
-                Some(if k % every == 0 {
+                Some(if k.is_multiple_of(every) {
                     QpStatus::MaxIterations
                 } else {
                     QpStatus::Solved
