@@ -8,6 +8,7 @@ mod bench;
 mod compare;
 mod console;
 mod figures;
+mod mcap;
 mod output;
 mod plot;
 mod run;
@@ -40,6 +41,9 @@ enum Command {
         /// Do not write PNG copies of the figures (SVG only).
         #[arg(long)]
         no_png: bool,
+        /// Do not write run.mcap (ROS 2 messages for Foxglove and Rerun).
+        #[arg(long)]
+        no_mcap: bool,
         /// Print the fully resolved scenario and exit.
         #[arg(long)]
         print_config: bool,
@@ -132,8 +136,9 @@ fn main() -> ExitCode {
             scenario,
             out,
             no_png,
+            no_mcap,
             print_config,
-        } => run::run(scenario.as_deref(), out, !no_png, print_config),
+        } => run::run(scenario.as_deref(), out, !no_png, !no_mcap, print_config),
         Command::Compare {
             scenarios,
             controllers,

@@ -233,15 +233,16 @@ pub fn write_log(dir: &Path, sim: &Simulation) -> Result<()> {
     Ok(())
 }
 
-/// Writes the whole run folder `out` atomically.
+/// Writes the run folder into `staging` (which may hold `run.mcap`
+/// already) and moves it to `out`.
 pub fn write_run_folder(
+    staging: Staging,
     out: &Path,
     scenario: &Scenario,
     sim: &Simulation,
     summary: &RunSummary,
     png: bool,
 ) -> Result<()> {
-    let staging = Staging::new(out)?;
     let dir = staging.path();
     fs::write(dir.join("config.toml"), scenario.to_toml()).context("writing config.toml")?;
     write_log(dir, sim)?;

@@ -8,7 +8,7 @@ use wmr_mpc::metrics::Metrics;
 use wmr_mpc::scenario::{Scenario, PRESETS};
 
 use crate::console::{out, outln};
-use crate::output::{write_run_folder, RunSummary};
+use crate::output::{write_run_folder, RunSummary, Staging};
 use crate::{Finished, UserError};
 
 /// Loads a scenario from a file path or a preset name.
@@ -36,6 +36,7 @@ pub fn run(
     scenario: Option<&str>,
     out: Option<PathBuf>,
     png: bool,
+    mcap: bool,
     print_config: bool,
 ) -> Result<Finished> {
     let scenario = load_scenario(scenario)?;
@@ -55,12 +56,28 @@ pub fn run(
     let closed_loop = scenario
         .closed_loop(reference.as_ref())
         .map_err(|e| UserError(e.to_string()))?;
+    let staging = Staging::new(&out)?;
+    let mut recorder = match mcap {
+        true => Some(crate::mcap::Recorder::create_in(
+            staging.path(),
+            &scenario,
+            controller.name(),
+        )?),
+        false => None,
+    };
     let start = Instant::now();
-    let sim = closed_loop.run(&mut controller);
+    let sim = closed_loop.run_with(&mut controller, |record| {
+        if let Some(r) = recorder.as_mut() {
+            r.record(record, None);
+        }
+    });
     let wall = start.elapsed().as_secs_f64();
+    if let Some(r) = recorder {
+        r.finish()?;
+    }
     let metrics = Metrics::of(&sim);
     let summary = RunSummary::new(&scenario, controller.name(), &metrics, wall);
-    write_run_folder(&out, &scenario, &sim, &summary, png)
+    write_run_folder(staging, &out, &scenario, &sim, &summary, png)
         .with_context(|| format!("writing the run folder {}", out.display()))?;
     print_table(&scenario, &summary, &out);
     Ok(if metrics.completed {

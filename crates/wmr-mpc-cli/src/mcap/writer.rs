@@ -1,0 +1,546 @@
+//! Streams a closed-loop run into an MCAP file as it runs.
+//!
+//! [`Recorder::create`] writes the header (profile `ros2`), the schemas and
+//! channels, a `wmr_mpc` metadata record and the messages of time zero
+//! (`/robot_description`, `/tf_static`, `/reference/path`);
+//! [`Recorder::record`] writes one control step's messages; [`Recorder::finish`]
+//! writes the summary section and the footer. Messages go out in chunks of
+//! about 1 MiB, so memory stays flat however long the run. The first write
+//! error is kept and returned by `finish`; the caller, which writes into a
+//! staging folder, then drops the half-written file with the folder.
+//!
+//! Every message's log time and publish time is the step's simulated time in
+//! nanoseconds, and so is its header stamp.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+
+use ::mcap::records::{MessageHeader, Metadata};
+use ::mcap::{WriteOptions, Writer};
+use anyhow::{anyhow, Context, Result};
+use nalgebra::Vector2;
+use wmr_mpc::reference::Reference;
+use wmr_mpc::scenario::Scenario;
+use wmr_mpc::sim::StepRecord;
+
+use super::cdr::CdrWriter;
+use super::frames::{self, Geometry};
+use super::messages::{
+    Float64MultiArray, Header, JointState, Message, MpcStatus, Odometry, Path as PathMsg,
+    PointCloud, Pose, PoseStamped, RosString, TfMessage, Time, TimedPose, TransformStamped,
+    TwistStamped, Vec3,
+};
+use super::schemas::{self, MsgDef};
+use super::topics;
+
+/// At most this many poses in the one `/reference/path` message.
+pub const MAX_PATH_POSES: usize = 10_000;
+
+/// The controller's predicted trajectory at one step: the output point
+/// `y_0 .. y_N` at `t0 + i dt` (world frame, m).
+#[derive(Clone, Copy, Debug)]
+pub struct Prediction<'a> {
+    /// Time of `y_0` (s).
+    pub t0: f64,
+    /// Spacing of the predicted points (s).
+    pub dt: f64,
+    /// `y_0 .. y_N` (m).
+    pub outputs: &'a [Vector2<f64>],
+}
+
+/// The command of one step in the controller's output mode: what `/cmd`
+/// carries, and so its schema.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Command {
+    /// Wheel torques `(tau_r, tau_l)` (N m): `std_msgs/msg/Float64MultiArray`.
+    Torque(Vector2<f64>),
+    /// Wheel speed set-points `(nu_r, nu_l)` (rad/s): `std_msgs/msg/Float64MultiArray`.
+    WheelSpeed(Vector2<f64>),
+    /// Body twist set-point `(v, omega)` (m/s, rad/s): `geometry_msgs/msg/TwistStamped`
+    /// in `base_link`.
+    Twist(Vector2<f64>),
+}
+
+impl Command {
+    /// The command a step record holds (today: the commanded torques).
+    pub fn of(record: &StepRecord) -> Self {
+        Command::Torque(record.tau_cmd)
+    }
+
+    /// Index of the mode (0 torque, 1 wheel speed, 2 twist).
+    fn mode(&self) -> usize {
+        match self {
+            Command::Torque(_) => 0,
+            Command::WheelSpeed(_) => 1,
+            Command::Twist(_) => 2,
+        }
+    }
+
+    /// The schema of `/cmd` in this mode.
+    pub fn schema(&self) -> &'static MsgDef {
+        match self {
+            Command::Torque(_) | Command::WheelSpeed(_) => &schemas::FLOAT64_MULTI_ARRAY,
+            Command::Twist(_) => &schemas::TWIST_STAMPED,
+        }
+    }
+
+    /// The label of the array's one dimension (its values, in order).
+    fn label(&self) -> &'static str {
+        match self {
+            Command::Torque(_) => "wheel_torque_right_left",
+            Command::WheelSpeed(_) => "wheel_speed_right_left",
+            Command::Twist(_) => "",
+        }
+    }
+}
+
+/// What [`Recorder::finish`] reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Written {
+    /// Messages in the file.
+    pub messages: u64,
+    /// File size (bytes).
+    pub bytes: u64,
+}
+
+/// The channels of the file (MCAP channel ids).
+struct Channels {
+    tf: u16,
+    tf_static: u16,
+    robot_description: u16,
+    odom: u16,
+    pose: u16,
+    reference_path: u16,
+    reference_window: u16,
+    prediction: u16,
+    joint_states: u16,
+    status: u16,
+    reference_path_points: u16,
+    reference_window_points: u16,
+    prediction_points: u16,
+    /// `/cmd`, one channel per command mode, added on first use.
+    cmd: [Option<u16>; 3],
+}
+
+/// `offered_qos_profiles` as rosbag2 (Iron and later) writes it: a YAML list
+/// of the publishers' profiles; the durations are RMW's "infinite".
+fn qos_profile(latched: bool) -> String {
+    let (depth, durability) = if latched {
+        (1, "transient_local")
+    } else {
+        (10, "volatile")
+    };
+    let forever = "\n    sec: 9223372036\n    nsec: 854775807";
+    format!(
+        "- history: keep_last\n  depth: {depth}\n  reliability: reliable\n  \
+         durability: {durability}\n  deadline:{forever}\n  lifespan:{forever}\n  \
+         liveliness: automatic\n  liveliness_lease_duration:{forever}\n  \
+         avoid_ros_namespace_conventions: false"
+    )
+}
+
+/// Simulated time `t` (s) in nanoseconds.
+fn nanos(t: f64) -> u64 {
+    (t * 1e9).round().max(0.0) as u64
+}
+
+/// Streams one run into an MCAP file.
+pub struct Recorder {
+    out: Writer<BufWriter<File>>,
+    path: PathBuf,
+    ch: Channels,
+    sequence: BTreeMap<u16, u32>,
+    cdr: CdrWriter,
+    geometry: Geometry,
+    reference: Box<dyn Reference>,
+    /// Window grid without a prediction: (dt, horizon N).
+    default_grid: (f64, usize),
+    poses: Vec<TimedPose>,
+    points: Vec<Vec3>,
+    error: Option<anyhow::Error>,
+}
+
+impl Recorder {
+    /// Creates `run.mcap` in the folder `dir` ([`Self::create`]).
+    pub fn create_in(dir: &Path, scenario: &Scenario, controller: &str) -> Result<Self> {
+        Self::create(&dir.join(super::FILE_NAME), scenario, controller)
+    }
+
+    /// Creates `path` and writes everything of time zero.
+    pub fn create(path: &Path, scenario: &Scenario, controller: &str) -> Result<Self> {
+        let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        let options = WriteOptions::new()
+            .profile("ros2")
+            .library(format!(
+                "wmr-mpc {} ({})",
+                env!("CARGO_PKG_VERSION"),
+                ::mcap::LIBRARY_IDENTIFIER
+            ))
+            .compression(None);
+        let mut out = options
+            .create(BufWriter::new(file))
+            .with_context(|| format!("writing {}", path.display()))?;
+        let mut add = |topic: &str, def: &MsgDef, latched: bool| -> Result<u16> {
+            add_channel(&mut out, topic, def, latched)
+        };
+        let ch = Channels {
+            tf: add(topics::TF, &schemas::TF_MESSAGE, false)?,
+            tf_static: add(topics::TF_STATIC, &schemas::TF_MESSAGE, true)?,
+            robot_description: add(topics::ROBOT_DESCRIPTION, &schemas::STRING, true)?,
+            odom: add(topics::ODOM, &schemas::ODOMETRY, false)?,
+            pose: add(topics::POSE, &schemas::POSE_STAMPED, false)?,
+            reference_path: add(topics::REFERENCE_PATH, &schemas::PATH, true)?,
+            reference_window: add(topics::REFERENCE_WINDOW, &schemas::PATH, false)?,
+            prediction: add(topics::PREDICTION, &schemas::PATH, false)?,
+            joint_states: add(topics::JOINT_STATES, &schemas::JOINT_STATE, false)?,
+            status: add(topics::STATUS, &schemas::MPC_STATUS, false)?,
+            reference_path_points: add(
+                topics::REFERENCE_PATH_POINTS,
+                &schemas::POINT_CLOUD2,
+                true,
+            )?,
+            reference_window_points: add(
+                topics::REFERENCE_WINDOW_POINTS,
+                &schemas::POINT_CLOUD2,
+                false,
+            )?,
+            prediction_points: add(topics::PREDICTION_POINTS, &schemas::POINT_CLOUD2, false)?,
+            cmd: [None; 3],
+        };
+        let metadata = BTreeMap::from([
+            ("scenario".to_string(), scenario.name.clone()),
+            ("controller".to_string(), controller.to_string()),
+            ("version".to_string(), env!("CARGO_PKG_VERSION").to_string()),
+            ("dt".to_string(), scenario.controller.mpc.dt.to_string()),
+            ("steps".to_string(), scenario.steps().to_string()),
+        ]);
+        out.write_metadata(&Metadata {
+            name: "wmr_mpc".into(),
+            metadata,
+        })?;
+        let mut rec = Recorder {
+            out,
+            path: path.to_path_buf(),
+            ch,
+            sequence: BTreeMap::new(),
+            cdr: CdrWriter::new(),
+            geometry: Geometry::of(scenario)?,
+            reference: scenario.build_reference()?,
+            default_grid: (scenario.controller.mpc.dt, scenario.controller.mpc.horizon),
+            poses: Vec::new(),
+            points: Vec::new(),
+            error: None,
+        };
+        rec.write_time_zero(scenario)?;
+        Ok(rec)
+    }
+
+    /// `/robot_description`, `/tf_static` and the whole reference.
+    fn write_time_zero(&mut self, scenario: &Scenario) -> Result<()> {
+        let header = Header {
+            stamp: Time::default(),
+            frame_id: "",
+        };
+        let urdf = self.geometry.urdf();
+        self.write(self.ch.robot_description, 0, &RosString(&urdf))?;
+        let fixed = self
+            .geometry
+            .fixed_frames()
+            .map(|(name, at)| TransformStamped {
+                header: Header {
+                    frame_id: frames::BASE_LINK,
+                    ..header
+                },
+                child_frame_id: name,
+                translation: at,
+                rotation: super::messages::Quat::IDENTITY,
+            });
+        self.write(self.ch.tf_static, 0, &TfMessage { transforms: &fixed })?;
+        let steps = scenario.steps().max(1);
+        let n = steps.min(MAX_PATH_POSES);
+        let h = scenario.duration / n as f64;
+        let mut poses = std::mem::take(&mut self.poses);
+        poses.clear();
+        poses.extend((0..=n).map(|j| {
+            let t = j as f64 * h;
+            let s = self.reference.sample(t);
+            TimedPose {
+                stamp: Time::from_nanos(nanos(t)),
+                pose: Pose::planar(s.position[0], s.position[1], s.heading()),
+            }
+        }));
+        let result = self.write_path(
+            (self.ch.reference_path, self.ch.reference_path_points),
+            0,
+            &poses,
+        );
+        self.poses = poses;
+        result
+    }
+
+    /// Writes one control step; a write error is kept for [`Self::finish`].
+    pub fn record(&mut self, record: &StepRecord, prediction: Option<Prediction<'_>>) {
+        if self.error.is_none() {
+            if let Err(e) = self.try_record(record, prediction) {
+                self.error = Some(e);
+            }
+        }
+    }
+
+    fn try_record(&mut self, r: &StepRecord, prediction: Option<Prediction<'_>>) -> Result<()> {
+        let ns = nanos(r.t);
+        let stamp = Time::from_nanos(ns);
+        let odom = Header {
+            stamp,
+            frame_id: frames::ODOM,
+        };
+        let base = self.geometry.base_link(&r.state);
+        let twist = self.geometry.body_twist(&r.state);
+        let at_base = Header {
+            stamp,
+            frame_id: frames::BASE_LINK,
+        };
+        let [right, left] = self.geometry.wheel_offsets();
+        let [rot_r, rot_l] = Geometry::wheel_rotations(&r.state);
+        let tf = [
+            TransformStamped {
+                header: odom,
+                child_frame_id: frames::BASE_LINK,
+                translation: base.position,
+                rotation: base.orientation,
+            },
+            TransformStamped {
+                header: at_base,
+                child_frame_id: frames::WHEEL_RIGHT,
+                translation: right,
+                rotation: rot_r,
+            },
+            TransformStamped {
+                header: at_base,
+                child_frame_id: frames::WHEEL_LEFT,
+                translation: left,
+                rotation: rot_l,
+            },
+        ];
+        self.write(self.ch.tf, ns, &TfMessage { transforms: &tf })?;
+        let odometry = Odometry {
+            header: odom,
+            child_frame_id: frames::BASE_LINK,
+            pose: base,
+            twist,
+        };
+        self.write(self.ch.odom, ns, &odometry)?;
+        let pose = PoseStamped {
+            header: odom,
+            pose: base,
+        };
+        self.write(self.ch.pose, ns, &pose)?;
+        let joints = JointState {
+            header: at_base,
+            name: &frames::JOINTS,
+            position: &[r.state.q[3], r.state.q[4]],
+            velocity: r.state.nu.as_slice(),
+            effort: r.motor_torque.as_slice(),
+        };
+        self.write(self.ch.joint_states, ns, &joints)?;
+        self.write_command(ns, at_base, Command::of(r))?;
+        let (qp_status, qp_iterations, active_rows, solve_us) = match &r.qp {
+            Some(qp) => (
+                qp.status.as_str(),
+                qp.iterations,
+                qp.active_rows,
+                qp.solve_us,
+            ),
+            None => ("none", 0, 0, 0.0),
+        };
+        let e = r.error();
+        let status = MpcStatus {
+            header: odom,
+            qp_status,
+            qp_iterations,
+            active_rows,
+            solve_time: solve_us * 1e-6,
+            compute_time: r.compute_us * 1e-6,
+            error: [e[0], e[1]],
+        };
+        self.write(self.ch.status, ns, &status)?;
+        self.write_horizon(ns, r.t, prediction)
+    }
+
+    /// `/cmd` on the channel of the command's mode (added on first use).
+    fn write_command(&mut self, ns: u64, header: Header<'_>, command: Command) -> Result<()> {
+        let mode = command.mode();
+        let channel = match self.ch.cmd[mode] {
+            Some(c) => c,
+            None => {
+                let c = add_channel(&mut self.out, topics::CMD, command.schema(), false)?;
+                self.ch.cmd[mode] = Some(c);
+                c
+            }
+        };
+        match command {
+            Command::Torque(v) | Command::WheelSpeed(v) => {
+                let array = Float64MultiArray {
+                    label: command.label(),
+                    data: v.as_slice(),
+                };
+                self.write(channel, ns, &array)
+            }
+            Command::Twist(v) => {
+                let twist = TwistStamped {
+                    header,
+                    twist: super::messages::Twist::planar(v[0], v[1]),
+                };
+                self.write(channel, ns, &twist)
+            }
+        }
+    }
+
+    /// The reference window and the prediction over the horizon.
+    fn write_horizon(&mut self, ns: u64, t: f64, prediction: Option<Prediction<'_>>) -> Result<()> {
+        let (t0, dt, n) = match &prediction {
+            Some(p) => (p.t0, p.dt, p.outputs.len().saturating_sub(1)),
+            None => (t, self.default_grid.0, self.default_grid.1),
+        };
+        let mut poses = std::mem::take(&mut self.poses);
+        poses.clear();
+        poses.extend((0..=n).map(|i| {
+            let ti = t0 + i as f64 * dt;
+            let s = self.reference.sample(ti);
+            TimedPose {
+                stamp: Time::from_nanos(nanos(ti)),
+                pose: Pose::planar(s.position[0], s.position[1], s.heading()),
+            }
+        }));
+        let mut result = self.write_path(
+            (self.ch.reference_window, self.ch.reference_window_points),
+            ns,
+            &poses,
+        );
+        if let (Some(p), true) = (prediction, result.is_ok()) {
+            poses.clear();
+            let y = p.outputs;
+            poses.extend(y.iter().enumerate().map(|(i, yi)| {
+                // Heading along the predicted path: the chord to the next
+                // point, the last point keeping the one before.
+                let (a, b) = match i + 1 < y.len() {
+                    true => (yi, &y[i + 1]),
+                    false if i > 0 => (&y[i - 1], yi),
+                    false => (yi, yi),
+                };
+                let chord = b - a;
+                TimedPose {
+                    stamp: Time::from_nanos(nanos(p.t0 + i as f64 * p.dt)),
+                    pose: Pose::planar(yi[0], yi[1], chord[1].atan2(chord[0])),
+                }
+            }));
+            result = self.write_path((self.ch.prediction, self.ch.prediction_points), ns, &poses);
+        }
+        self.poses = poses;
+        result
+    }
+
+    /// A path as `nav_msgs/Path` and as a point cloud (for Rerun).
+    fn write_path(
+        &mut self,
+        (path, cloud): (u16, u16),
+        ns: u64,
+        poses: &[TimedPose],
+    ) -> Result<()> {
+        let header = Header {
+            stamp: Time::from_nanos(ns),
+            frame_id: frames::ODOM,
+        };
+        self.write(path, ns, &PathMsg { header, poses })?;
+        let mut points = std::mem::take(&mut self.points);
+        points.clear();
+        points.extend(poses.iter().map(|p| p.pose.position));
+        let result = self.write(
+            cloud,
+            ns,
+            &PointCloud {
+                header,
+                points: &points,
+            },
+        );
+        self.points = points;
+        result
+    }
+
+    /// Encodes `msg` and writes it on `channel` at `ns`.
+    fn write<M: Message>(&mut self, channel: u16, ns: u64, msg: &M) -> Result<()> {
+        msg.encode(self.cdr.begin());
+        let sequence = self.sequence.entry(channel).or_insert(0);
+        *sequence = sequence.wrapping_add(1);
+        let header = MessageHeader {
+            channel_id: channel,
+            sequence: *sequence,
+            log_time: ns,
+            publish_time: ns,
+        };
+        self.out
+            .write_to_known_channel(&header, self.cdr.bytes())
+            .with_context(|| format!("writing {}", self.path.display()))
+    }
+
+    /// Writes the summary section and the footer; returns the first error
+    /// of the run's writes instead, if there was one.
+    pub fn finish(mut self) -> Result<Written> {
+        if let Some(e) = self.error.take() {
+            return Err(e);
+        }
+        let path = self.path.clone();
+        let summary = self
+            .out
+            .finish()
+            .with_context(|| format!("finishing {}", path.display()))?;
+        let file = self
+            .out
+            .into_inner()
+            .into_inner()
+            .map_err(|e| anyhow!("writing {}: {}", path.display(), e.error()))?;
+        file.sync_all()
+            .with_context(|| format!("writing {}", path.display()))?;
+        let bytes = file.metadata()?.len();
+        Ok(Written {
+            messages: summary.stats.map_or(0, |s| s.message_count),
+            bytes,
+        })
+    }
+}
+
+/// Adds the schema of `def` and a channel of `topic` with it.
+fn add_channel(
+    out: &mut Writer<BufWriter<File>>,
+    topic: &str,
+    def: &MsgDef,
+    latched: bool,
+) -> Result<u16> {
+    let schema = out.add_schema(def.name, "ros2msg", def.schema().as_bytes())?;
+    let metadata = BTreeMap::from([("offered_qos_profiles".to_string(), qos_profile(latched))]);
+    Ok(out.add_channel(schema, topic, "cdr", &metadata)?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn qos_profile_is_the_rosbag2_yaml() {
+        let q = qos_profile(true);
+        assert!(q.starts_with("- history: keep_last\n  depth: 1\n"), "{q}");
+        assert!(q.contains("\n  durability: transient_local\n"));
+        assert!(q.contains("\n  deadline:\n    sec: 9223372036\n    nsec: 854775807\n"));
+        assert!(q.ends_with("\n  avoid_ros_namespace_conventions: false"));
+        assert!(qos_profile(false).contains("durability: volatile"));
+    }
+
+    #[test]
+    fn nanoseconds_of_step_times_are_exact() {
+        assert_eq!(nanos(0.0), 0);
+        assert_eq!(nanos(599.0 * 0.05), 29_950_000_000);
+        assert_eq!(nanos(1e-9), 1);
+    }
+}
