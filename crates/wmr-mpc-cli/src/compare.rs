@@ -66,8 +66,9 @@ impl Paths {
     }
 }
 
-/// Runs one cell, catching every failure.
-pub fn run_cell(scenario: &Scenario, kind: ControllerKind) -> Cell {
+/// Runs one cell, catching every failure; streams it into the MCAP file
+/// `mcap` if given.
+pub fn run_cell(scenario: &Scenario, kind: ControllerKind, mcap: Option<&Path>) -> Cell {
     let mut cell = Cell {
         scenario: scenario.name.clone(),
         controller: kind.as_str().to_string(),
@@ -75,7 +76,7 @@ pub fn run_cell(scenario: &Scenario, kind: ControllerKind) -> Cell {
         failure: None,
         paths: None,
     };
-    match simulate_guarded(scenario, kind) {
+    match simulate_guarded(scenario, kind, mcap) {
         Ok(Ok(sim)) => {
             let m = Metrics::of(&sim);
             cell.failure = m.failure.clone();
@@ -102,10 +103,11 @@ pub fn run_cell(scenario: &Scenario, kind: ControllerKind) -> Cell {
 /// Runs `scenario` in closed loop with controller `kind`, catching a panic
 /// so that one bad cell or sample cannot end a whole compare or sweep.
 /// `Err` is the panic (`panicked: <message>`), `Ok(Err)` a scenario the
-/// library refused (its message).
+/// library refused or an MCAP file that could not be written (its message).
 pub fn simulate_guarded(
     scenario: &Scenario,
     kind: ControllerKind,
+    mcap: Option<&Path>,
 ) -> std::result::Result<std::result::Result<Simulation, String>, String> {
     catch_unwind(AssertUnwindSafe(|| {
         let reference = scenario.build_reference().map_err(|e| e.to_string())?;
@@ -113,7 +115,9 @@ pub fn simulate_guarded(
         let closed_loop = scenario
             .closed_loop(reference.as_ref())
             .map_err(|e| e.to_string())?;
-        Ok(closed_loop.run(&mut controller))
+        crate::mcap::simulate(&closed_loop, &mut controller, scenario, mcap)
+            .map(|(sim, _)| sim)
+            .map_err(|e| format!("{e:#}"))
     }))
     .map_err(|panic| {
         let msg = panic
@@ -154,6 +158,7 @@ pub fn compare(
     out: Option<PathBuf>,
     jobs: Option<usize>,
     png: bool,
+    mcap: bool,
 ) -> Result<crate::Finished> {
     let names: Vec<String> = if scenarios.is_empty() {
         wmr_mpc::scenario::SUITE
@@ -180,6 +185,8 @@ pub fn compare(
         .num_threads(jobs.unwrap_or(0))
         .build()
         .context("starting the thread pool")?;
+    let staging = Staging::new(&out)?;
+    let dir = staging.path();
     let bar = ProgressBar::new(grid.len() as u64);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs {elapsed} {msg}")
@@ -188,7 +195,8 @@ pub fn compare(
     let cells: Vec<Cell> = pool.install(|| {
         grid.par_iter()
             .map(|&(s, k)| {
-                let c = run_cell(&scenarios[s], k);
+                let file = dir.join(format!("{}-{k}.mcap", scenarios[s].name));
+                let c = run_cell(&scenarios[s], k, mcap.then_some(file.as_path()));
                 bar.inc(1);
                 c
             })
@@ -197,8 +205,6 @@ pub fn compare(
     bar.finish_and_clear();
     let table = markdown_table(&cells);
     out!("{table}");
-    let staging = Staging::new(&out)?;
-    let dir = staging.path();
     fs::write(dir.join("results.md"), &table).context("writing results.md")?;
     write_csv(&dir.join("results.csv"), &cells)?;
     fs::write(
@@ -398,9 +404,9 @@ mod tests {
     #[test]
     fn cells_are_deterministic() {
         for kind in ControllerKind::ALL {
-            let a = run_cell(&short("figure-eight"), *kind);
+            let a = run_cell(&short("figure-eight"), *kind, None);
             assert!(a.metrics.is_some(), "{kind}: {:?}", a.failure);
-            let b = run_cell(&short("figure-eight"), *kind);
+            let b = run_cell(&short("figure-eight"), *kind, None);
             assert_eq!(
                 numbers(a.metrics.as_ref().unwrap()),
                 numbers(b.metrics.as_ref().unwrap()),
@@ -413,7 +419,7 @@ mod tests {
     fn a_failing_cell_is_reported_not_fatal() {
         let mut s = short("paper-circle");
         s.robot.r = -1.0; // invalid: the controller cannot be built
-        let c = run_cell(&s, ControllerKind::FlMpc);
+        let c = run_cell(&s, ControllerKind::FlMpc, None);
         assert!(c.metrics.is_none());
         let why = c.failure.clone().unwrap();
         assert!(why.contains("robot.r"), "{why}");

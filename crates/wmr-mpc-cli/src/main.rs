@@ -65,6 +65,9 @@ enum Command {
         /// Do not write PNG copies of the figures (SVG only).
         #[arg(long)]
         no_png: bool,
+        /// Also write one MCAP file per run, `<scenario>-<controller>.mcap`.
+        #[arg(long)]
+        mcap: bool,
     },
     /// Monte Carlo over the scenario's [uncertainty]: runs.csv, summary.json,
     /// histograms.
@@ -89,6 +92,9 @@ enum Command {
         /// Do not write PNG copies of the figures (SVG only).
         #[arg(long)]
         no_png: bool,
+        /// Keep each run's folder `run-<index>/` (config.toml, run.mcap, log.csv).
+        #[arg(long)]
+        keep: bool,
     },
     /// Time the QP backends on recorded per-axis QPs of fl-mpc and print
     /// one table (median, p99, ratio to the dual active-set solver, error).
@@ -145,7 +151,8 @@ fn main() -> ExitCode {
             out,
             jobs,
             no_png,
-        } => compare::compare(&scenarios, &controllers, out, jobs, !no_png),
+            mcap,
+        } => compare::compare(&scenarios, &controllers, out, jobs, !no_png, mcap),
         Command::Sweep {
             scenario,
             runs,
@@ -154,6 +161,7 @@ fn main() -> ExitCode {
             controller,
             out,
             no_png,
+            keep,
         } => sweep::sweep(sweep::SweepArgs {
             scenario,
             runs,
@@ -162,6 +170,7 @@ fn main() -> ExitCode {
             controller,
             out,
             png: !no_png,
+            keep,
         }),
         Command::Bench { quick, out } => bench::bench(quick, out),
     };

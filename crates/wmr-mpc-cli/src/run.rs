@@ -57,24 +57,12 @@ pub fn run(
         .closed_loop(reference.as_ref())
         .map_err(|e| UserError(e.to_string()))?;
     let staging = Staging::new(&out)?;
-    let mut recorder = match mcap {
-        true => Some(crate::mcap::Recorder::create_in(
-            staging.path(),
-            &scenario,
-            controller.name(),
-        )?),
-        false => None,
-    };
+    let mcap = mcap.then(|| staging.path().join(crate::mcap::FILE_NAME));
     let start = Instant::now();
-    let sim = closed_loop.run_with(&mut controller, |record| {
-        if let Some(r) = recorder.as_mut() {
-            r.record(record, None);
-        }
-    });
-    let wall = start.elapsed().as_secs_f64();
-    if let Some(r) = recorder {
-        r.finish()?;
-    }
+    let (sim, written) =
+        crate::mcap::simulate(&closed_loop, &mut controller, &scenario, mcap.as_deref())?;
+    // The closed loop's time without the time spent writing run.mcap.
+    let wall = start.elapsed().as_secs_f64() - written.map_or(0.0, |w| w.record_time_s);
     let metrics = Metrics::of(&sim);
     let summary = RunSummary::new(&scenario, controller.name(), &metrics, wall);
     write_run_folder(staging, &out, &scenario, &sim, &summary, png)

@@ -45,6 +45,8 @@ pub struct SweepArgs {
     pub out: Option<PathBuf>,
     /// Write PNG copies of the figures.
     pub png: bool,
+    /// Keep each run's folder (`run-<index>/`: config.toml, run.mcap, log.csv).
+    pub keep: bool,
 }
 
 /// One run of the sweep.
@@ -123,7 +125,15 @@ struct Failure {
     reason: String,
 }
 
-fn run_one(base: &Scenario, kind: ControllerKind, seed: u64, index: u64) -> Row {
+/// Runs sample `index`; with `keep`, into the folder `keep/run-<index>`
+/// (`config.toml`, `run.mcap`, `log.csv`).
+fn run_one(
+    base: &Scenario,
+    kind: ControllerKind,
+    seed: u64,
+    index: u64,
+    keep: Option<&Path>,
+) -> Row {
     let sample = base.uncertainty.sample(base, seed, index);
     let mut row = Row {
         index,
@@ -139,15 +149,29 @@ fn run_one(base: &Scenario, kind: ControllerKind, seed: u64, index: u64) -> Row 
         scenario: sample.scenario,
     };
     let scenario = &row.scenario;
-    match crate::compare::simulate_guarded(scenario, kind) {
+    let folder = keep.map(|dir| dir.join(format!("run-{index:04}")));
+    if let Some(f) = &folder {
+        let made = fs::create_dir_all(f)
+            .and_then(|()| fs::write(f.join("config.toml"), scenario.to_toml()));
+        if let Err(e) = made {
+            row.failure = Some(format!("writing {}: {e}", f.display()));
+            return row;
+        }
+    }
+    let mcap = folder.as_ref().map(|f| f.join(crate::mcap::FILE_NAME));
+    match crate::compare::simulate_guarded(scenario, kind, mcap.as_deref()) {
         Ok(Ok(sim)) => {
+            if let Some(Err(e)) = folder.as_ref().map(|f| crate::output::write_log(f, &sim)) {
+                row.failure = Some(format!("{e:#}"));
+                return row;
+            }
             let metrics = Metrics::of(&sim);
             row.verdict = base.uncertainty.success.judge(&sim);
             row.final_error = sim.records.last().map_or(f64::NAN, |r| r.error().norm());
             row.failure = metrics.failure.clone();
             row.metrics = Some(metrics);
         }
-        Ok(Err(e)) => row.failure = Some(format!("invalid sample: {e}")),
+        Ok(Err(e)) => row.failure = Some(format!("invalid sample or output: {e}")),
         Err(panic) => row.failure = Some(panic),
     }
     row
@@ -195,12 +219,14 @@ pub fn sweep(args: SweepArgs) -> Result<Finished> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} (eta {eta})")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
+    let staging = Staging::new(&out)?;
+    let keep = args.keep.then(|| staging.path());
     let start = Instant::now();
     let rows: Vec<Row> = pool.install(|| {
         (0..args.runs)
             .into_par_iter()
             .map(|i| {
-                let row = run_one(&base, kind, args.seed, i);
+                let row = run_one(&base, kind, args.seed, i, keep);
                 bar.inc(1);
                 row
             })
@@ -209,7 +235,6 @@ pub fn sweep(args: SweepArgs) -> Result<Finished> {
     bar.finish_and_clear();
     let wall = start.elapsed().as_secs_f64();
     let summary = summarize(&base, kind, &args, jobs, &rows, wall);
-    let staging = Staging::new(&out)?;
     write_folder(staging.path(), &base, &rows, &summary, args.png)?;
     staging.commit(&out)?;
     out!("{}", table(&summary, kind));

@@ -71,12 +71,6 @@ impl CdrWriter {
         self.buf.extend_from_slice(&v.to_le_bytes());
     }
 
-    /// `float32`.
-    pub fn f32(&mut self, v: f32) {
-        self.align(4);
-        self.buf.extend_from_slice(&v.to_le_bytes());
-    }
-
     /// `float64`.
     pub fn f64(&mut self, v: f64) {
         self.align(8);
@@ -107,12 +101,6 @@ impl CdrWriter {
         for &v in values {
             self.f64(v);
         }
-    }
-
-    /// `uint8[]`: count, then the bytes.
-    pub fn u8_seq(&mut self, bytes: &[u8]) {
-        self.len(bytes.len());
-        self.buf.extend_from_slice(bytes);
     }
 
     /// Bytes as they are: the elements of a `uint8[]` whose count was written.
@@ -176,11 +164,11 @@ mod tests {
             w.u8(7);
             w.u32(0x0403_0201);
             w.bool(true);
-            w.f32(1.0); // 1.0f32 = 0x3F80_0000
+            w.i32(-2); // two's complement 0xFFFF_FFFE
         });
         assert_eq!(
             bytes,
-            vec![0, 1, 0, 0, 7, 0, 0, 0, 1, 2, 3, 4, 1, 0, 0, 0, 0, 0, 0x80, 0x3F]
+            vec![0, 1, 0, 0, 7, 0, 0, 0, 1, 2, 3, 4, 1, 0, 0, 0, 0xFE, 0xFF, 0xFF, 0xFF]
         );
     }
 
@@ -193,7 +181,8 @@ mod tests {
             w.f64_seq(&[2.0]); // pad 5..8, count at 8..12, pad 12..16, value 16..24
             w.f64_array(&[-2.0]); // 24..32
             w.string_seq(&["a"]); // count 32..36, length 36..40, "a\0" 40..42
-            w.u8_seq(&[9, 8]); // pad 42..44, count 44..48, bytes 48..50
+            w.len(2); // pad 42..44, count 44..48
+            w.raw(&[9, 8]); // bytes 48..50, no padding
         });
         let mut e = vec![0, 1, 0, 0];
         e.extend([1, 0, 0, 0, 0]);

@@ -13,7 +13,7 @@ pub mod messages;
 pub mod schemas;
 pub mod writer;
 
-pub use writer::{Command, Prediction, Recorder, Written};
+pub use writer::simulate;
 
 /// The file name in a run folder.
 pub const FILE_NAME: &str = "run.mcap";

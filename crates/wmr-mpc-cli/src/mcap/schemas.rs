@@ -29,11 +29,6 @@ pub struct MsgDef {
 }
 
 impl MsgDef {
-    /// The package, `std_msgs` of `std_msgs/msg/Header`.
-    pub fn package(&self) -> &'static str {
-        self.name.split('/').next().unwrap_or(self.name)
-    }
-
     /// The short name of a dependency section, `std_msgs/Header`.
     pub fn section_name(&self) -> String {
         self.name.replacen("/msg/", "/", 1)
@@ -257,6 +252,7 @@ pub const MPC_STATUS: MsgDef = MsgDef {
 };
 
 /// Every message type the file uses at the top level (a channel's schema).
+#[cfg(test)]
 pub const TOP_LEVEL: &[&MsgDef] = &[
     &TF_MESSAGE,
     &ODOMETRY,
@@ -319,7 +315,7 @@ mod tests {
             let mut used = vec![false; names.len()];
             for (i, (name, text)) in secs.iter().enumerate() {
                 let package = if i == 0 {
-                    def.package()
+                    def.name.split('/').next().unwrap()
                 } else {
                     name.split('/').next().unwrap()
                 };

@@ -16,14 +16,16 @@ use std::collections::BTreeMap;
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use ::mcap::records::{MessageHeader, Metadata};
-use ::mcap::{WriteOptions, Writer};
+use ::mcap::{Compression, WriteOptions, Writer};
 use anyhow::{anyhow, Context, Result};
 use nalgebra::Vector2;
+use wmr_mpc::control::{Controller, Prediction};
 use wmr_mpc::reference::Reference;
 use wmr_mpc::scenario::Scenario;
-use wmr_mpc::sim::StepRecord;
+use wmr_mpc::sim::{ClosedLoop, Simulation, StepRecord};
 
 use super::cdr::CdrWriter;
 use super::frames::{self, Geometry};
@@ -38,21 +40,11 @@ use super::topics;
 /// At most this many poses in the one `/reference/path` message.
 pub const MAX_PATH_POSES: usize = 10_000;
 
-/// The controller's predicted trajectory at one step: the output point
-/// `y_0 .. y_N` at `t0 + i dt` (world frame, m).
-#[derive(Clone, Copy, Debug)]
-pub struct Prediction<'a> {
-    /// Time of `y_0` (s).
-    pub t0: f64,
-    /// Spacing of the predicted points (s).
-    pub dt: f64,
-    /// `y_0 .. y_N` (m).
-    pub outputs: &'a [Vector2<f64>],
-}
-
 /// The command of one step in the controller's output mode: what `/cmd`
-/// carries, and so its schema.
+/// carries, and so its schema. Today every controller commands torques;
+/// the wheel-speed and twist modes of issue 10 map onto the other variants.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(not(test), allow(dead_code))]
 pub enum Command {
     /// Wheel torques `(tau_r, tau_l)` (N m): `std_msgs/msg/Float64MultiArray`.
     Torque(Vector2<f64>),
@@ -103,6 +95,9 @@ pub struct Written {
     pub messages: u64,
     /// File size (bytes).
     pub bytes: u64,
+    /// Wall-clock time spent writing the file (s): creating it, every
+    /// [`Recorder::record`] and finishing it, to take out of the closed loop's timing.
+    pub record_time_s: f64,
 }
 
 /// The channels of the file (MCAP channel ids).
@@ -151,7 +146,8 @@ pub struct Recorder {
     out: Writer<BufWriter<File>>,
     path: PathBuf,
     ch: Channels,
-    sequence: BTreeMap<u16, u32>,
+    /// Per channel: the schema's name and the last sequence number.
+    channel_state: BTreeMap<u16, (&'static str, u32)>,
     cdr: CdrWriter,
     geometry: Geometry,
     reference: Box<dyn Reference>,
@@ -160,17 +156,19 @@ pub struct Recorder {
     poses: Vec<TimedPose>,
     points: Vec<Vec3>,
     error: Option<anyhow::Error>,
+    busy: Duration,
 }
 
 impl Recorder {
-    /// Creates `run.mcap` in the folder `dir` ([`Self::create`]).
-    pub fn create_in(dir: &Path, scenario: &Scenario, controller: &str) -> Result<Self> {
-        Self::create(&dir.join(super::FILE_NAME), scenario, controller)
-    }
-
     /// Creates `path` and writes everything of time zero.
     pub fn create(path: &Path, scenario: &Scenario, controller: &str) -> Result<Self> {
-        let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+        Self::create_unnamed(path, scenario, controller)
+            .with_context(|| format!("writing {}", path.display()))
+    }
+
+    fn create_unnamed(path: &Path, scenario: &Scenario, controller: &str) -> Result<Self> {
+        let start = Instant::now();
+        let file = File::create(path)?;
         let options = WriteOptions::new()
             .profile("ros2")
             .library(format!(
@@ -178,12 +176,13 @@ impl Recorder {
                 env!("CARGO_PKG_VERSION"),
                 ::mcap::LIBRARY_IDENTIFIER
             ))
-            .compression(None);
-        let mut out = options
-            .create(BufWriter::new(file))
-            .with_context(|| format!("writing {}", path.display()))?;
-        let mut add = |topic: &str, def: &MsgDef, latched: bool| -> Result<u16> {
-            add_channel(&mut out, topic, def, latched)
+            .compression(Some(Compression::Lz4));
+        let mut out = options.create(BufWriter::new(file))?;
+        let mut channel_state = BTreeMap::new();
+        let mut add = |topic: &str, def: &'static MsgDef, latched: bool| -> Result<u16> {
+            let id = add_channel(&mut out, topic, def, latched)?;
+            channel_state.insert(id, (def.name, 0));
+            Ok(id)
         };
         let ch = Channels {
             tf: add(topics::TF, &schemas::TF_MESSAGE, false)?,
@@ -224,7 +223,7 @@ impl Recorder {
             out,
             path: path.to_path_buf(),
             ch,
-            sequence: BTreeMap::new(),
+            channel_state,
             cdr: CdrWriter::new(),
             geometry: Geometry::of(scenario)?,
             reference: scenario.build_reference()?,
@@ -232,8 +231,10 @@ impl Recorder {
             poses: Vec::new(),
             points: Vec::new(),
             error: None,
+            busy: Duration::ZERO,
         };
         rec.write_time_zero(scenario)?;
+        rec.busy = start.elapsed();
         Ok(rec)
     }
 
@@ -283,9 +284,12 @@ impl Recorder {
     /// Writes one control step; a write error is kept for [`Self::finish`].
     pub fn record(&mut self, record: &StepRecord, prediction: Option<Prediction<'_>>) {
         if self.error.is_none() {
+            let start = Instant::now();
             if let Err(e) = self.try_record(record, prediction) {
-                self.error = Some(e);
+                let at = format!("writing {} at t = {} s", self.path.display(), record.t);
+                self.error = Some(e.context(at));
             }
+            self.busy += start.elapsed();
         }
     }
 
@@ -375,7 +379,9 @@ impl Recorder {
         let channel = match self.ch.cmd[mode] {
             Some(c) => c,
             None => {
-                let c = add_channel(&mut self.out, topics::CMD, command.schema(), false)?;
+                let def = command.schema();
+                let c = add_channel(&mut self.out, topics::CMD, def, false)?;
+                self.channel_state.insert(c, (def.name, 0));
                 self.ch.cmd[mode] = Some(c);
                 c
             }
@@ -472,7 +478,10 @@ impl Recorder {
     /// Encodes `msg` and writes it on `channel` at `ns`.
     fn write<M: Message>(&mut self, channel: u16, ns: u64, msg: &M) -> Result<()> {
         msg.encode(self.cdr.begin());
-        let sequence = self.sequence.entry(channel).or_insert(0);
+        let Some((schema, sequence)) = self.channel_state.get_mut(&channel) else {
+            return Err(anyhow!("no channel {channel} in {}", self.path.display()));
+        };
+        debug_assert_eq!(*schema, M::DEF.name, "message type of channel {channel}");
         *sequence = sequence.wrapping_add(1);
         let header = MessageHeader {
             channel_id: channel,
@@ -480,14 +489,13 @@ impl Recorder {
             log_time: ns,
             publish_time: ns,
         };
-        self.out
-            .write_to_known_channel(&header, self.cdr.bytes())
-            .with_context(|| format!("writing {}", self.path.display()))
+        Ok(self.out.write_to_known_channel(&header, self.cdr.bytes())?)
     }
 
     /// Writes the summary section and the footer; returns the first error
     /// of the run's writes instead, if there was one.
     pub fn finish(mut self) -> Result<Written> {
+        let start = Instant::now();
         if let Some(e) = self.error.take() {
             return Err(e);
         }
@@ -507,8 +515,30 @@ impl Recorder {
         Ok(Written {
             messages: summary.stats.map_or(0, |s| s.message_count),
             bytes,
+            record_time_s: (self.busy + start.elapsed()).as_secs_f64(),
         })
     }
+}
+
+/// Runs `closed_loop` with `controller`, streaming the run into the MCAP
+/// file `path` if there is one; the file is complete when this returns `Ok`.
+pub fn simulate(
+    closed_loop: &ClosedLoop<'_>,
+    controller: &mut dyn Controller,
+    scenario: &Scenario,
+    path: Option<&Path>,
+) -> Result<(Simulation, Option<Written>)> {
+    let mut recorder = match path {
+        Some(p) => Some(Recorder::create(p, scenario, controller.name())?),
+        None => None,
+    };
+    let sim = closed_loop.run_with(controller, |record, prediction| {
+        if let Some(r) = recorder.as_mut() {
+            r.record(record, prediction);
+        }
+    });
+    let written = recorder.map(Recorder::finish).transpose()?;
+    Ok((sim, written))
 }
 
 /// Adds the schema of `def` and a channel of `topic` with it.
@@ -526,6 +556,93 @@ fn add_channel(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn short_scenario() -> Scenario {
+        Scenario {
+            duration: 0.5,
+            ..Scenario::default()
+        }
+    }
+
+    fn temp_file(name: &str) -> PathBuf {
+        std::env::temp_dir().join(format!("wmr-mpc-mcap-{}-{name}.mcap", std::process::id()))
+    }
+
+    /// The schema names of the channels of `topic`.
+    fn schemas_of(bytes: &[u8], topic: &str) -> Vec<String> {
+        let summary = ::mcap::Summary::read(bytes).unwrap().unwrap();
+        let mut names: Vec<String> = summary
+            .channels
+            .values()
+            .filter(|c| c.topic == topic)
+            .map(|c| c.schema.as_ref().unwrap().name.clone())
+            .collect();
+        names.sort();
+        names
+    }
+
+    /// `/cmd` gets the schema of the output mode: torque and wheel speed
+    /// share the one `Float64MultiArray` channel (the MCAP writer merges
+    /// channels of equal content; the array's label tells them apart),
+    /// twist has its `TwistStamped` channel.
+    #[test]
+    fn the_cmd_schema_follows_the_output_mode() {
+        let path = temp_file("modes");
+        let s = short_scenario();
+        let mut rec = Recorder::create(&path, &s, "test").unwrap();
+        let header = Header {
+            stamp: Time::default(),
+            frame_id: frames::BASE_LINK,
+        };
+        let v = Vector2::new(0.5, -0.1);
+        for (k, c) in [
+            Command::Torque(v),
+            Command::WheelSpeed(v),
+            Command::Twist(v),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            rec.write_command(k as u64, header, c).unwrap();
+            rec.write_command(k as u64 + 10, header, c).unwrap();
+        }
+        rec.finish().unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        std::fs::remove_file(&path).ok();
+        assert_eq!(
+            schemas_of(&bytes, topics::CMD),
+            [
+                "geometry_msgs/msg/TwistStamped",
+                "std_msgs/msg/Float64MultiArray"
+            ]
+        );
+        let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
+        let counts = summary.stats.unwrap().channel_message_counts;
+        let mut cmd: Vec<u64> = summary
+            .channels
+            .values()
+            .filter(|c| c.topic == topics::CMD)
+            .map(|c| counts[&c.id])
+            .collect();
+        cmd.sort();
+        assert_eq!(cmd, [2, 4]);
+    }
+
+    /// A full disk is an error naming the file, not a panic.
+    #[test]
+    fn a_full_disk_is_an_error_naming_the_file() {
+        let full = Path::new("/dev/full");
+        if !full.exists() {
+            return;
+        }
+        let s = short_scenario();
+        let reference = s.build_reference().unwrap();
+        let closed_loop = s.closed_loop(reference.as_ref()).unwrap();
+        let mut controller = s.controller().unwrap();
+        let err = simulate(&closed_loop, &mut controller, &s, Some(full)).unwrap_err();
+        let msg = format!("{err:#}");
+        assert!(msg.contains("/dev/full"), "{msg}");
+    }
 
     #[test]
     fn qos_profile_is_the_rosbag2_yaml() {
