@@ -110,12 +110,9 @@ pub fn simulate_guarded(
     mcap: Option<&Path>,
 ) -> std::result::Result<std::result::Result<Simulation, String>, String> {
     catch_unwind(AssertUnwindSafe(|| {
-        let reference = scenario.build_reference().map_err(|e| e.to_string())?;
-        let mut controller = scenario.build_controller(kind).map_err(|e| e.to_string())?;
-        let closed_loop = scenario
-            .closed_loop(reference.as_ref())
-            .map_err(|e| e.to_string())?;
-        crate::mcap::simulate(&closed_loop, &mut controller, scenario, mcap)
+        let mut tracker = scenario.tracker_for(kind).map_err(|e| e.to_string())?;
+        let closed_loop = scenario.closed_loop().map_err(|e| e.to_string())?;
+        crate::mcap::simulate(&closed_loop, &mut tracker, scenario, mcap)
             .map(|(sim, _)| sim)
             .map_err(|e| format!("{e:#}"))
     }))

@@ -21,8 +21,7 @@ use std::time::{Duration, Instant};
 use ::mcap::records::{MessageHeader, Metadata};
 use ::mcap::{Compression, WriteOptions, Writer};
 use anyhow::{anyhow, Context, Result};
-use nalgebra::Vector2;
-use wmr_mpc::control::{Controller, Prediction};
+use wmr_mpc::control::{DriveCommand, OutputMode, Prediction, Tracker};
 use wmr_mpc::reference::Reference;
 use wmr_mpc::scenario::Scenario;
 use wmr_mpc::sim::{ClosedLoop, Simulation, StepRecord};
@@ -40,51 +39,14 @@ use super::topics;
 /// At most this many poses in the one `/reference/path` message.
 pub const MAX_PATH_POSES: usize = 10_000;
 
-/// The command of one step in the controller's output mode: what `/cmd`
-/// carries, and so its schema. Today every controller commands torques;
-/// the wheel-speed and twist modes of issue 10 map onto the other variants.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[cfg_attr(not(test), allow(dead_code))]
-pub enum Command {
-    /// Wheel torques `(tau_r, tau_l)` (N m): `std_msgs/msg/Float64MultiArray`.
-    Torque(Vector2<f64>),
-    /// Wheel speed set-points `(nu_r, nu_l)` (rad/s): `std_msgs/msg/Float64MultiArray`.
-    WheelSpeed(Vector2<f64>),
-    /// Body twist set-point `(v, omega)` (m/s, rad/s): `geometry_msgs/msg/TwistStamped`
-    /// in `base_link`.
-    Twist(Vector2<f64>),
-}
-
-impl Command {
-    /// The command a step record holds (today: the commanded torques).
-    pub fn of(record: &StepRecord) -> Self {
-        Command::Torque(record.tau_cmd)
-    }
-
-    /// Index of the mode (0 torque, 1 wheel speed, 2 twist).
-    fn mode(&self) -> usize {
-        match self {
-            Command::Torque(_) => 0,
-            Command::WheelSpeed(_) => 1,
-            Command::Twist(_) => 2,
-        }
-    }
-
-    /// The schema of `/cmd` in this mode.
-    pub fn schema(&self) -> &'static MsgDef {
-        match self {
-            Command::Torque(_) | Command::WheelSpeed(_) => &schemas::FLOAT64_MULTI_ARRAY,
-            Command::Twist(_) => &schemas::TWIST_STAMPED,
-        }
-    }
-
-    /// The label of the array's one dimension (its values, in order).
-    fn label(&self) -> &'static str {
-        match self {
-            Command::Torque(_) => "wheel_torque_right_left",
-            Command::WheelSpeed(_) => "wheel_speed_right_left",
-            Command::Twist(_) => "",
-        }
+/// The schema of `/cmd` in the output `mode`: wheel torques and wheel
+/// speeds as `std_msgs/msg/Float64MultiArray` `[right, left]` (ros2_control's
+/// forward command controllers take them so), the twist as
+/// `geometry_msgs/msg/TwistStamped` in `base_link`.
+fn command_schema(mode: OutputMode) -> &'static MsgDef {
+    match mode {
+        OutputMode::Torque | OutputMode::WheelSpeed => &schemas::FLOAT64_MULTI_ARRAY,
+        OutputMode::Twist => &schemas::TWIST_STAMPED,
     }
 }
 
@@ -115,8 +77,8 @@ struct Channels {
     reference_path_points: u16,
     reference_window_points: u16,
     prediction_points: u16,
-    /// `/cmd`, one channel per command mode, added on first use.
-    cmd: [Option<u16>; 3],
+    /// `/cmd`, with the schema of the output mode.
+    cmd: u16,
 }
 
 /// `offered_qos_profiles` as rosbag2 (Iron and later) writes it: a YAML list
@@ -151,6 +113,8 @@ pub struct Recorder {
     cdr: CdrWriter,
     geometry: Geometry,
     reference: Box<dyn Reference>,
+    /// The controller's output mode: what `/cmd` carries.
+    output: OutputMode,
     /// Window grid without a prediction: (dt, horizon N).
     default_grid: (f64, usize),
     poses: Vec<TimedPose>,
@@ -206,7 +170,11 @@ impl Recorder {
                 false,
             )?,
             prediction_points: add(topics::PREDICTION_POINTS, &schemas::POINT_CLOUD2, false)?,
-            cmd: [None; 3],
+            cmd: add(
+                topics::CMD,
+                command_schema(scenario.controller.output),
+                false,
+            )?,
         };
         let metadata = BTreeMap::from([
             ("scenario".to_string(), scenario.name.clone()),
@@ -227,6 +195,7 @@ impl Recorder {
             cdr: CdrWriter::new(),
             geometry: Geometry::of(scenario)?,
             reference: scenario.build_reference()?,
+            output: scenario.controller.output,
             default_grid: (scenario.controller.mpc.dt, scenario.controller.mpc.horizon),
             poses: Vec::new(),
             points: Vec::new(),
@@ -349,7 +318,7 @@ impl Recorder {
             effort: r.motor_torque.as_slice(),
         };
         self.write(self.ch.joint_states, ns, &joints)?;
-        self.write_command(ns, at_base, Command::of(r))?;
+        self.write_command(ns, at_base, r.setpoints.command(self.output))?;
         let (qp_status, qp_iterations, active_rows, solve_us) = match &r.qp {
             Some(qp) => (
                 qp.status.as_str(),
@@ -373,33 +342,27 @@ impl Recorder {
         self.write_horizon(ns, r.t, prediction)
     }
 
-    /// `/cmd` on the channel of the command's mode (added on first use).
-    fn write_command(&mut self, ns: u64, header: Header<'_>, command: Command) -> Result<()> {
-        let mode = command.mode();
-        let channel = match self.ch.cmd[mode] {
-            Some(c) => c,
-            None => {
-                let def = command.schema();
-                let c = add_channel(&mut self.out, topics::CMD, def, false)?;
-                self.channel_state.insert(c, (def.name, 0));
-                self.ch.cmd[mode] = Some(c);
-                c
-            }
-        };
+    /// `/cmd`: the step's command in the output mode.
+    fn write_command(&mut self, ns: u64, header: Header<'_>, command: DriveCommand) -> Result<()> {
+        let values = command.values();
         match command {
-            Command::Torque(v) | Command::WheelSpeed(v) => {
-                let array = Float64MultiArray {
-                    label: command.label(),
-                    data: v.as_slice(),
+            DriveCommand::Torque { .. } | DriveCommand::WheelSpeed { .. } => {
+                let label = match command {
+                    DriveCommand::Torque { .. } => "wheel_torque_right_left",
+                    _ => "wheel_speed_right_left",
                 };
-                self.write(channel, ns, &array)
+                let array = Float64MultiArray {
+                    label,
+                    data: values.as_slice(),
+                };
+                self.write(self.ch.cmd, ns, &array)
             }
-            Command::Twist(v) => {
+            DriveCommand::Twist { v, w } => {
                 let twist = TwistStamped {
                     header,
-                    twist: super::messages::Twist::planar(v[0], v[1]),
+                    twist: super::messages::Twist::planar(v, w),
                 };
-                self.write(channel, ns, &twist)
+                self.write(self.ch.cmd, ns, &twist)
             }
         }
     }
@@ -520,19 +483,19 @@ impl Recorder {
     }
 }
 
-/// Runs `closed_loop` with `controller`, streaming the run into the MCAP
+/// Runs `closed_loop` with `tracker`, streaming the run into the MCAP
 /// file `path` if there is one; the file is complete when this returns `Ok`.
 pub fn simulate(
-    closed_loop: &ClosedLoop<'_>,
-    controller: &mut dyn Controller,
+    closed_loop: &ClosedLoop,
+    tracker: &mut Tracker,
     scenario: &Scenario,
     path: Option<&Path>,
 ) -> Result<(Simulation, Option<Written>)> {
     let mut recorder = match path {
-        Some(p) => Some(Recorder::create(p, scenario, controller.name())?),
+        Some(p) => Some(Recorder::create(p, scenario, tracker.controller().name())?),
         None => None,
     };
-    let sim = closed_loop.run_with(controller, |record, prediction| {
+    let sim = closed_loop.run_with(tracker, |record, prediction| {
         if let Some(r) = recorder.as_mut() {
             r.record(record, prediction);
         }
@@ -556,6 +519,7 @@ fn add_channel(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use nalgebra::Vector2;
 
     fn short_scenario() -> Scenario {
         Scenario {
@@ -568,64 +532,63 @@ mod tests {
         std::env::temp_dir().join(format!("wmr-mpc-mcap-{}-{name}.mcap", std::process::id()))
     }
 
-    /// The schema names of the channels of `topic`.
-    fn schemas_of(bytes: &[u8], topic: &str) -> Vec<String> {
-        let summary = ::mcap::Summary::read(bytes).unwrap().unwrap();
-        let mut names: Vec<String> = summary
-            .channels
-            .values()
-            .filter(|c| c.topic == topic)
-            .map(|c| c.schema.as_ref().unwrap().name.clone())
-            .collect();
-        names.sort();
-        names
-    }
-
-    /// `/cmd` gets the schema of the output mode: torque and wheel speed
-    /// share the one `Float64MultiArray` channel (the MCAP writer merges
-    /// channels of equal content; the array's label tells them apart),
-    /// twist has its `TwistStamped` channel.
+    /// `/cmd` carries the command of the scenario's output mode, with its
+    /// schema: the values (decoded by hand from the CDR) are the records'
+    /// set-points of that mode.
     #[test]
-    fn the_cmd_schema_follows_the_output_mode() {
-        let path = temp_file("modes");
-        let s = short_scenario();
-        let mut rec = Recorder::create(&path, &s, "test").unwrap();
-        let header = Header {
-            stamp: Time::default(),
-            frame_id: frames::BASE_LINK,
-        };
-        let v = Vector2::new(0.5, -0.1);
-        for (k, c) in [
-            Command::Torque(v),
-            Command::WheelSpeed(v),
-            Command::Twist(v),
-        ]
-        .into_iter()
-        .enumerate()
-        {
-            rec.write_command(k as u64, header, c).unwrap();
-            rec.write_command(k as u64 + 10, header, c).unwrap();
+    fn the_cmd_channel_follows_the_output_mode() {
+        for (mode, schema) in [
+            (OutputMode::Torque, "std_msgs/msg/Float64MultiArray"),
+            (OutputMode::WheelSpeed, "std_msgs/msg/Float64MultiArray"),
+            (OutputMode::Twist, "geometry_msgs/msg/TwistStamped"),
+        ] {
+            let mut s = short_scenario();
+            s.controller.output = mode;
+            let path = temp_file(mode.as_str());
+            let mut tracker = s.tracker().unwrap();
+            let closed_loop = s.closed_loop().unwrap();
+            let (sim, _) = simulate(&closed_loop, &mut tracker, &s, Some(&path)).unwrap();
+            let bytes = std::fs::read(&path).unwrap();
+            std::fs::remove_file(&path).ok();
+            let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
+            let cmd: Vec<_> = summary
+                .channels
+                .values()
+                .filter(|c| c.topic == topics::CMD)
+                .collect();
+            assert_eq!(cmd.len(), 1, "{mode:?}");
+            assert_eq!(cmd[0].schema.as_ref().unwrap().name, schema, "{mode:?}");
+            let messages: Vec<_> = ::mcap::MessageStream::new(&bytes)
+                .unwrap()
+                .map(|m| m.unwrap())
+                .filter(|m| m.channel.topic == topics::CMD)
+                .collect();
+            assert_eq!(messages.len(), sim.records.len());
+            for (m, r) in messages.iter().zip(&sim.records) {
+                let d = &m.data[4..];
+                let f64_at = |at: usize| f64::from_le_bytes(d[at..at + 8].try_into().unwrap());
+                let got = match mode {
+                    // layout: dim count 4, label length 4 + 24 bytes
+                    // "wheel_..._right_left\0" (23 or 22 + NUL), size, stride,
+                    // data_offset, then the data count and the doubles.
+                    OutputMode::Torque | OutputMode::WheelSpeed => {
+                        let label = u32::from_le_bytes(d[4..8].try_into().unwrap()) as usize;
+                        let count_at = (8 + label).next_multiple_of(4) + 12;
+                        let first = (count_at + 4).next_multiple_of(8);
+                        Vector2::new(f64_at(first), f64_at(first + 8))
+                    }
+                    // header: stamp 8, "base_link\0" 4 + 10, pad to 24;
+                    // linear x at 24, angular z at 24 + 40.
+                    OutputMode::Twist => Vector2::new(f64_at(24), f64_at(64)),
+                };
+                let want = match mode {
+                    OutputMode::Torque => r.setpoints.torque,
+                    OutputMode::WheelSpeed => r.setpoints.wheel_speed,
+                    OutputMode::Twist => r.setpoints.twist,
+                };
+                assert_eq!(got, want, "{mode:?} at t = {}", r.t);
+            }
         }
-        rec.finish().unwrap();
-        let bytes = std::fs::read(&path).unwrap();
-        std::fs::remove_file(&path).ok();
-        assert_eq!(
-            schemas_of(&bytes, topics::CMD),
-            [
-                "geometry_msgs/msg/TwistStamped",
-                "std_msgs/msg/Float64MultiArray"
-            ]
-        );
-        let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
-        let counts = summary.stats.unwrap().channel_message_counts;
-        let mut cmd: Vec<u64> = summary
-            .channels
-            .values()
-            .filter(|c| c.topic == topics::CMD)
-            .map(|c| counts[&c.id])
-            .collect();
-        cmd.sort();
-        assert_eq!(cmd, [2, 4]);
     }
 
     /// A full disk is an error naming the file, not a panic.
@@ -636,10 +599,9 @@ mod tests {
             return;
         }
         let s = short_scenario();
-        let reference = s.build_reference().unwrap();
-        let closed_loop = s.closed_loop(reference.as_ref()).unwrap();
-        let mut controller = s.controller().unwrap();
-        let err = simulate(&closed_loop, &mut controller, &s, Some(full)).unwrap_err();
+        let closed_loop = s.closed_loop().unwrap();
+        let mut tracker = s.tracker().unwrap();
+        let err = simulate(&closed_loop, &mut tracker, &s, Some(full)).unwrap_err();
         let msg = format!("{err:#}");
         assert!(msg.contains("/dev/full"), "{msg}");
     }

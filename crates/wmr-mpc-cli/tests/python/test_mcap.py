@@ -57,6 +57,7 @@ duration = 3.0
 d = 0.2
 [controller]
 kind = "{kind}"
+output = "{output}"
 [controller.output_point]
 x_r = 0.3
 y_r = 0.1
@@ -117,12 +118,17 @@ def tmp(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def mpc(tmp) -> Run:
-    return Run(run_folder(tmp, "mpc", SCENARIO.format(kind="fl-mpc")))
+    return Run(run_folder(tmp, "mpc", SCENARIO.format(kind="fl-mpc", output="torque")))
 
 
 @pytest.fixture(scope="module")
 def kanayama(tmp) -> Run:
-    return Run(run_folder(tmp, "kanayama", SCENARIO.format(kind="kanayama")))
+    return Run(run_folder(tmp, "kanayama", SCENARIO.format(kind="kanayama", output="torque")))
+
+
+@pytest.fixture(scope="module")
+def twist(tmp) -> Run:
+    return Run(run_folder(tmp, "twist", SCENARIO.format(kind="fl-mpc", output="twist")))
 
 
 @pytest.fixture(scope="module")
@@ -180,9 +186,9 @@ def test_channels_are_ros2_cdr_with_qos_profiles(mpc):
             assert set(p[d]) == {"sec", "nsec"}
 
 
-def test_message_counts_are_the_steps(mpc, kanayama, boom):
-    assert mpc.steps == 60 and boom.steps == 21
-    for run, predicts in ((mpc, True), (kanayama, False), (boom, True)):
+def test_message_counts_are_the_steps(mpc, kanayama, twist, boom):
+    assert mpc.steps == 60 and twist.steps == 60 and boom.steps == 21
+    for run, predicts in ((mpc, True), (kanayama, False), (twist, True), (boom, True)):
         for topic in PER_STEP:
             assert len(run.messages[topic]) == run.steps, topic
         for topic in PREDICTION:
@@ -308,6 +314,20 @@ def test_joint_states_cmd_and_status_equal_the_log(mpc):
     np.testing.assert_allclose([m.error for m in st], mpc.col("error"), rtol=1e-15)
 
 
+def test_cmd_of_a_twist_controller_is_a_twist_in_base_link(twist):
+    (channel,) = [c for c in twist.summary.channels.values() if c.topic == "/cmd"]
+    assert twist.summary.schemas[channel.schema_id].name == "geometry_msgs/msg/TwistStamped"
+    cmd = twist.msgs("/cmd")
+    assert {m.header.frame_id for m in cmd} == {"base_link"}
+    v = np.array([m.twist.linear.x for m in cmd])
+    assert all(m.twist.linear.y == 0.0 and m.twist.angular.x == 0.0 for m in cmd)
+    # The set-point is the speed planned for the end of the step; the
+    # velocity drive (40 rad/s bandwidth) follows it, so once moving the
+    # robot's speed at the next step is within 2 % of it (0.4 % measured).
+    odom_v = np.array([m.twist.twist.linear.x for m in twist.msgs("/odom")])
+    assert np.max(np.abs(v[20:-1] - odom_v[21:])) < 0.02 * np.max(np.abs(odom_v))
+
+
 # --- reference and prediction ---------------------------------------------------
 
 
@@ -388,8 +408,8 @@ def same(a, b, where="") -> None:
         assert a == b, (where, a, b)
 
 
-def test_rosbags_decodes_every_message_the_same(mpc, kanayama):
-    for run in (mpc, kanayama):
+def test_rosbags_decodes_every_message_the_same(mpc, kanayama, twist):
+    for run in (mpc, kanayama, twist):
         with AnyReader([run.mcap], default_typestore=get_typestore(Stores.EMPTY)) as reader:
             assert reader.message_count == sum(len(v) for v in run.messages.values())
             seen = defaultdict(int)
