@@ -59,7 +59,7 @@ pub fn run(
     // The closed loop's time without the time spent writing run.mcap.
     let wall = start.elapsed().as_secs_f64() - written.map_or(0.0, |w| w.record_time_s);
     let metrics = Metrics::of(&sim);
-    let summary = RunSummary::new(&scenario, tracker.controller().name(), &metrics, wall);
+    let summary = RunSummary::new(&scenario, scenario.controller.kind.as_str(), &metrics, wall);
     write_run_folder(staging, &out, &scenario, &sim, &summary, png)
         .with_context(|| format!("writing the run folder {}", out.display()))?;
     print_table(&scenario, &summary, &out);
