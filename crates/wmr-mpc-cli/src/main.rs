@@ -9,6 +9,7 @@ mod bench;
 mod compare;
 mod console;
 mod figures;
+mod mcap;
 mod out_dir;
 mod output;
 mod plot;
@@ -43,6 +44,9 @@ enum Command {
         /// Do not write PNG copies of the figures (SVG only).
         #[arg(long)]
         no_png: bool,
+        /// Do not write run.mcap (ROS 2 messages for Foxglove and Rerun).
+        #[arg(long)]
+        no_mcap: bool,
         /// Print the fully resolved scenario and exit.
         #[arg(long)]
         print_config: bool,
@@ -65,6 +69,9 @@ enum Command {
         /// Do not write PNG copies of the figures (SVG only).
         #[arg(long)]
         no_png: bool,
+        /// Also write one MCAP file per run, `<scenario>-<controller>.mcap`.
+        #[arg(long)]
+        mcap: bool,
     },
     /// Monte Carlo over the scenario's [uncertainty]: runs.csv, summary.json,
     /// histograms.
@@ -91,6 +98,9 @@ enum Command {
         /// Do not write PNG copies of the figures (SVG only).
         #[arg(long)]
         no_png: bool,
+        /// Keep each run's folder `run-<index>/` (config.toml, run.mcap, log.csv).
+        #[arg(long)]
+        keep: bool,
     },
     /// Time the QP backends on recorded per-axis QPs of fl-mpc and print
     /// one table (median, p99, ratio to the dual active-set solver, error).
@@ -139,15 +149,17 @@ fn main() -> ExitCode {
             scenario,
             out,
             no_png,
+            no_mcap,
             print_config,
-        } => run::run(scenario.as_deref(), out, !no_png, print_config),
+        } => run::run(scenario.as_deref(), out, !no_png, !no_mcap, print_config),
         Command::Compare {
             scenarios,
             controllers,
             out,
             jobs,
             no_png,
-        } => compare::compare(&scenarios, &controllers, out, jobs, !no_png),
+            mcap,
+        } => compare::compare(&scenarios, &controllers, out, jobs, !no_png, mcap),
         Command::Sweep {
             scenario,
             runs,
@@ -156,6 +168,7 @@ fn main() -> ExitCode {
             controller,
             out,
             no_png,
+            keep,
         } => sweep::sweep(sweep::SweepArgs {
             scenario,
             runs,
@@ -164,6 +177,7 @@ fn main() -> ExitCode {
             controller,
             out,
             png: !no_png,
+            keep,
         }),
         Command::Bench { quick, out } => bench::bench(quick, out),
     };

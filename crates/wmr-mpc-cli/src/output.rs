@@ -171,7 +171,8 @@ pub fn write_log(dir: &Path, sim: &Simulation) -> Result<()> {
     Ok(())
 }
 
-/// Writes the files of the run folder into `dir` (the staging folder).
+/// Writes the files of the run folder into `dir` (the staging folder,
+/// which may hold `run.mcap` already).
 pub fn write_run_folder(
     dir: &Path,
     scenario: &Scenario,

@@ -37,6 +37,7 @@ pub fn run(
     scenario: Option<&str>,
     out: Option<PathBuf>,
     png: bool,
+    mcap: bool,
     print_config: bool,
 ) -> Result<Finished> {
     let scenario = load_scenario(scenario)?;
@@ -51,11 +52,19 @@ pub fn run(
         .map_err(|e| UserError(e.to_string()))?;
     // Refuse an unusable output folder before spending time on the run.
     let staging = crate::out_dir::prepare(&out, "run")?;
+    let mcap = mcap.then(|| staging.path().join(crate::mcap::FILE_NAME));
     let start = Instant::now();
     let mut progress = StepProgress::new(closed_loop.steps);
-    let sim = closed_loop.run_with(&mut tracker, |_, _| progress.step());
+    let (sim, written) = crate::mcap::simulate(
+        &closed_loop,
+        &mut tracker,
+        &scenario,
+        mcap.as_deref(),
+        |_, _| progress.step(),
+    )?;
     progress.finish();
-    let wall = start.elapsed().as_secs_f64();
+    // The closed loop's time without the time spent writing run.mcap.
+    let wall = start.elapsed().as_secs_f64() - written.map_or(0.0, |w| w.record_time_s);
     let metrics = Metrics::of(&sim);
     let summary = RunSummary::new(&scenario, scenario.controller.kind.as_str(), &metrics, wall);
     write_run_folder(staging.path(), &scenario, &sim, &summary, png)

@@ -82,6 +82,7 @@ pub const RUN_FILES: &[&str] = &[
     "error.svg",
     "log.csv",
     "path.svg",
+    "run.mcap",
     "summary.json",
     "torques.svg",
 ];
