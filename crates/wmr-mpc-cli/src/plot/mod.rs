@@ -1,51 +1,41 @@
-//! Publication-quality line figures (SVG and PNG) of plain `f64` data.
+//! Line figures (SVG and PNG) of plain `f64` data, on plotters' charts.
 //!
-//! The module knows nothing about robots or controllers: callers hand it
-//! slices of numbers grouped into [`Series`] and [`Figure`]s, and
-//! [`write_figure`] / [`write_panels`] write `<stem>.svg` (and optionally
-//! `<stem>.png`) into a directory.
+//! The module knows nothing about robots: callers group slices of numbers
+//! into [`Series`] and [`Figure`]s, and [`write_figure`], [`write_panels`]
+//! (stacked, shared x) and [`write_grid`] write `<stem>.svg` (and
+//! `<stem>.png`); a [`Backdrop`] renders animation frames over fixed axes.
 //!
-//! Design notes:
+//! plotters does the charts: `ChartBuilder` label areas, its mesh (grid,
+//! ticks, tick labels, axis labels), its series (`LineSeries`,
+//! `DashedLineSeries`, circles) and its legend box. What it lacks is here:
 //!
-//! * Text uses DejaVu Sans, embedded in the binary and registered once with
-//!   plotters' `ab_glyph` font table, so no system font library or font file
-//!   is needed at run time. The family name is also written into the SVG
-//!   with a generic `sans-serif` fallback.
-//! * Axes, ticks, legend and line styles are drawn here rather than by the
-//!   plotters chart builder, which gives full control over the layout: tick
-//!   labels are measured so nothing is clipped, a legend is placed in the
-//!   corner with the least ink (and head-room is added above the data when
-//!   every corner is busy), and equal-aspect figures get the same units per
-//!   pixel on both axes.
-//! * Non-finite values (NaN, ±inf) break a line into separate pieces and are
-//!   ignored when axis ranges are computed. Empty series still get a legend
-//!   entry, marked "(no data)"; a panel without any finite point shows a note.
-//! * Long series are reduced in pixel space before drawing (for every pixel
-//!   column only the first, lowest, highest and last point of a run of
-//!   consecutive points is kept), so 10⁵ or more points are cheap and the
-//!   picture is unchanged.
-//! * PNGs are rendered at a multiple of the output size and box-filtered
-//!   down, which anti-aliases lines and markers. SVGs are drawn on a 4×
-//!   larger canvas and scaled back with their `viewBox`, because plotters
-//!   writes integer coordinates.
+//! * Ticks are plotters' key points (1, 2, 5 × 10ⁿ), made equal on both
+//!   axes of an equal-aspect figure, and written with the decimals the step
+//!   needs and a typographic minus. Label areas are sized from the measured
+//!   labels, so nothing is clipped.
+//! * The legend goes to the corner (or edge middle) where it hides the least
+//!   drawn line length; when every place hides data, head-room is added
+//!   above the data.
+//! * Long series are decimated ([`decimate`]): per pixel column only the
+//!   first, lowest, highest and last of consecutive points stay, and a
+//!   stretch that retraces pixels the series has already inked (a converged
+//!   lap) is dropped, so a 10⁶-step run draws as fast and as small as a short
+//!   one. Non-finite samples break a line; an empty series is marked
+//!   "(no data)" in the legend, a chart without data says so.
+//! * SVGs are drawn on a 4× canvas and scaled back with their `viewBox`
+//!   (plotters writes integer pixels); PNGs are drawn at up to 3× and box
+//!   filtered down (anti-aliasing). Text is DejaVu Sans, embedded in the
+//!   binary and registered with plotters' `ab_glyph` font table (no system
+//!   fonts), its size corrected so SVG and PNG text match.
 //!
-//! Files: [`scene`] cleans the input up, [`scale`] computes ranges and ticks,
-//! [`layout`] places panels, axes and legends ([`legend`]), [`render`] draws
-//! them through the [`painter`] (text, rectangles) and [`draw`] (data
-//! series) helpers, and [`backend`] writes the SVG and PNG files with the
-//! font registered by [`font`]. Sizes and colours live in [`style`].
+//! Files: [`chart`] lays out and draws one chart, [`decimate`] reduces the
+//! data, [`render`] writes the files and frames, [`histogram`] builds
+//! histograms on a [`Figure`].
 
-mod backend;
-mod draw;
-mod font;
+mod chart;
+mod decimate;
 pub mod histogram;
-mod layout;
-mod legend;
-mod painter;
 mod render;
-mod scale;
-mod scene;
-mod style;
 #[cfg(test)]
 mod tests;
 
@@ -53,12 +43,10 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use backend::write_scene;
-use scene::Scene;
+pub use render::{Backdrop, Overlay};
 
 /// How a [`Series`] is drawn.
-// Not every caller uses every variant; the figure module is generic.
-#[allow(dead_code)]
+#[allow(dead_code)] // Not every caller uses every variant.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum LineKind {
     /// A continuous solid line (the default).
@@ -72,9 +60,8 @@ pub enum LineKind {
 
 /// One data series of a [`Figure`]: `y[i]` plotted against `x[i]`.
 ///
-/// If `x` and `y` differ in length the extra samples of the longer slice are
-/// ignored. Samples where `x` or `y` is not finite are skipped, and a line is
-/// broken there.
+/// Extra samples of the longer of `x` and `y` are ignored. Samples where
+/// `x` or `y` is not finite are skipped, and a line is broken there.
 #[derive(Debug, Clone, Copy)]
 pub struct Series<'a> {
     /// Legend text; an empty label leaves the series out of the legend.
@@ -87,8 +74,7 @@ pub struct Series<'a> {
     pub style: LineKind,
 }
 
-// Convenience constructors; not every caller needs all of them.
-#[allow(dead_code)]
+#[allow(dead_code)] // Convenience constructors; not every caller needs all.
 impl<'a> Series<'a> {
     /// A solid-line series.
     pub fn solid(label: &'a str, x: &'a [f64], y: &'a [f64]) -> Self {
@@ -105,18 +91,18 @@ impl<'a> Series<'a> {
         Self::with_style(label, x, y, LineKind::Points)
     }
 
-    fn with_style(label: &'a str, x: &'a [f64], y: &'a [f64], style: LineKind) -> Self {
+    /// A series of the given style.
+    pub fn with_style(label: &'a str, x: &'a [f64], y: &'a [f64], style: LineKind) -> Self {
         Self { label, x, y, style }
     }
 }
 
 /// A single set of axes with any number of series.
 ///
-/// Axis labels should carry units, e.g. `"x [m]"` or `"time [s]"`.
-/// Series are coloured in order from the colour-blind-safe Okabe–Ito
-/// palette and drawn in order (later ones on top), except that dashed series
-/// are drawn after all others so a reference stays visible where the data
-/// coincides with it.
+/// Axis labels should carry units, e.g. `"x (m)"`. Series take the colours
+/// of the colour-blind-safe Okabe–Ito palette in order and are drawn in
+/// order (later ones on top), dashed series last so that a reference stays
+/// visible where the data coincides with it.
 #[derive(Debug, Clone)]
 pub struct Figure<'a> {
     /// Title drawn above the axes (may be empty).
@@ -132,24 +118,19 @@ pub struct Figure<'a> {
     pub equal_aspect: bool,
 }
 
-/// Writes `fig` to `<dir>/<stem>.svg` and, if `png` is true, also to
-/// `<dir>/<stem>.png` (1000 × 750 px). `dir` is created if needed.
+/// Writes `fig` to `<dir>/<stem>.svg` and, if `png`, `<dir>/<stem>.png`
+/// (1000 × 750 px). `dir` is created if needed.
 ///
-/// Any input data is accepted (empty, NaN, infinite, mismatched lengths);
-/// errors are only returned for I/O or rendering failures and name the file.
+/// Any data is accepted (empty, NaN, infinite, mismatched lengths); errors
+/// are I/O or rendering failures and name the file.
 pub fn write_figure(fig: &Figure, dir: &Path, stem: &str, png: bool) -> Result<()> {
-    write_scene(&Scene::single(fig), dir, stem, png)
+    render::write_files(&render::Layout::Single(fig), dir, stem, png)
 }
 
-/// Writes several panels stacked vertically that share the x axis (for
-/// example torques on top and wheel speeds below) to `<dir>/<stem>.svg` and,
-/// if `png` is true, `<dir>/<stem>.png`. `dir` is created if needed.
-///
-/// `title` is the overall title. Each panel's own `title` is shown as a
-/// sub-title above it (if non-empty) and its `y_label` on its vertical axis;
-/// the x range is the union over all panels and the x label is taken from
-/// the bottom panel (or the first panel that has one). `equal_aspect` is
-/// honoured only when there is exactly one panel, since the x axis is shared.
+/// Writes panels stacked vertically on a shared x axis (the union of their
+/// x ranges; tick labels and x label under the bottom panel) to
+/// `<dir>/<stem>.svg` (and `.png`). `title` is the overall title; each
+/// panel's own `title` is its sub-title. `equal_aspect` is ignored.
 pub fn write_panels(
     title: &str,
     panels: &[Figure],
@@ -157,5 +138,20 @@ pub fn write_panels(
     stem: &str,
     png: bool,
 ) -> Result<()> {
-    write_scene(&Scene::stacked(title, panels), dir, stem, png)
+    render::write_files(&render::Layout::Stacked(title, panels), dir, stem, png)
+}
+
+/// Writes panels on a grid of `cols` columns, each with its own axes, to
+/// `<dir>/<stem>.svg` (and `.png`); `title` is the overall title, each
+/// panel's `title` its sub-title.
+pub fn write_grid(
+    title: &str,
+    panels: &[Figure],
+    cols: usize,
+    dir: &Path,
+    stem: &str,
+    png: bool,
+) -> Result<()> {
+    let layout = render::Layout::Grid(title, panels, cols.max(1));
+    render::write_files(&layout, dir, stem, png)
 }

@@ -1,175 +1,342 @@
-//! Rendering: draws a laid-out scene (grid, data, frame, ticks, labels,
-//! legends and title) onto a plotters drawing area.
+//! Rendering: figures to SVG (4× canvas, scaled back by its `viewBox`) and
+//! supersampled PNG files, and animation frames over a [`Backdrop`].
 
-use anyhow::Result;
-use plotters::backend::DrawingBackend;
+use std::path::Path;
+
+use anyhow::{anyhow, Context, Result};
+use plotters::backend::RGBPixel;
 use plotters::coord::Shift;
-use plotters::drawing::DrawingArea;
-use plotters::style::text_anchor::HPos;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::backend::{drawing_error, Output};
-use super::layout::layout;
-use super::legend::draw_legend;
-use super::painter::{ellipsize, to_px, Painter, VRef};
-use super::scene::Scene;
-use super::style::{
-    AXIS_LABEL_SIZE, BACKGROUND, FRAME, FRAME_WIDTH, GRID, GRID_WIDTH, NOTE, NOTE_SIZE,
-    OUTER_MARGIN, SUBTITLE_SIZE, TEXT, TICK_LABEL_GAP, TICK_LABEL_SIZE, TICK_LENGTH,
-};
-use super::LineKind;
+use super::chart::{self, build, draw, draw_runs, plan, Key, Pen, Spec, PALETTE, SUBTITLE, TITLE};
+use super::decimate::{keep, P};
+use super::{Figure, LineKind};
 
-pub(super) fn render<DB: DrawingBackend>(
-    scene: &Scene,
-    area: &DrawingArea<DB, Shift>,
-    out: Output,
-    scale: f64,
-) -> Result<()> {
-    let p = Painter {
-        area,
-        out,
-        s: scale,
-    };
-    area.fill(&BACKGROUND).map_err(drawing_error)?;
-    let (w, h) = area.dim_in_pixel();
-    let lay = layout(scene, &p, f64::from(w), f64::from(h));
-    let s = p.s;
-    let n_panels = lay.panels.len();
+/// Canvas pixels per SVG pixel.
+const SVG_SCALE: u32 = 4;
+/// Budget of a supersampled PNG canvas (bytes); at most 3× per axis.
+const SUPERSAMPLE_BUDGET: u64 = 96 << 20;
 
-    for (i, (pd, pl)) in scene.panels.iter().zip(&lay.panels).enumerate() {
-        let r = pl.rect;
-        let m = pl.mapping();
-        // Grid.
-        for &t in &pl.x.ticks {
-            p.vline(m.px(t), r.y0, r.y1, GRID_WIDTH, &GRID)?;
-        }
-        for &t in &pl.y.ticks {
-            p.hline(r.x0, r.x1, m.py(t), GRID_WIDTH, &GRID)?;
-        }
-        // Data. Dashed series (references, limits) go on top: their gaps
-        // keep the data underneath visible where the two coincide.
-        for dashed_pass in [false, true] {
-            for (sd, g) in pd.series.iter().zip(&pl.geoms) {
-                if (sd.kind == LineKind::Dashed) == dashed_pass {
-                    p.series(g, sd.kind, &sd.color)?;
-                }
+/// How panels are arranged.
+pub(super) enum Layout<'a> {
+    Single(&'a Figure<'a>),
+    Stacked(&'a str, &'a [Figure<'a>]),
+    Grid(&'a str, &'a [Figure<'a>], usize),
+}
+
+impl Layout<'_> {
+    fn size(&self) -> (u32, u32) {
+        let n = match self {
+            Layout::Single(_) => return (1000, 750),
+            Layout::Stacked(_, p) => p.len().max(1) as f64,
+            Layout::Grid(_, p, cols) => {
+                return (1000, (120 + 440 * p.len().div_ceil(*cols).max(1)) as u32)
             }
-        }
-        // Frame, drawn over the data so lines end cleanly at the axes.
-        let fw = f64::from(p.width(FRAME_WIDTH));
-        for (x0, y0, x1, y1) in [
-            (r.x0 - fw, r.y0 - fw, r.x1 + fw, r.y0), // top
-            (r.x0 - fw, r.y1, r.x1 + fw, r.y1 + fw), // bottom
-            (r.x0 - fw, r.y0, r.x0, r.y1),           // left
-            (r.x1, r.y0, r.x1 + fw, r.y1),           // right
-        ] {
-            p.fill_rect(to_px(x0), to_px(y0), to_px(x1), to_px(y1), &FRAME)?;
-        }
-        // Ticks and tick labels.
-        let tick = TICK_LENGTH * s;
-        for (t, label) in pl.y.labels() {
-            let y = m.py(t);
-            p.hline(r.x0 - fw - tick, r.x0 - fw, y, FRAME_WIDTH, &FRAME)?;
-            p.text(
-                &label,
-                (r.x0 - fw - tick - TICK_LABEL_GAP * s, y),
-                TICK_LABEL_SIZE,
-                &TEXT,
-                HPos::Right,
-                VRef::CapCenter,
-                false,
-            )?;
-        }
-        let last = i + 1 == n_panels;
-        for (t, label) in pl.x.labels() {
-            let x = m.px(t);
-            p.vline(x, r.y1 + fw, r.y1 + fw + tick, FRAME_WIDTH, &FRAME)?;
-            if last {
-                p.text(
-                    &label,
-                    (x, r.y1 + fw + tick + TICK_LABEL_GAP * s),
-                    TICK_LABEL_SIZE,
-                    &TEXT,
-                    HPos::Center,
-                    VRef::CapTop,
-                    false,
-                )?;
-            }
-        }
-        // Axis label and sub-title.
-        let y_label = ellipsize(pd.y_label);
-        let y_size = p.fit_size(&y_label, AXIS_LABEL_SIZE, r.h());
-        p.text(
-            &y_label,
-            (
-                lay.y_label_x + 0.5 * AXIS_LABEL_SIZE * s,
-                0.5 * (r.y0 + r.y1),
-            ),
-            y_size,
-            &TEXT,
-            HPos::Center,
-            VRef::CapCenter,
-            true,
-        )?;
-        if !pd.subtitle.is_empty() {
-            let sub = ellipsize(pd.subtitle);
-            let size = p.fit_size(&sub, SUBTITLE_SIZE, r.w());
-            p.text(
-                &sub,
-                (0.5 * (r.x0 + r.x1), r.y0 - 0.7 * SUBTITLE_SIZE * s),
-                size,
-                &TEXT,
-                HPos::Center,
-                VRef::CapCenter,
-                false,
-            )?;
-        }
-        // Note for panels without data.
-        if pd.x_ext.is_none() {
-            p.text(
-                "no finite data to plot",
-                (0.5 * (r.x0 + r.x1), 0.5 * (r.y0 + r.y1)),
-                NOTE_SIZE,
-                &NOTE,
-                HPos::Center,
-                VRef::CapCenter,
-                false,
-            )?;
-        }
-        // Legend.
-        if let Some((lg, pos)) = &pl.legend {
-            draw_legend(&p, pd, lg, *pos)?;
-        }
+        };
+        let subtitles = match self {
+            Layout::Stacked(_, p) => p.iter().filter(|f| !f.title.is_empty()).count() as f64,
+            _ => 0.0,
+        };
+        (
+            1000,
+            (250.0 + 310.0 * n - 20.0 + 33.0 * subtitles).clamp(750.0, 4000.0) as u32,
+        )
     }
 
-    if let Some(first) = lay.panels.first() {
-        let cx = 0.5 * (first.rect.x0 + first.rect.x1);
-        let title = ellipsize(scene.title);
-        let tw = p.text_width(&title, lay.title_size);
-        // Centre over the axes unless that would push the title off the page.
-        let half = 0.5 * tw;
-        let margin = OUTER_MARGIN * s;
-        let tx = cx.clamp(
-            margin + half,
-            (f64::from(w) - margin - half).max(margin + half),
-        );
-        p.text(
-            &title,
-            (tx, lay.title_y),
-            lay.title_size,
-            &TEXT,
-            HPos::Center,
-            VRef::CapCenter,
-            false,
+    /// Draws the panels on `area`.
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, pen: &Pen) -> Result<()> {
+        area.fill(&WHITE).map_err(chart::drawing)?;
+        let (title, panels, cols) = match self {
+            Layout::Single(fig) => {
+                let spec = Spec::new(fig, TITLE);
+                return draw(area, &spec, &plan(&spec, area.dim_in_pixel(), pen), pen);
+            }
+            Layout::Stacked(title, panels) => (*title, *panels, 1),
+            Layout::Grid(title, panels, cols) => (*title, *panels, *cols),
+        };
+        let (w, h) = area.dim_in_pixel();
+        let top = if title.is_empty() {
+            0
+        } else {
+            pen.px(TITLE * 1.5 + 8.0)
+        };
+        let (title_area, body) = area.split_vertically(top);
+        if panels.is_empty() {
+            let head = Figure {
+                title,
+                x_label: "",
+                y_label: "",
+                series: vec![],
+                equal_aspect: false,
+            };
+            let spec = Spec::new(&head, TITLE);
+            return draw(area, &spec, &plan(&spec, (w, h), pen), pen);
+        }
+        let rows = panels.len().div_ceil(cols);
+        let cells = body.split_evenly((rows, cols));
+        let stacked = matches!(self, Layout::Stacked(..));
+        let mut specs: Vec<Spec> = panels.iter().map(|f| Spec::new(f, SUBTITLE)).collect();
+        if stacked {
+            let union = specs
+                .iter()
+                .filter_map(Spec::x_extent)
+                .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)));
+            let last = specs.len() - 1;
+            for (i, s) in specs.iter_mut().enumerate() {
+                (s.x_range, s.x_labels) = (Some(chart::padded(union)), i == last);
+            }
+        }
+        let mut lays: Vec<_> = specs
+            .iter()
+            .zip(&cells)
+            .map(|(s, c)| plan(s, c.dim_in_pixel(), pen))
+            .collect();
+        if stacked {
+            let left = lays.iter().map(|l| l.left).max().unwrap_or(0);
+            specs.iter_mut().for_each(|s| s.min_left = left);
+            lays = specs
+                .iter()
+                .zip(&cells)
+                .map(|(s, c)| plan(s, c.dim_in_pixel(), pen))
+                .collect();
+        }
+        for ((spec, lay), cell) in specs.iter().zip(&lays).zip(&cells) {
+            draw(cell, spec, lay, pen)?;
+        }
+        // The overall title, centred over the first column's axes.
+        let cx = f64::from(pen.px(16.0) + lays[0].left) + 0.5 * lays[0].map.w;
+        chart::title(
+            &title_area,
+            title,
+            TITLE,
+            cx,
+            0.5 * f64::from(top) + 8.0 * pen.s,
+            pen,
         )?;
-        p.text(
-            &ellipsize(scene.x_label),
-            (cx, lay.x_label_y),
-            lay.x_label_size,
-            &TEXT,
-            HPos::Center,
-            VRef::CapTop,
-            false,
-        )?;
+        Ok(())
+    }
+}
+
+/// Writes `<stem>.svg` and, if `png`, `<stem>.png` of `layout` into `dir`.
+pub(super) fn write_files(layout: &Layout, dir: &Path, stem: &str, png: bool) -> Result<()> {
+    chart::register_font()?;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("creating figure directory {}", dir.display()))?;
+    let path = dir.join(format!("{stem}.svg"));
+    let svg = svg(layout).with_context(|| format!("drawing {}", path.display()))?;
+    std::fs::write(&path, svg).with_context(|| format!("writing {}", path.display()))?;
+    if png {
+        let path = dir.join(format!("{stem}.png"));
+        write_png(layout, &path).with_context(|| format!("writing {}", path.display()))?;
     }
     Ok(())
+}
+
+fn svg(layout: &Layout) -> Result<String> {
+    let ((w, h), k) = (layout.size(), SVG_SCALE);
+    let mut svg = String::new();
+    {
+        let area = SVGBackend::with_string(&mut svg, (w * k, h * k)).into_drawing_area();
+        layout.draw(
+            &area,
+            &Pen {
+                svg: true,
+                s: f64::from(k),
+            },
+        )?;
+        area.present().map_err(chart::drawing)?;
+    }
+    // plotters writes integer coordinates: the canvas is `SVG_SCALE` times
+    // the nominal size, which the viewBox brings back.
+    let big = format!("<svg width=\"{}\" height=\"{}\" viewBox=", w * k, h * k);
+    Ok(match svg.strip_prefix(&big) {
+        Some(rest) => format!("<svg width=\"{w}\" height=\"{h}\" viewBox={rest}"),
+        None => svg,
+    })
+}
+
+/// RGB pixels of `(w, h)` drawn at `k` times the size and box-filtered.
+fn rgb<F>((w, h): (u32, u32), k: u32, paint: F) -> Result<Vec<u8>>
+where
+    F: FnOnce(&DrawingArea<BitMapBackend<RGBPixel>, Shift>) -> Result<()>,
+{
+    let (bw, bh) = (w * k, h * k);
+    let mut big = vec![0xffu8; 3 * bw as usize * bh as usize];
+    {
+        let backend = BitMapBackend::<RGBPixel>::with_buffer_and_format(&mut big, (bw, bh))
+            .map_err(|e| anyhow!("creating the raster canvas: {e}"))?;
+        let area = backend.into_drawing_area();
+        paint(&area)?;
+        area.present().map_err(chart::drawing)?;
+    }
+    Ok(downsample(&big, bw as usize, k as usize))
+}
+
+fn write_png(layout: &Layout, path: &Path) -> Result<()> {
+    let (w, h) = layout.size();
+    let k = (1..=3)
+        .rev()
+        .find(|k| 3 * u64::from(w * k) * u64::from(h * k) <= SUPERSAMPLE_BUDGET)
+        .unwrap_or(1);
+    let small = rgb((w, h), k, |area| {
+        layout.draw(
+            area,
+            &Pen {
+                svg: false,
+                s: f64::from(k),
+            },
+        )
+    })?;
+    let mut file = BitMapBackend::new(path, (w, h));
+    file.blit_bitmap((0, 0), (w, h), &small)
+        .map_err(|e| anyhow!("{e}"))?;
+    file.present().map_err(|e| anyhow!("{e}"))
+}
+
+/// Box-filters an RGB image `w` pixels wide down by `k` in each direction.
+fn downsample(src: &[u8], w: usize, k: usize) -> Vec<u8> {
+    let (sw, sh, n) = (w / k, src.len() / 3 / w / k, (k * k) as u32);
+    let mut out = vec![0u8; 3 * sw * sh];
+    for (i, px) in out.chunks_exact_mut(3).enumerate() {
+        let (x, y) = (i % sw, i / sw);
+        let mut acc = [n / 2; 3];
+        for dy in 0..k {
+            let row = &src[3 * ((y * k + dy) * w + x * k)..][..3 * k];
+            row.chunks_exact(3)
+                .for_each(|p| (0..3).for_each(|c| acc[c] += u32::from(p[c])));
+        }
+        (0..3).for_each(|c| px[c] = (acc[c] / n) as u8);
+    }
+    out
+}
+
+/// What changes from frame to frame over a [`Backdrop`].
+#[derive(Debug, Default)]
+pub struct Overlay {
+    /// Lines `(palette colour, style, samples)`.
+    pub lines: Vec<(usize, LineKind, Vec<(f64, f64)>)>,
+    /// Closed outlines `(palette colour, fill tint 0..=1, corners)`; the
+    /// fill is the colour mixed with white (0: not filled).
+    pub shapes: Vec<(usize, f64, Vec<(f64, f64)>)>,
+    /// Text at the right end of the title row (a time stamp).
+    pub stamp: String,
+}
+
+/// Fixed axes with what does not move drawn once (title, mesh, static
+/// series, legend), for drawing animation frames on.
+pub struct Backdrop {
+    lay: chart::Layout,
+    pen: Pen,
+    size: (u32, u32),
+    k: u32,
+    canvas: Vec<u8>,
+}
+
+impl Backdrop {
+    /// `fig`'s series are drawn (colours 0, 1, ...); `keys` are legend
+    /// entries `(label, style, palette colour)` of what the frames draw;
+    /// the axes hold `bounds` too, and the legend avoids them.
+    pub fn new(
+        fig: &Figure,
+        keys: &[(&str, LineKind, usize)],
+        bounds: Vec<Vec<(f64, f64)>>,
+        size: (u32, u32),
+    ) -> Result<Self> {
+        chart::register_font()?;
+        let (k, pen) = (2, Pen { svg: false, s: 2.0 });
+        let mut spec = Spec::new(fig, TITLE);
+        spec.bounds = bounds;
+        spec.keys = keys
+            .iter()
+            .map(|&(l, kind, colour)| Key {
+                label: l.to_string(),
+                kind,
+                colour,
+            })
+            .collect();
+        let lay = plan(&spec, (size.0 * k, size.1 * k), &pen);
+        let mut canvas = vec![0xffu8; 3 * (size.0 * k * size.1 * k) as usize];
+        {
+            let area = BitMapBackend::<RGBPixel>::with_buffer_and_format(
+                &mut canvas,
+                (size.0 * k, size.1 * k),
+            )
+            .map_err(|e| anyhow!("creating the raster canvas: {e}"))?
+            .into_drawing_area();
+            draw(&area, &spec, &lay, &pen)?;
+            area.present().map_err(chart::drawing)?;
+        }
+        Ok(Backdrop {
+            lay,
+            pen,
+            size,
+            k,
+            canvas,
+        })
+    }
+
+    /// Frame size in pixels.
+    pub fn size(&self) -> (u32, u32) {
+        self.size
+    }
+
+    /// The samples of a line to draw: runs of indices into `run` (a prefix
+    /// of `run` keeps a prefix of them, up to its last pixel column).
+    pub fn keep(&self, run: &[(f64, f64)]) -> Vec<Vec<usize>> {
+        keep(run, &self.lay.map, self.pen.s)
+    }
+
+    /// One frame: RGB pixels, row by row.
+    pub fn frame(&self, overlay: &Overlay) -> Result<Vec<u8>> {
+        let (w, h) = (self.size.0 * self.k, self.size.1 * self.k);
+        let mut big = self.canvas.clone();
+        {
+            let area = BitMapBackend::<RGBPixel>::with_buffer_and_format(&mut big, (w, h))
+                .map_err(|e| anyhow!("creating the raster canvas: {e}"))?
+                .into_drawing_area();
+            let pen = &self.pen;
+            let mut chart = build(&area, &self.lay, pen)?;
+            for (colour, tint, corners) in &overlay.shapes {
+                let c = PALETTE[colour % PALETTE.len()];
+                let mix = |v: u8| (255.0 - tint * (255.0 - f64::from(v))).round() as u8;
+                if *tint > 0.0 {
+                    let fill = RGBColor(mix(c.0), mix(c.1), mix(c.2));
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(
+                            corners.clone(),
+                            fill.filled(),
+                        )))
+                        .map_err(chart::drawing)?;
+                }
+                let closed: Vec<P> = corners.iter().chain(corners.first()).copied().collect();
+                chart
+                    .draw_series(std::iter::once(PathElement::new(
+                        closed,
+                        c.stroke_width(pen.px(1.5)),
+                    )))
+                    .map_err(chart::drawing)?;
+            }
+            for (colour, kind, pts) in &overlay.lines {
+                draw_runs(
+                    &mut chart,
+                    std::slice::from_ref(pts),
+                    *kind,
+                    PALETTE[colour % PALETTE.len()],
+                    pen,
+                )?;
+            }
+            let style = pen
+                .font(TITLE * 0.8)
+                .pos(Pos::new(HPos::Right, VPos::Center));
+            let at = (
+                (w as f64 - 16.0 * pen.s) as i32,
+                (16.0 + 0.75 * TITLE) as i32 * self.k as i32 + pen.centre_dy(TITLE * 0.8),
+            );
+            area.draw_text(&overlay.stamp, &style, at)
+                .map_err(chart::drawing)?;
+            area.present().map_err(chart::drawing)?;
+        }
+        Ok(downsample(&big, w as usize, self.k as usize))
+    }
 }

@@ -1,28 +1,15 @@
-//! Unit tests of the figure module: files written, odd input, scales and
-//! dashes.
+//! Tests of the figure module: files, odd input, ticks, legend, decimation.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicUsize, Ordering};
 
-use super::draw::dash_pieces;
-use super::scale::{
-    equalize, extent, format_tick, nice_step, padded_range, ticks_with_step, TickFormat,
-};
-use super::style::FIGURE_SIZE;
+use super::chart::{equalize, plan, Pen, Spec, TITLE};
+use super::decimate::{decimate, finite_runs, Map, P};
 use super::*;
 
 /// A fresh directory under the system temp dir.
 fn temp_dir(tag: &str) -> PathBuf {
-    static COUNTER: AtomicUsize = AtomicUsize::new(0);
-    let n = COUNTER.fetch_add(1, Ordering::Relaxed);
-    let nanos = std::time::SystemTime::now()
-        .duration_since(std::time::UNIX_EPOCH)
-        .map(|d| d.as_nanos())
-        .unwrap_or(0);
-    let dir = std::env::temp_dir().join(format!(
-        "wmr-mpc-plot-{tag}-{}-{nanos}-{n}",
-        std::process::id()
-    ));
+    let dir = std::env::temp_dir().join(format!("wmr-mpc-plot-{tag}-{}", std::process::id()));
+    std::fs::remove_dir_all(&dir).ok();
     std::fs::create_dir_all(&dir).unwrap();
     dir
 }
@@ -31,17 +18,27 @@ fn read(path: &Path) -> String {
     std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
 }
 
-fn assert_png(path: &Path, size: (u32, u32)) {
-    let bytes = std::fs::read(path).unwrap();
+/// Width and height from a PNG header.
+fn png_size(path: &Path) -> (u32, u32) {
+    let b = std::fs::read(path).unwrap();
     assert_eq!(
-        &bytes[..8],
+        &b[..8],
         b"\x89PNG\r\n\x1a\n",
         "{} is not a PNG",
         path.display()
     );
-    let w = u32::from_be_bytes([bytes[16], bytes[17], bytes[18], bytes[19]]);
-    let h = u32::from_be_bytes([bytes[20], bytes[21], bytes[22], bytes[23]]);
-    assert_eq!((w, h), size);
+    let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
+    (be(16), be(20))
+}
+
+fn fig<'a>(series: Vec<Series<'a>>, equal_aspect: bool) -> Figure<'a> {
+    Figure {
+        title: "a title",
+        x_label: "x (m)",
+        y_label: "y (m)",
+        series,
+        equal_aspect,
+    }
 }
 
 #[test]
@@ -49,199 +46,236 @@ fn writes_svg_and_png_with_labels() {
     let dir = temp_dir("basic");
     let t: Vec<f64> = (0..200).map(|i| i as f64 * 0.05).collect();
     let e: Vec<f64> = t.iter().map(|t| 0.5 * (-t).exp()).collect();
-    let r: Vec<f64> = t.iter().map(|_| 0.0).collect();
-    let fig = Figure {
-        title: "Tracking error",
-        x_label: "time [s]",
-        y_label: "position error [m]",
-        series: vec![
+    let zero = vec![0.0; t.len()];
+    let f = fig(
+        vec![
             Series::solid("error", &t, &e),
-            Series::dashed("zero", &t, &r),
+            Series::dashed("zero", &t, &zero),
         ],
-        equal_aspect: false,
-    };
-    write_figure(&fig, &dir, "error", true).unwrap();
+        false,
+    );
+    write_figure(&f, &dir, "error", true).unwrap();
     let svg = read(&dir.join("error.svg"));
-    assert!(svg.starts_with("<svg"));
+    assert!(svg.starts_with("<svg width=\"1000\" height=\"750\" viewBox=\"0 0 4000 3000\""));
     for label in [
-        "Tracking error",
-        "time [s]",
-        "position error [m]",
-        "error",
-        "zero",
+        "a title",
+        "x (m)",
+        "y (m)",
+        "\nerror\n",
+        "\nzero\n",
+        "DejaVu Sans",
     ] {
         assert!(svg.contains(label), "SVG lacks {label:?}");
     }
-    assert!(svg.contains("DejaVu Sans"));
-    assert_png(&dir.join("error.png"), FIGURE_SIZE);
-    std::fs::remove_dir_all(&dir).ok();
+    // Text is only drawn with the embedded font (no other is registered),
+    // so a written PNG means the font was found.
+    assert_eq!(png_size(&dir.join("error.png")), (1000, 750));
+    write_figure(&f, &dir, "svg-only", false).unwrap();
+    assert!(dir.join("svg-only.svg").exists() && !dir.join("svg-only.png").exists());
+    write_grid("grid", &[f.clone(), f.clone(), f], 2, &dir, "grid", true).unwrap();
+    assert_eq!(
+        read(&dir.join("grid.svg")).matches("\na title\n").count(),
+        3
+    );
 }
 
 #[test]
-fn svg_only_when_png_is_false() {
-    let dir = temp_dir("svgonly");
-    let x = [0.0, 1.0, 2.0];
-    let fig = Figure {
-        title: "t",
-        x_label: "x [m]",
-        y_label: "y [m]",
-        series: vec![Series::points("samples", &x, &x)],
-        equal_aspect: true,
-    };
-    write_figure(&fig, &dir, "pts", false).unwrap();
-    assert!(dir.join("pts.svg").exists());
-    assert!(!dir.join("pts.png").exists());
-    std::fs::remove_dir_all(&dir).ok();
-}
-
-#[test]
-fn empty_and_nan_series_do_not_panic() {
-    let dir = temp_dir("empty");
-    let nan = [f64::NAN, f64::NAN, f64::INFINITY];
-    let x = [0.0, 1.0, 2.0];
-    let fig = Figure {
-        title: "Nothing to see",
-        x_label: "x [m]",
-        y_label: "y [m]",
-        series: vec![
-            Series::solid("all NaN", &x, &nan),
-            Series::dashed("empty", &[], &[]),
-            Series::points("", &nan, &x),
-        ],
-        equal_aspect: true,
-    };
-    write_figure(&fig, &dir, "empty", true).unwrap();
-    let svg = read(&dir.join("empty.svg"));
-    assert!(svg.contains("no finite data"));
-    assert!(svg.contains("all NaN (no data)"));
-    assert_png(&dir.join("empty.png"), FIGURE_SIZE);
-
-    // No series at all, and no panels at all.
-    let bare = Figure {
-        title: "",
-        x_label: "",
-        y_label: "",
-        series: vec![],
-        equal_aspect: false,
-    };
-    write_figure(&bare, &dir, "bare", true).unwrap();
-    write_panels("no panels", &[], &dir, "nopanels", true).unwrap();
-    assert!(read(&dir.join("nopanels.svg")).contains("no panels"));
-    std::fs::remove_dir_all(&dir).ok();
-}
-
-#[test]
-fn odd_inputs_do_not_panic() {
+fn odd_input_does_not_panic() {
     let dir = temp_dir("odd");
     let x = [0.0, 1.0, f64::NAN, 3.0, 4.0, 5.0];
     let y = [1.0, f64::NEG_INFINITY, 2.0, 2.0, f64::MAX, -f64::MAX];
-    let c = [3.0; 6];
-    let tiny = [1e-300, 2e-300, 3e-300];
-    let one = [7.0];
-    let fig = Figure {
-        title: "odd <&> \"input\"",
-        x_label: "x",
-        y_label: "y",
-        series: vec![
-            Series::solid("huge", &x, &y),
-            Series::dashed("constant", &x, &c),
-            Series::solid("tiny", &tiny, &tiny),
-            Series::solid("single point", &one, &one),
-            Series::points("mismatched", &x, &one),
-        ],
-        equal_aspect: true,
-    };
-    write_figure(&fig, &dir, "odd", true).unwrap();
-    let mut f2 = fig.clone();
-    f2.equal_aspect = false;
-    write_figure(&f2, &dir, "odd2", true).unwrap();
-    assert!(read(&dir.join("odd.svg")).contains("odd &lt;&amp;&gt;"));
-    std::fs::remove_dir_all(&dir).ok();
-}
-
-#[test]
-fn panels_share_x_and_long_series_are_fine() {
-    let dir = temp_dir("panels");
-    let n = 100_000;
-    let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3).collect();
-    let noisy: Vec<f64> = t
-        .iter()
-        .enumerate()
-        .map(|(i, t)| (3.0 * t).sin() + 0.3 * ((i * 7919 % 1000) as f64 / 1000.0 - 0.5))
-        .collect();
-    let smooth: Vec<f64> = t.iter().map(|t| (0.5 * t).cos()).collect();
-    let top = Figure {
-        title: "wheel torques",
-        x_label: "time [s]",
-        y_label: "torque [N m]",
-        series: vec![
-            Series::solid("left", &t, &noisy),
-            Series::solid("right", &t, &smooth),
-        ],
-        equal_aspect: false,
-    };
-    let bottom = Figure {
-        title: "wheel speeds",
-        x_label: "time [s]",
-        y_label: "speed [rad/s]",
-        series: vec![Series::dashed("reference", &t, &smooth)],
-        equal_aspect: false,
-    };
-    let start = std::time::Instant::now();
-    write_panels("Actuation", &[top, bottom], &dir, "act", true).unwrap();
-    assert!(start.elapsed().as_secs() < 60);
-    let svg = read(&dir.join("act.svg"));
-    for label in [
-        "Actuation",
-        "wheel torques",
-        "torque [N m]",
-        "speed [rad/s]",
-        "time [s]",
-    ] {
-        assert!(svg.contains(label), "SVG lacks {label:?}");
+    let (nan, tiny, one) = ([f64::NAN; 3], [1e-300, 2e-300, 3e-300], [7.0]);
+    let series = vec![
+        Series::solid("huge", &x, &y),
+        Series::dashed("constant", &x, &[3.0; 6]),
+        Series::solid("tiny", &tiny, &tiny),
+        Series::solid("single point", &one, &one),
+        Series::points("mismatched", &x, &one),
+        Series::solid("all NaN", &x, &nan),
+        Series::dashed("empty", &[], &[]),
+    ];
+    for equal in [false, true] {
+        let mut f = fig(series.clone(), equal);
+        f.title = "odd <&> \"input\"";
+        write_figure(&f, &dir, "odd", true).unwrap();
     }
-    // The 10⁵-point series are reduced to a few points per pixel column.
-    assert!(svg.len() < 2_000_000, "SVG is {} bytes", svg.len());
-    std::fs::remove_dir_all(&dir).ok();
+    let svg = read(&dir.join("odd.svg"));
+    assert!(svg.contains("odd &lt;&amp;&gt;") && svg.contains("all NaN (no data)"));
+    write_figure(
+        &fig(vec![Series::solid("nan", &nan, &nan)], true),
+        &dir,
+        "none",
+        true,
+    )
+    .unwrap();
+    assert!(read(&dir.join("none.svg")).contains("no finite data to plot"));
+    write_panels("no panels", &[], &dir, "nopanels", true).unwrap();
+    assert!(read(&dir.join("nopanels.svg")).contains("no panels"));
 }
 
 #[test]
-fn equal_aspect_gives_equal_units_per_pixel() {
-    let (x, y) = equalize((-1.0, 1.0), (-1.0, 1.0), 800.0, 400.0);
-    let ux = (x.1 - x.0) / 800.0;
-    let uy = (y.1 - y.0) / 400.0;
-    assert!((ux - uy).abs() < 1e-12);
-    assert!(x.0 <= -1.0 && x.1 >= 1.0 && y.0 <= -1.0 && y.1 >= 1.0);
+fn long_series_make_small_files() {
+    let dir = temp_dir("long");
+    // 10⁶ samples: a noisy signal, and 200 laps of a circle.
+    let n = 1_000_000usize;
+    let t: Vec<f64> = (0..n).map(|i| i as f64 * 1e-3).collect();
+    let noisy: Vec<f64> = (0..n)
+        .map(|i| (3e-3 * i as f64).sin() + ((i * 7919) % 1000) as f64 * 3e-4)
+        .collect();
+    let (cx, cy): (Vec<f64>, Vec<f64>) =
+        t.iter().map(|t| ((1.3 * t).cos(), (1.3 * t).sin())).unzip();
+    let top = fig(vec![Series::solid("noisy", &t, &noisy)], false);
+    write_panels("panels", &[top.clone(), top], &dir, "noisy", true).unwrap();
+    write_figure(
+        &fig(vec![Series::solid("laps", &cx, &cy)], true),
+        &dir,
+        "laps",
+        true,
+    )
+    .unwrap();
+    let size = |f: &str| std::fs::metadata(dir.join(f)).unwrap().len();
+    assert!(size("noisy.svg") < 1_500_000, "{} bytes", size("noisy.svg"));
+    assert!(size("laps.svg") < 100_000, "{} bytes", size("laps.svg"));
+}
+
+/// Distance from `p` to segment `a`–`b`.
+fn distance(p: P, a: P, b: P) -> f64 {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let len2 = dx * dx + dy * dy;
+    let f = if len2 > 0.0 {
+        (((p.0 - a.0) * dx + (p.1 - a.1) * dy) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (p.0 - a.0 - f * dx).hypot(p.1 - a.1 - f * dy)
 }
 
 #[test]
-fn ticks_and_ranges() {
-    assert_eq!(nice_step(0.3), 0.5);
-    assert_eq!(nice_step(0.07), 0.1);
-    assert_eq!(nice_step(2.2), 2.5);
-    assert_eq!(ticks_with_step(-0.1, 1.05, 0.5), vec![0.0, 0.5, 1.0]);
-    assert_eq!(format_tick(-0.5, TickFormat::Fixed(1)), "\u{2212}0.5");
-    assert_eq!(format_tick(0.0, TickFormat::Fixed(2)), "0.00");
-    assert_eq!(padded_range(None), (0.0, 1.0));
-    let (lo, hi) = padded_range(Some((2.0, 2.0)));
-    assert!(lo < 2.0 && hi > 2.0);
-    let (lo, hi) = padded_range(Some((-1e300, 1e300)));
-    assert!(lo.is_finite() && hi.is_finite());
-    assert_eq!(
-        extent([f64::NAN, 1.0, f64::INFINITY, -2.0].into_iter()),
-        Some((-2.0, 1.0))
+fn decimation_keeps_the_picture() {
+    let map = Map {
+        x: (-1.5, 1.5),
+        y: (-1.5, 1.5),
+        w: 600.0,
+        h: 600.0,
+    };
+    // A spiral converging on the unit circle: 50 laps, 4000 samples each.
+    let run: Vec<P> = (0..200_000)
+        .map(|i| {
+            let a = i as f64 * std::f64::consts::TAU / 4000.0;
+            let r = 1.0 + 0.3 * (-a / 20.0).exp();
+            (r * a.cos(), r * a.sin())
+        })
+        .collect();
+    let kept = decimate(std::slice::from_ref(&run), &map, 1.0);
+    // The 30 laps after the 20th are within a pixel of the earlier ones:
+    // they add a few samples, not their 30 × 4000.
+    let count = |runs: &[Vec<P>]| runs.iter().map(Vec::len).sum::<usize>();
+    let first = decimate(&[run[..80_000].to_vec()], &map, 1.0);
+    assert!(
+        count(&kept) < count(&first) + 1000,
+        "{} > {} + 1000",
+        count(&kept),
+        count(&first)
     );
-    assert_eq!(extent([f64::NAN].into_iter()), None);
+    let px: Vec<Vec<P>> = kept
+        .iter()
+        .map(|r| r.iter().map(|&p| map.px(p)).collect())
+        .collect();
+    // Every sample lies within 1.5 px of a kept segment (or sample).
+    for &p in run.iter().step_by(97) {
+        let p = map.px(p);
+        let near = px.iter().any(|r| match r.as_slice() {
+            [q] => distance(p, *q, *q) <= 1.5,
+            r => r.windows(2).any(|s| distance(p, s[0], s[1]) <= 1.5),
+        });
+        assert!(near, "sample at {p:?} px is not drawn");
+    }
+    // A noisy time series keeps its extremes.
+    let x: Vec<f64> = (0..100_000).map(|i| i as f64).collect();
+    let y: Vec<f64> = (0..100_000).map(|i| ((i * 7919) % 1013) as f64).collect();
+    let runs = finite_runs(&x, &y);
+    let map = Map {
+        x: (0.0, 1e5),
+        y: (0.0, 1013.0),
+        w: 900.0,
+        h: 600.0,
+    };
+    let kept = decimate(&runs, &map, 1.0);
+    let ys: Vec<f64> = kept.iter().flatten().map(|p| p.1).collect();
+    assert!(ys.len() <= 4 * 900 + 4);
+    assert_eq!(ys.iter().copied().fold(f64::NAN, f64::max), 1012.0);
+    assert_eq!(ys.iter().copied().fold(f64::NAN, f64::min), 0.0);
 }
 
 #[test]
-fn dashes_follow_the_path() {
-    let line = [(0, 0), (100, 0)];
-    let pieces = dash_pieces(&line, 10.0, 5.0);
-    assert_eq!(pieces.len(), 7);
-    assert_eq!(pieces[0], vec![(0, 0), (10, 0)]);
-    assert_eq!(pieces[1], vec![(15, 0), (25, 0)]);
-    assert!(dash_pieces(&[(3, 3)], 10.0, 5.0).is_empty());
+fn equal_aspect_has_square_units_and_grid() {
+    let (x, y) = equalize((-1.0, 1.0), (-1.0, 1.0), 800.0, 400.0);
+    assert!(((x.1 - x.0) / 800.0 - (y.1 - y.0) / 400.0).abs() < 1e-12);
+    let (a, b) = ([0.0, 7.0, 3.0], [0.0, 1.0, -2.0]);
+    let f = fig(vec![Series::solid("path", &a, &b)], true);
+    let spec = Spec::new(&f, TITLE);
+    let lay = plan(&spec, (4000, 3000), &Pen { svg: true, s: 4.0 });
+    let units = |r: (f64, f64), len: f64| (r.1 - r.0) / len;
+    let (ux, uy) = (units(lay.x.range, lay.map.w), units(lay.y.range, lay.map.h));
+    assert!((ux - uy).abs() < 1e-9 * ux, "{ux} vs {uy} per pixel");
+    assert_eq!(lay.x.label(1.0), lay.y.label(1.0));
+    let spacing = |t: &[f64]| t[1] - t[0];
+    assert_eq!(spacing(&lay.x.ticks), spacing(&lay.y.ticks));
+}
+
+#[test]
+fn legend_hides_no_data() {
+    // A series filling the top half, and one the bottom-left corner: the
+    // legend goes bottom right; with every place busy, head-room is added.
+    let x: Vec<f64> = (0..=100).map(f64::from).collect();
+    let (high, low) = (
+        vec![10.0; 101],
+        x.iter()
+            .map(|v| if *v < 50.0 { 0.0 } else { 10.0 })
+            .collect::<Vec<_>>(),
+    );
+    let f = fig(
+        vec![
+            Series::solid("high", &x, &high),
+            Series::solid("low", &x, &low),
+        ],
+        false,
+    );
+    let lay = plan(
+        &Spec::new(&f, TITLE),
+        (1000, 750),
+        &Pen { svg: false, s: 1.0 },
+    );
+    let (lx, ly) = lay.legend.unwrap();
+    assert!(
+        f64::from(lx) > 0.5 * lay.map.w && f64::from(ly) > 0.5 * lay.map.h,
+        "{lx}, {ly}"
+    );
+    let zigzag: Vec<f64> = x
+        .iter()
+        .map(|v| if (*v as i64) % 2 == 0 { 0.0 } else { 10.0 })
+        .collect();
+    let f = fig(vec![Series::solid("zigzag", &x, &zigzag)], false);
+    let lay = plan(
+        &Spec::new(&f, TITLE),
+        (1000, 750),
+        &Pen { svg: false, s: 1.0 },
+    );
+    // Head-room: above the range the data alone gets (10 + 4 %).
+    assert!(lay.y.range.1 > 10.9, "no head-room: {:?}", lay.y.range);
+}
+
+#[test]
+fn tick_labels() {
+    let f = fig(vec![Series::solid("s", &[-0.5, 2.0], &[1e5, 3e5])], false);
+    let lay = plan(
+        &Spec::new(&f, TITLE),
+        (1000, 750),
+        &Pen { svg: false, s: 1.0 },
+    );
+    assert_eq!(lay.x.label(-0.5), "\u{2212}0.5");
+    assert_eq!(lay.x.label(1.0), "1.0");
+    assert_eq!(lay.y.label(2e5), "2.0e5");
 }
 
 #[test]
@@ -249,14 +283,6 @@ fn reports_unwritable_directory() {
     let dir = temp_dir("unwritable");
     let file = dir.join("not-a-dir");
     std::fs::write(&file, b"x").unwrap();
-    let fig = Figure {
-        title: "",
-        x_label: "",
-        y_label: "",
-        series: vec![],
-        equal_aspect: false,
-    };
-    let err = write_figure(&fig, &file, "f", false).unwrap_err();
+    let err = write_figure(&fig(vec![], false), &file, "f", false).unwrap_err();
     assert!(format!("{err:#}").contains("not-a-dir"), "{err:#}");
-    std::fs::remove_dir_all(&dir).ok();
 }
