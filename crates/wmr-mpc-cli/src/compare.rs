@@ -154,6 +154,7 @@ pub fn compare(
     out: Option<PathBuf>,
     jobs: Option<usize>,
     png: bool,
+    animate: bool,
 ) -> Result<crate::Finished> {
     let names: Vec<String> = if scenarios.is_empty() {
         wmr_mpc::scenario::SUITE
@@ -208,6 +209,9 @@ pub fn compare(
     .context("writing results.json")?;
     for s in &scenarios {
         write_overlays(dir, &s.name, &cells, png)?;
+        if animate {
+            crate::animation::write_compare(dir, s, &cells)?;
+        }
     }
     // The marker that makes the folder replaceable by the next run.
     fs::write(

@@ -1,19 +1,71 @@
-//! The figures of a run folder, built from the step records.
+//! The figures of a run folder, built from the step records and the
+//! predictions a [`Capture`] kept while the closed loop ran.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::Result;
+use nalgebra::Vector2;
+use wmr_mpc::control::Prediction;
 use wmr_mpc::scenario::Scenario;
 use wmr_mpc::sim::Simulation;
 
-use crate::plot::{write_figure, write_panels, Figure, LineKind, Series};
+use crate::animation::FramePlan;
+use crate::plot::{write_figure, write_grid, write_panels, Figure, LineKind, Series};
+
+/// Number of instants of the horizon figure.
+const HORIZON_PANELS: usize = 4;
+
+/// The MPC's predicted outputs at the steps the figures and the animation
+/// draw, kept while the loop runs (memory bounded by the frame cap, not by
+/// the run's length).
+pub struct Capture {
+    /// Steps of the horizon figure: 0, 1/4, 1/2 and 3/4 of the run.
+    horizon: [usize; HORIZON_PANELS],
+    /// The animation's frames, if one is written.
+    pub frames: Option<FramePlan>,
+    /// Predicted outputs (world frame, m) by step.
+    kept: BTreeMap<usize, Vec<Vector2<f64>>>,
+    step: usize,
+}
+
+impl Capture {
+    /// For a run of `steps` control periods of `dt` s, with an animation if
+    /// `animate`.
+    pub fn new(steps: usize, dt: f64, animate: bool) -> Self {
+        Capture {
+            horizon: std::array::from_fn(|i| i * steps / HORIZON_PANELS),
+            frames: animate.then(|| FramePlan::new(steps, dt)),
+            kept: BTreeMap::new(),
+            step: 0,
+        }
+    }
+
+    /// Observes one step of the closed loop (call once per step, in order).
+    pub fn observe(&mut self, prediction: Option<Prediction>) {
+        let wanted = self.horizon.contains(&self.step)
+            || self.frames.as_ref().is_some_and(|f| f.is_frame(self.step));
+        if let (true, Some(p)) = (wanted, prediction) {
+            self.kept.insert(self.step, p.outputs.to_vec());
+        }
+        self.step += 1;
+    }
+
+    /// The predicted outputs of `step`, if kept.
+    pub fn prediction(&self, step: usize) -> Option<&[Vector2<f64>]> {
+        self.kept.get(&step).map(Vec::as_slice)
+    }
+}
 
 /// Writes `path` (xy path against the reference, the paper's Figure 2),
-/// `error` (tracking error over time), `torques` (torques and wheel speeds).
+/// `error` (tracking error over time), `torques` (torques and wheel speeds),
+/// `horizon` (the predictions of `capture`, if any) and, if `capture` plans
+/// frames, `animation.gif`.
 pub fn write_run_figures(
     dir: &Path,
     scenario: &Scenario,
     sim: &Simulation,
+    capture: &Capture,
     png: bool,
 ) -> Result<()> {
     let r = &sim.records;
@@ -142,5 +194,52 @@ pub fn write_run_figures(
         "torques",
         png,
     )?;
+    write_horizon(dir, scenario, sim, capture, png)?;
+    if let Some(frames) = &capture.frames {
+        crate::animation::write_run(dir, scenario, sim, capture, frames)?;
+    }
     Ok(())
+}
+
+/// `horizon`: reference, path so far and the predicted output trajectory at
+/// the capture's instants, on common axes; not written if the controller
+/// predicts nothing.
+fn write_horizon(
+    dir: &Path,
+    scenario: &Scenario,
+    sim: &Simulation,
+    capture: &Capture,
+    png: bool,
+) -> Result<()> {
+    let r = &sim.records;
+    let (xr, yr): (Vec<f64>, Vec<f64>) = r.iter().map(|s| (s.reference[0], s.reference[1])).unzip();
+    let (xp, yp): (Vec<f64>, Vec<f64>) = r.iter().map(|s| (s.point[0], s.point[1])).unzip();
+    let shown: Vec<(usize, Vec<f64>, Vec<f64>, String)> = capture
+        .horizon
+        .iter()
+        .filter_map(|&k| {
+            let p = capture.prediction(k)?;
+            let (x, y) = p.iter().map(|v| (v[0], v[1])).unzip();
+            Some((k, x, y, format!("t = {:.2} s", r.get(k)?.t)))
+        })
+        .collect();
+    if shown.is_empty() {
+        return Ok(());
+    }
+    let panels: Vec<Figure> = shown
+        .iter()
+        .map(|(k, x, y, title)| Figure {
+            title,
+            x_label: "x (m)",
+            y_label: "y (m)",
+            series: vec![
+                Series::dashed("reference", &xr, &yr),
+                Series::solid("path so far", &xp[..=*k], &yp[..=*k]),
+                Series::points("prediction", x, y),
+            ],
+            equal_aspect: true,
+        })
+        .collect();
+    let title = format!("{}: predicted output over the horizon", scenario.name);
+    write_grid(&title, &panels, 2, dir, "horizon", png)
 }

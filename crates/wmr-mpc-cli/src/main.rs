@@ -4,6 +4,7 @@
 //! Exit codes: 0 success, 1 a run that failed (NaN or divergence; its log is
 //! kept), 2 bad input (scenario, arguments, output folder).
 
+mod animation;
 mod bench;
 mod compare;
 mod console;
@@ -40,6 +41,9 @@ enum Command {
         /// Do not write PNG copies of the figures (SVG only).
         #[arg(long)]
         no_png: bool,
+        /// Also write animation.gif (the robot, its trail and prediction).
+        #[arg(long)]
+        animate: bool,
         /// Print the fully resolved scenario and exit.
         #[arg(long)]
         print_config: bool,
@@ -61,6 +65,9 @@ enum Command {
         /// Do not write PNG copies of the figures (SVG only).
         #[arg(long)]
         no_png: bool,
+        /// Also write <scenario>-animation.gif: every controller's robot.
+        #[arg(long)]
+        animate: bool,
     },
     /// Monte Carlo over the scenario's [uncertainty]: runs.csv, summary.json,
     /// histograms.
@@ -132,15 +139,17 @@ fn main() -> ExitCode {
             scenario,
             out,
             no_png,
+            animate,
             print_config,
-        } => run::run(scenario.as_deref(), out, !no_png, print_config),
+        } => run::run(scenario.as_deref(), out, !no_png, animate, print_config),
         Command::Compare {
             scenarios,
             controllers,
             out,
             jobs,
             no_png,
-        } => compare::compare(&scenarios, &controllers, out, jobs, !no_png),
+            animate,
+        } => compare::compare(&scenarios, &controllers, out, jobs, !no_png, animate),
         Command::Sweep {
             scenario,
             runs,

@@ -239,13 +239,14 @@ pub fn write_run_folder(
     scenario: &Scenario,
     sim: &Simulation,
     summary: &RunSummary,
+    capture: &crate::figures::Capture,
     png: bool,
 ) -> Result<()> {
     let staging = Staging::new(out)?;
     let dir = staging.path();
     fs::write(dir.join("config.toml"), scenario.to_toml()).context("writing config.toml")?;
     write_log(dir, sim)?;
-    crate::figures::write_run_figures(dir, scenario, sim, png)?;
+    crate::figures::write_run_figures(dir, scenario, sim, capture, png)?;
     let json = serde_json::to_string_pretty(summary)?;
     fs::write(dir.join(MARKER), json + "\n").context("writing summary.json")?;
     staging.commit(out)

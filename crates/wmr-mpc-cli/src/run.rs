@@ -36,6 +36,7 @@ pub fn run(
     scenario: Option<&str>,
     out: Option<PathBuf>,
     png: bool,
+    animate: bool,
     print_config: bool,
 ) -> Result<Finished> {
     let scenario = load_scenario(scenario)?;
@@ -55,12 +56,17 @@ pub fn run(
     let closed_loop = scenario
         .closed_loop(reference.as_ref())
         .map_err(|e| UserError(e.to_string()))?;
+    let dt = scenario.controller.mpc.dt;
+    let mut capture = crate::figures::Capture::new(scenario.steps(), dt, animate);
+    if let Some(note) = capture.frames.as_ref().and_then(|f| f.note()) {
+        eprintln!("note: {note}");
+    }
     let start = Instant::now();
-    let sim = closed_loop.run(&mut controller);
+    let sim = closed_loop.run_with(&mut controller, |_, p| capture.observe(p));
     let wall = start.elapsed().as_secs_f64();
     let metrics = Metrics::of(&sim);
     let summary = RunSummary::new(&scenario, controller.name(), &metrics, wall);
-    write_run_folder(&out, &scenario, &sim, &summary, png)
+    write_run_folder(&out, &scenario, &sim, &summary, &capture, png)
         .with_context(|| format!("writing the run folder {}", out.display()))?;
     print_table(&scenario, &summary, &out);
     Ok(if metrics.completed {

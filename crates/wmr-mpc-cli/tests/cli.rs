@@ -49,9 +49,13 @@ fn run_writes_every_file_of_the_run_folder() {
         scenario.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
+        "--animate",
     ]);
     assert!(o.status.success(), "{}", text(&o));
     for f in [
+        "horizon.svg",
+        "horizon.png",
+        "animation.gif",
         "config.toml",
         "log.csv",
         "summary.json",

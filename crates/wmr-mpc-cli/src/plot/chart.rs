@@ -138,7 +138,12 @@ impl Axis {
         } else {
             0
         };
-        let ticks = RangedCoordf64::from(range.0..range.1).key_points(n);
+        let coord = RangedCoordf64::from(range.0..range.1);
+        // At least two ticks where plotters has them.
+        let mut more = (n..=(4 * n).min(40)).map(|n| (n, coord.key_points(n)));
+        let (n, ticks) = more
+            .find(|(_, t)| t.len() > 1)
+            .unwrap_or_else(|| (n, coord.key_points(n)));
         let step = match ticks.as_slice() {
             [a, b, ..] if b > a => b - a,
             _ => range.1 - range.0,
@@ -244,6 +249,9 @@ pub(super) struct Spec<'a> {
     pub(super) x_labels: bool,
     /// Least width of the left label area (aligned panels).
     pub(super) min_left: u32,
+    /// Largest fraction of the plot height given to head-room for the
+    /// legend.
+    pub(super) max_headroom: f64,
 }
 
 impl<'a> Spec<'a> {
@@ -261,6 +269,7 @@ impl<'a> Spec<'a> {
             x_range: None,
             x_labels: true,
             min_left: 0,
+            max_headroom: 0.45,
         }
     }
 
@@ -303,7 +312,7 @@ pub(super) struct Layout {
     /// Top-left corner of the legend in the plotting area.
     pub(super) legend: Option<(i32, i32)>,
     /// Decimated runs of each series.
-    drawn: Vec<Vec<Vec<P>>>,
+    pub(super) drawn: Vec<Vec<Vec<P>>>,
 }
 
 /// Reduces the runs of a series for drawing (markers: one run of markers).
@@ -319,7 +328,7 @@ pub(super) fn plan(spec: &Spec, size: (u32, u32), pen: &Pen) -> Layout {
     let mut lay = fit(spec, size, pen, 0.0);
     let need =
         legend_box(spec, pen).map_or(1.0, |b| (b.1 + 2.0 * LEGEND_INSET * pen.s) / lay.map.h);
-    if lay.legend.is_some_and(|p| p.1 < 0) && need < 0.45 {
+    if lay.legend.is_some_and(|p| p.1 < 0) && need < spec.max_headroom {
         lay = fit(spec, size, pen, need);
     }
     lay.legend = lay.legend.map(|(x, y)| (x, y.abs()));

@@ -43,7 +43,14 @@ use std::path::Path;
 
 use anyhow::Result;
 
+// The wheel_limits example includes this module and uses part of it.
+#[allow(unused_imports)]
+pub use chart::PALETTE;
+#[allow(unused_imports)]
 pub use render::{Backdrop, Overlay};
+
+/// Samples `(x, y)` of a line or the corners of a shape, in data units.
+pub type Points = Vec<(f64, f64)>;
 
 /// How a [`Series`] is drawn.
 #[allow(dead_code)] // Not every caller uses every variant.
@@ -141,9 +148,9 @@ pub fn write_panels(
     render::write_files(&render::Layout::Stacked(title, panels), dir, stem, png)
 }
 
-/// Writes panels on a grid of `cols` columns, each with its own axes, to
-/// `<dir>/<stem>.svg` (and `.png`); `title` is the overall title, each
-/// panel's `title` its sub-title.
+/// Writes panels on a grid of `cols` columns, on common axes (each holds
+/// every panel's data), to `<dir>/<stem>.svg` (and `.png`); `title` is the
+/// overall title, each panel's `title` its sub-title.
 pub fn write_grid(
     title: &str,
     panels: &[Figure],

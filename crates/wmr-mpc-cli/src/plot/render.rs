@@ -11,7 +11,7 @@ use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::chart::{self, build, draw, draw_runs, plan, Key, Pen, Spec, PALETTE, SUBTITLE, TITLE};
 use super::decimate::{keep, P};
-use super::{Figure, LineKind};
+use super::{Figure, LineKind, Points};
 
 /// Canvas pixels per SVG pixel.
 const SVG_SCALE: u32 = 4;
@@ -77,6 +77,19 @@ impl Layout<'_> {
         let cells = body.split_evenly((rows, cols));
         let stacked = matches!(self, Layout::Stacked(..));
         let mut specs: Vec<Spec> = panels.iter().map(|f| Spec::new(f, SUBTITLE)).collect();
+        if !stacked {
+            // Common axes: every panel holds the corners of all data.
+            let all = || specs.iter().flat_map(|s| s.runs.iter().flatten().flatten());
+            let (x, y) = (
+                chart::extent(all().map(|p| &p.0)),
+                chart::extent(all().map(|p| &p.1)),
+            );
+            if let (Some(x), Some(y)) = (x, y) {
+                specs
+                    .iter_mut()
+                    .for_each(|s| s.bounds = vec![vec![(x.0, y.0)], vec![(x.1, y.1)]]);
+            }
+        }
         if stacked {
             let union = specs
                 .iter()
@@ -104,8 +117,11 @@ impl Layout<'_> {
         for ((spec, lay), cell) in specs.iter().zip(&lays).zip(&cells) {
             draw(cell, spec, lay, pen)?;
         }
-        // The overall title, centred over the first column's axes.
-        let cx = f64::from(pen.px(16.0) + lays[0].left) + 0.5 * lays[0].map.w;
+        // The overall title, centred over the axes of stacked panels.
+        let cx = match stacked {
+            true => f64::from(pen.px(16.0) + lays[0].left) + 0.5 * lays[0].map.w,
+            false => 0.5 * f64::from(w),
+        };
         chart::title(
             &title_area,
             title,
@@ -215,10 +231,11 @@ fn downsample(src: &[u8], w: usize, k: usize) -> Vec<u8> {
 #[derive(Debug, Default)]
 pub struct Overlay {
     /// Lines `(palette colour, style, samples)`.
-    pub lines: Vec<(usize, LineKind, Vec<(f64, f64)>)>,
+    pub lines: Vec<(usize, LineKind, Points)>,
     /// Closed outlines `(palette colour, fill tint 0..=1, corners)`; the
-    /// fill is the colour mixed with white (0: not filled).
-    pub shapes: Vec<(usize, f64, Vec<(f64, f64)>)>,
+    /// fill is the colour mixed with white (0: white). Drawn over the lines
+    /// and the dashed series of the backdrop, under the markers.
+    pub shapes: Vec<(usize, f64, Points)>,
     /// Text at the right end of the title row (a time stamp).
     pub stamp: String,
 }
@@ -227,6 +244,8 @@ pub struct Overlay {
 /// series, legend), for drawing animation frames on.
 pub struct Backdrop {
     lay: chart::Layout,
+    /// The dashed series (colour, runs), drawn again over the frames' lines.
+    dashed: Vec<(usize, Vec<Vec<P>>)>,
     pen: Pen,
     size: (u32, u32),
     k: u32,
@@ -246,7 +265,7 @@ impl Backdrop {
         chart::register_font()?;
         let (k, pen) = (2, Pen { svg: false, s: 2.0 });
         let mut spec = Spec::new(fig, TITLE);
-        spec.bounds = bounds;
+        (spec.bounds, spec.max_headroom) = (bounds, 0.25);
         spec.keys = keys
             .iter()
             .map(|&(l, kind, colour)| Key {
@@ -267,18 +286,19 @@ impl Backdrop {
             draw(&area, &spec, &lay, &pen)?;
             area.present().map_err(chart::drawing)?;
         }
+        let dashed = fig.series.iter().zip(&lay.drawn).enumerate();
+        let dashed = dashed
+            .filter(|(_, (s, _))| s.style == LineKind::Dashed)
+            .map(|(i, (_, runs))| (i, runs.clone()))
+            .collect();
         Ok(Backdrop {
+            dashed,
             lay,
             pen,
             size,
             k,
             canvas,
         })
-    }
-
-    /// Frame size in pixels.
-    pub fn size(&self) -> (u32, u32) {
-        self.size
     }
 
     /// The samples of a line to draw: runs of indices into `run` (a prefix
@@ -297,34 +317,29 @@ impl Backdrop {
                 .into_drawing_area();
             let pen = &self.pen;
             let mut chart = build(&area, &self.lay, pen)?;
-            for (colour, tint, corners) in &overlay.shapes {
-                let c = PALETTE[colour % PALETTE.len()];
-                let mix = |v: u8| (255.0 - tint * (255.0 - f64::from(v))).round() as u8;
-                if *tint > 0.0 {
-                    let fill = RGBColor(mix(c.0), mix(c.1), mix(c.2));
-                    chart
-                        .draw_series(std::iter::once(Polygon::new(
-                            corners.clone(),
-                            fill.filled(),
-                        )))
-                        .map_err(chart::drawing)?;
-                }
-                let closed: Vec<P> = corners.iter().chain(corners.first()).copied().collect();
-                chart
-                    .draw_series(std::iter::once(PathElement::new(
-                        closed,
-                        c.stroke_width(pen.px(1.5)),
-                    )))
-                    .map_err(chart::drawing)?;
+            let colour = |i: &usize| PALETTE[i % PALETTE.len()];
+            // Lines, then the dashed series (a reference stays visible), the
+            // shapes, and markers on top.
+            for (c, kind, pts) in overlay.lines.iter().filter(|l| l.1 != LineKind::Points) {
+                draw_runs(&mut chart, std::slice::from_ref(pts), *kind, colour(c), pen)?;
             }
-            for (colour, kind, pts) in &overlay.lines {
-                draw_runs(
-                    &mut chart,
-                    std::slice::from_ref(pts),
-                    *kind,
-                    PALETTE[colour % PALETTE.len()],
-                    pen,
-                )?;
+            for (c, runs) in &self.dashed {
+                draw_runs(&mut chart, runs, LineKind::Dashed, colour(c), pen)?;
+            }
+            for (c, tint, corners) in &overlay.shapes {
+                let mix = |v: u8| (255.0 - tint * (255.0 - f64::from(v))).round() as u8;
+                let (c, fill) = (colour(c), |c: RGBColor| {
+                    RGBColor(mix(c.0), mix(c.1), mix(c.2))
+                });
+                let closed: Vec<P> = corners.iter().chain(corners.first()).copied().collect();
+                let shape = [
+                    Polygon::new(corners.clone(), fill(c).filled()).into_dyn(),
+                    PathElement::new(closed, c.stroke_width(pen.px(1.5))).into_dyn(),
+                ];
+                chart.draw_series(shape).map_err(chart::drawing)?;
+            }
+            for (c, kind, pts) in overlay.lines.iter().filter(|l| l.1 == LineKind::Points) {
+                draw_runs(&mut chart, std::slice::from_ref(pts), *kind, colour(c), pen)?;
             }
             let style = pen
                 .font(TITLE * 0.8)
