@@ -86,8 +86,8 @@ impl FramePlan {
     pub fn note(&self) -> Option<String> {
         (self.every > self.base).then(|| {
             format!(
-                "animation.gif: the run's {} steps ({:.0} s) exceed {MAX_FRAMES} frames; it shows \
-                 one frame every {:.2} s of simulated time, {:.0}x faster than real time",
+                "animation.gif: the run ({} steps, {:.0} s) needs more than {MAX_FRAMES} frames; \
+                 it shows one frame every {:.2} s of simulated time, {:.0}x faster than real time",
                 self.steps,
                 self.steps as f64 * self.dt,
                 self.every as f64 * self.dt,

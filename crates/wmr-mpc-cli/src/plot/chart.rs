@@ -572,14 +572,16 @@ pub(super) fn draw_runs<DB: DrawingBackend>(
 ) -> Result<()> {
     let style = colour.stroke_width(pen.px(LINE));
     let dot = |p: &P| Circle::new(*p, pen.px(MARKER), colour.filled());
-    // plotters' pixel mapping overflows far outside the axes: clamp there.
+    // plotters' pixel mapping overflows far outside the axes: clamp there
+    // (and leave out non-finite samples of overlays).
     let (xr, yr) = (chart.x_range(), chart.y_range());
     let band = |v: f64, r: &std::ops::Range<f64>| {
         let span = r.end - r.start;
         v.clamp(r.start - 10.0 * span, r.end + 10.0 * span)
     };
     let clamped = |r: &Vec<P>| {
-        r.iter()
+        let finite = r.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
+        finite
             .map(|p| (band(p.0, &xr), band(p.1, &yr)))
             .collect::<Vec<P>>()
     };

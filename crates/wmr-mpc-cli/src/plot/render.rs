@@ -172,21 +172,19 @@ fn svg(layout: &Layout) -> Result<String> {
     })
 }
 
-/// RGB pixels of `(w, h)` drawn at `k` times the size and box-filtered.
-fn rgb<F>((w, h): (u32, u32), k: u32, paint: F) -> Result<Vec<u8>>
+/// A raster canvas on RGB pixels.
+type Canvas<'a> = DrawingArea<BitMapBackend<'a, RGBPixel>, Shift>;
+
+/// Runs `paint` on the RGB pixels `buffer` of `size`.
+fn paint<F>(buffer: &mut [u8], size: (u32, u32), paint: F) -> Result<()>
 where
-    F: FnOnce(&DrawingArea<BitMapBackend<RGBPixel>, Shift>) -> Result<()>,
+    F: FnOnce(&Canvas) -> Result<()>,
 {
-    let (bw, bh) = (w * k, h * k);
-    let mut big = vec![0xffu8; 3 * bw as usize * bh as usize];
-    {
-        let backend = BitMapBackend::<RGBPixel>::with_buffer_and_format(&mut big, (bw, bh))
-            .map_err(|e| anyhow!("creating the raster canvas: {e}"))?;
-        let area = backend.into_drawing_area();
-        paint(&area)?;
-        area.present().map_err(chart::drawing)?;
-    }
-    Ok(downsample(&big, bw as usize, k as usize))
+    let area = BitMapBackend::<RGBPixel>::with_buffer_and_format(buffer, size)
+        .map_err(|e| anyhow!("creating the raster canvas: {e}"))?
+        .into_drawing_area();
+    paint(&area)?;
+    area.present().map_err(chart::drawing)
 }
 
 fn write_png(layout: &Layout, path: &Path) -> Result<()> {
@@ -195,15 +193,13 @@ fn write_png(layout: &Layout, path: &Path) -> Result<()> {
         .rev()
         .find(|k| 3 * u64::from(w * k) * u64::from(h * k) <= SUPERSAMPLE_BUDGET)
         .unwrap_or(1);
-    let small = rgb((w, h), k, |area| {
-        layout.draw(
-            area,
-            &Pen {
-                svg: false,
-                s: f64::from(k),
-            },
-        )
-    })?;
+    let mut big = vec![0xffu8; 3 * (w * k * h * k) as usize];
+    let pen = Pen {
+        svg: false,
+        s: f64::from(k),
+    };
+    paint(&mut big, (w * k, h * k), |area| layout.draw(area, &pen))?;
+    let small = downsample(&big, (w * k) as usize, k as usize);
     let mut file = BitMapBackend::new(path, (w, h));
     file.blit_bitmap((0, 0), (w, h), &small)
         .map_err(|e| anyhow!("{e}"))?;
@@ -276,16 +272,9 @@ impl Backdrop {
             .collect();
         let lay = plan(&spec, (size.0 * k, size.1 * k), &pen);
         let mut canvas = vec![0xffu8; 3 * (size.0 * k * size.1 * k) as usize];
-        {
-            let area = BitMapBackend::<RGBPixel>::with_buffer_and_format(
-                &mut canvas,
-                (size.0 * k, size.1 * k),
-            )
-            .map_err(|e| anyhow!("creating the raster canvas: {e}"))?
-            .into_drawing_area();
-            draw(&area, &spec, &lay, &pen)?;
-            area.present().map_err(chart::drawing)?;
-        }
+        paint(&mut canvas, (size.0 * k, size.1 * k), |area| {
+            draw(area, &spec, &lay, &pen)
+        })?;
         let dashed = fig.series.iter().zip(&lay.drawn).enumerate();
         let dashed = dashed
             .filter(|(_, (s, _))| s.style == LineKind::Dashed)
@@ -311,12 +300,9 @@ impl Backdrop {
     pub fn frame(&self, overlay: &Overlay) -> Result<Vec<u8>> {
         let (w, h) = (self.size.0 * self.k, self.size.1 * self.k);
         let mut big = self.canvas.clone();
-        {
-            let area = BitMapBackend::<RGBPixel>::with_buffer_and_format(&mut big, (w, h))
-                .map_err(|e| anyhow!("creating the raster canvas: {e}"))?
-                .into_drawing_area();
+        paint(&mut big, (w, h), |area| {
             let pen = &self.pen;
-            let mut chart = build(&area, &self.lay, pen)?;
+            let mut chart = build(area, &self.lay, pen)?;
             let colour = |i: &usize| PALETTE[i % PALETTE.len()];
             // Lines, then the dashed series (a reference stays visible), the
             // shapes, and markers on top.
@@ -350,8 +336,8 @@ impl Backdrop {
             );
             area.draw_text(&overlay.stamp, &style, at)
                 .map_err(chart::drawing)?;
-            area.present().map_err(chart::drawing)?;
-        }
+            Ok(())
+        })?;
         Ok(downsample(&big, w as usize, self.k as usize))
     }
 }
