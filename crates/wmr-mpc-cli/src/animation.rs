@@ -179,12 +179,11 @@ fn rerun(
     plan: &FramePlan,
 ) -> Option<(Simulation, Capture)> {
     catch_unwind(AssertUnwindSafe(|| {
-        let reference = scenario.build_reference().ok()?;
-        let mut controller = scenario.build_controller(kind).ok()?;
-        let closed_loop = scenario.closed_loop(reference.as_ref()).ok()?;
+        let mut tracker = scenario.tracker_for(kind).ok()?;
+        let closed_loop = scenario.closed_loop().ok()?;
         let mut capture = Capture::new(scenario.steps(), scenario.controller.mpc.dt, false);
         capture.frames = Some(plan.clone());
-        let sim = closed_loop.run_with(&mut controller, |_, p| capture.observe(p));
+        let sim = closed_loop.run_with(&mut tracker, |_, p| capture.observe(p));
         Some((sim, capture))
     }))
     .ok()
@@ -549,14 +548,13 @@ mod tests {
     fn gif_frames_are_what_was_drawn() {
         let mut scenario = Scenario::preset("paper-circle").unwrap();
         scenario.duration = 3.0;
-        let reference = scenario.build_reference().unwrap();
-        let mut controller = scenario.controller().unwrap();
+        let mut tracker = scenario.tracker().unwrap();
         let steps = scenario.steps();
         let mut capture = Capture::new(steps, scenario.controller.mpc.dt, true);
         let sim = scenario
-            .closed_loop(reference.as_ref())
+            .closed_loop()
             .unwrap()
-            .run_with(&mut controller, |_, p| capture.observe(p));
+            .run_with(&mut tracker, |_, p| capture.observe(p));
         let dir = std::env::temp_dir().join(format!("wmr-mpc-anim-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let plan = capture.frames.clone().unwrap();
