@@ -72,7 +72,7 @@ impl FramePlan {
 
     /// Whether `step` is drawn.
     pub fn is_frame(&self, step: usize) -> bool {
-        step % self.every == 0
+        step.is_multiple_of(self.every)
     }
 
     /// Frame delay in 1/100 s (GIF units).
