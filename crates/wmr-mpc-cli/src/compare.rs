@@ -155,6 +155,7 @@ pub fn compare(
     jobs: Option<usize>,
     png: bool,
     mcap: bool,
+    animate: bool,
 ) -> Result<crate::Finished> {
     let names: Vec<String> = if scenarios.is_empty() {
         wmr_mpc::scenario::SUITE
@@ -203,6 +204,9 @@ pub fn compare(
     .context("writing results.json")?;
     for s in &scenarios {
         write_overlays(dir, &s.name, &cells, png)?;
+        if animate {
+            crate::animation::write_compare(dir, s, &cells)?;
+        }
     }
     staging.commit()?;
     outln!("wrote {}", out.display());

@@ -1,96 +1,79 @@
-//! The figures of a run folder, built from the step records.
+//! The figures of a run folder, built from the step records and the
+//! predictions a [`Capture`] kept while the closed loop ran.
 
+use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::Result;
+use nalgebra::Vector2;
+use wmr_mpc::control::Prediction;
 use wmr_mpc::scenario::Scenario;
 use wmr_mpc::sim::Simulation;
 
-use crate::plot::{write_figure, write_panels, Figure, LineKind, Series};
+use crate::animation::FramePlan;
+use crate::plot::{write_figure, write_grid, write_panels, Figure, LineKind, Series};
 
-/// Cells per side of the grid of [`thin_path`]: about a pixel of the
-/// figure's 1000-pixel-wide axes.
-const PATH_CELLS: f64 = 1000.0;
+/// Number of instants of the horizon figure.
+const HORIZON_PANELS: usize = 4;
 
-/// Thins an xy path for `path.svg`. The time series of the other figures
-/// are thinned per pixel column by the plot module; a path doubles back
-/// (a long run goes round the same loop thousands of times), so here a
-/// point is dropped when its grid cell ([`PATH_CELLS`] across the path's
-/// extent) was visited before, except the first and last of each run of
-/// such points, which keep the line joined where it re-enters drawn ground;
-/// a NaN breaks the line where points were dropped. A path that does not
-/// double back keeps every point once its steps are a cell apart; a
-/// retraced loop costs a few points per turn after the first.
-fn thin_path(points: impl Iterator<Item = (f64, f64)> + Clone) -> (Vec<f64>, Vec<f64>) {
-    let finite = points
-        .clone()
-        .filter(|(x, y)| x.is_finite() && y.is_finite());
-    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-    for (x, y) in finite {
-        lo = [lo[0].min(x), lo[1].min(y)];
-        hi = [hi[0].max(x), hi[1].max(y)];
-    }
-    let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
-    let cell = if extent > 0.0 && extent.is_finite() {
-        extent / PATH_CELLS
-    } else {
-        1.0
-    };
-    let mut visited = std::collections::HashSet::new();
-    let (mut xs, mut ys) = (Vec::new(), Vec::new());
-    let mut push = |(x, y): (f64, f64)| {
-        xs.push(x);
-        ys.push(y);
-    };
-    // Consecutive points in visited cells so far, and the last of them.
-    let mut run = 0usize;
-    let mut last_visited = None;
-    for (x, y) in points {
-        if !(x.is_finite() && y.is_finite()) {
-            push((f64::NAN, f64::NAN));
-            run = 0;
-            last_visited = None;
-            continue;
-        }
-        let key = (((x - lo[0]) / cell) as i64, ((y - lo[1]) / cell) as i64);
-        if visited.insert(key) {
-            if let Some(p) = last_visited.take() {
-                push(p);
-            }
-            push((x, y));
-            run = 0;
-        } else {
-            run += 1;
-            match run {
-                1 => push((x, y)),
-                2 => {
-                    push((f64::NAN, f64::NAN));
-                    last_visited = Some((x, y));
-                }
-                _ => last_visited = Some((x, y)),
-            }
+/// The MPC's predicted outputs at the steps the figures and the animation
+/// draw, kept while the loop runs (memory bounded by the frame cap, not by
+/// the run's length).
+pub struct Capture {
+    /// Steps of the horizon figure: 0, 1/4, 1/2 and 3/4 of the run.
+    horizon: [usize; HORIZON_PANELS],
+    /// The animation's frames, if one is written.
+    pub frames: Option<FramePlan>,
+    /// Predicted outputs (world frame, m) by step.
+    kept: BTreeMap<usize, Vec<Vector2<f64>>>,
+    step: usize,
+}
+
+impl Capture {
+    /// For a run of `steps` control periods of `dt` s, with an animation if
+    /// `animate`.
+    pub fn new(steps: usize, dt: f64, animate: bool) -> Self {
+        Capture {
+            horizon: std::array::from_fn(|i| i * steps / HORIZON_PANELS),
+            frames: animate.then(|| FramePlan::new(steps, dt)),
+            kept: BTreeMap::new(),
+            step: 0,
         }
     }
-    if let Some(p) = last_visited {
-        push(p);
+
+    /// Observes one step of the closed loop (call once per step, in order).
+    pub fn observe(&mut self, prediction: Option<Prediction>) {
+        let wanted = self.horizon.contains(&self.step)
+            || self.frames.as_ref().is_some_and(|f| f.is_frame(self.step));
+        if let (true, Some(p)) = (wanted, prediction) {
+            self.kept.insert(self.step, p.outputs.to_vec());
+        }
+        self.step += 1;
     }
-    (xs, ys)
+
+    /// The predicted outputs of `step`, if kept.
+    pub fn prediction(&self, step: usize) -> Option<&[Vector2<f64>]> {
+        self.kept.get(&step).map(Vec::as_slice)
+    }
 }
 
 /// Writes `path` (xy path against the reference, the paper's Figure 2),
-/// `error` (tracking error over time), `torques` (torques and wheel speeds).
+/// `error` (tracking error over time), `torques` (torques and wheel speeds),
+/// `horizon` (the predictions of `capture`, if any) and, if `capture` plans
+/// frames, `animation.gif`.
 pub fn write_run_figures(
     dir: &Path,
     scenario: &Scenario,
     sim: &Simulation,
+    capture: &Capture,
     png: bool,
 ) -> Result<()> {
     let r = &sim.records;
     let col = |f: &dyn Fn(&wmr_mpc::sim::StepRecord) -> f64| r.iter().map(f).collect::<Vec<f64>>();
     let t = col(&|s| s.t);
-    let (xr, yr) = thin_path(r.iter().map(|s| (s.reference[0], s.reference[1])));
-    let (xp, yp) = thin_path(r.iter().map(|s| (s.point[0], s.point[1])));
-    let (xc, yc) = thin_path(r.iter().map(|s| (s.state.q[0], s.state.q[1])));
+    let (xr, yr) = (col(&|s| s.reference[0]), col(&|s| s.reference[1]));
+    let (xp, yp) = (col(&|s| s.point[0]), col(&|s| s.point[1]));
+    let (xc, yc) = (col(&|s| s.state.q[0]), col(&|s| s.state.q[1]));
     let title = format!("{}: output point path", scenario.name);
     write_figure(
         &Figure {
@@ -211,50 +194,52 @@ pub fn write_run_figures(
         "torques",
         png,
     )?;
+    write_horizon(dir, scenario, sim, capture, png)?;
+    if let Some(frames) = &capture.frames {
+        crate::animation::write_run(dir, scenario, sim, capture, frames)?;
+    }
     Ok(())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn circle(turns: f64, n: usize) -> Vec<(f64, f64)> {
-        (0..n)
-            .map(|k| {
-                let a = std::f64::consts::TAU * turns * k as f64 / n as f64;
-                (2.0 * a.cos(), 2.0 * a.sin())
-            })
-            .collect()
+/// `horizon`: reference, path so far and the predicted output trajectory at
+/// the capture's instants, on common axes; not written if the controller
+/// predicts nothing.
+fn write_horizon(
+    dir: &Path,
+    scenario: &Scenario,
+    sim: &Simulation,
+    capture: &Capture,
+    png: bool,
+) -> Result<()> {
+    let r = &sim.records;
+    let (xr, yr): (Vec<f64>, Vec<f64>) = r.iter().map(|s| (s.reference[0], s.reference[1])).unzip();
+    let (xp, yp): (Vec<f64>, Vec<f64>) = r.iter().map(|s| (s.point[0], s.point[1])).unzip();
+    let shown: Vec<(usize, Vec<f64>, Vec<f64>, String)> = capture
+        .horizon
+        .iter()
+        .filter_map(|&k| {
+            let p = capture.prediction(k)?;
+            let (x, y) = p.iter().map(|v| (v[0], v[1])).unzip();
+            Some((k, x, y, format!("t = {:.2} s", r.get(k)?.t)))
+        })
+        .collect();
+    if shown.is_empty() {
+        return Ok(());
     }
-
-    #[test]
-    fn a_path_that_does_not_double_back_is_kept_whole() {
-        // One turn in 600 steps: 2 cm apart, cells of 4 mm.
-        let p = circle(1.0, 600);
-        let (x, y) = thin_path(p.iter().copied());
-        let kept: Vec<(f64, f64)> = x.into_iter().zip(y).collect();
-        assert_eq!(kept, p);
-    }
-
-    #[test]
-    fn a_retraced_loop_costs_a_few_points_per_turn() {
-        let (one, _) = thin_path(circle(1.0, 600).into_iter());
-        let (many, y) = thin_path(circle(1000.0, 600_000).into_iter());
-        assert_eq!(many.len(), y.len());
-        assert!(many.len() < one.len() + 4 * 1000, "{} points", many.len());
-        // The first turn is drawn whole, in order.
-        assert!(many[..600]
-            .iter()
-            .zip(&one)
-            .all(|(a, b)| (a - b).abs() < 1e-12));
-    }
-
-    #[test]
-    fn non_finite_points_break_the_line() {
-        let p = [(0.0, 0.0), (1.0, 1.0), (f64::NAN, 0.0), (2.0, 0.0)];
-        let (x, _) = thin_path(p.into_iter());
-        assert_eq!(x.len(), 4);
-        assert!(x[2].is_nan());
-        assert_eq!(x[3], 2.0);
-    }
+    let panels: Vec<Figure> = shown
+        .iter()
+        .map(|(k, x, y, title)| Figure {
+            title,
+            x_label: "x (m)",
+            y_label: "y (m)",
+            series: vec![
+                Series::dashed("reference", &xr, &yr),
+                Series::solid("path so far", &xp[..=*k], &yp[..=*k]),
+                Series::points("prediction", x, y),
+            ],
+            equal_aspect: true,
+        })
+        .collect();
+    let title = format!("{}: predicted output over the horizon", scenario.name);
+    write_grid(&title, &panels, 2, dir, "horizon", png)
 }

@@ -5,6 +5,7 @@
 //! QP fallbacks; its log is kept), 2 bad input (scenario, arguments, output
 //! folder).
 
+mod animation;
 mod bench;
 mod compare;
 mod console;
@@ -47,6 +48,9 @@ enum Command {
         /// Do not write run.mcap (ROS 2 messages for Foxglove and Rerun).
         #[arg(long)]
         no_mcap: bool,
+        /// Also write animation.gif (the robot, its trail and prediction).
+        #[arg(long)]
+        animate: bool,
         /// Print the fully resolved scenario and exit.
         #[arg(long)]
         print_config: bool,
@@ -72,6 +76,9 @@ enum Command {
         /// Also write one MCAP file per run, `<scenario>-<controller>.mcap`.
         #[arg(long)]
         mcap: bool,
+        /// Also write <scenario>-animation.gif: every controller's robot.
+        #[arg(long)]
+        animate: bool,
     },
     /// Monte Carlo over the scenario's [uncertainty]: runs.csv, summary.json,
     /// histograms.
@@ -150,8 +157,16 @@ fn main() -> ExitCode {
             out,
             no_png,
             no_mcap,
+            animate,
             print_config,
-        } => run::run(scenario.as_deref(), out, !no_png, !no_mcap, print_config),
+        } => run::run(
+            scenario.as_deref(),
+            out,
+            !no_png,
+            !no_mcap,
+            animate,
+            print_config,
+        ),
         Command::Compare {
             scenarios,
             controllers,
@@ -159,7 +174,8 @@ fn main() -> ExitCode {
             jobs,
             no_png,
             mcap,
-        } => compare::compare(&scenarios, &controllers, out, jobs, !no_png, mcap),
+            animate,
+        } => compare::compare(&scenarios, &controllers, out, jobs, !no_png, mcap, animate),
         Command::Sweep {
             scenario,
             runs,

@@ -178,11 +178,12 @@ pub fn write_run_folder(
     scenario: &Scenario,
     sim: &Simulation,
     summary: &RunSummary,
+    capture: &crate::figures::Capture,
     png: bool,
 ) -> Result<()> {
     fs::write(dir.join("config.toml"), scenario.to_toml()).context("writing config.toml")?;
     write_log(dir, sim)?;
-    crate::figures::write_run_figures(dir, scenario, sim, png)?;
+    crate::figures::write_run_figures(dir, scenario, sim, capture, png)?;
     let json = serde_json::to_string_pretty(summary)?;
     fs::write(dir.join("summary.json"), json + "\n").context("writing summary.json")
 }

@@ -8,7 +8,7 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use wmr_mpc::metrics::Metrics;
 use wmr_mpc::scenario::{Scenario, PRESETS};
 
-use crate::console::{out, outln};
+use crate::console::{errln, out, outln};
 use crate::output::{write_run_folder, RunSummary};
 use crate::{Finished, UserError};
 
@@ -38,6 +38,7 @@ pub fn run(
     out: Option<PathBuf>,
     png: bool,
     mcap: bool,
+    animate: bool,
     print_config: bool,
 ) -> Result<Finished> {
     let scenario = load_scenario(scenario)?;
@@ -53,6 +54,11 @@ pub fn run(
     // Refuse an unusable output folder before spending time on the run.
     let staging = crate::out_dir::prepare(&out, "run")?;
     let mcap = mcap.then(|| staging.path().join(crate::mcap::FILE_NAME));
+    let dt = scenario.controller.mpc.dt;
+    let mut capture = crate::figures::Capture::new(scenario.steps(), dt, animate);
+    if let Some(note) = capture.frames.as_ref().and_then(|f| f.note()) {
+        errln!("note: {note}");
+    }
     let start = Instant::now();
     let mut progress = StepProgress::new(closed_loop.steps);
     let (sim, written) = crate::mcap::simulate(
@@ -60,14 +66,17 @@ pub fn run(
         &mut tracker,
         &scenario,
         mcap.as_deref(),
-        |_, _| progress.step(),
+        |_, p| {
+            progress.step();
+            capture.observe(p);
+        },
     )?;
     progress.finish();
     // The closed loop's time without the time spent writing run.mcap.
     let wall = start.elapsed().as_secs_f64() - written.map_or(0.0, |w| w.record_time_s);
     let metrics = Metrics::of(&sim);
     let summary = RunSummary::new(&scenario, scenario.controller.kind.as_str(), &metrics, wall);
-    write_run_folder(staging.path(), &scenario, &sim, &summary, png)
+    write_run_folder(staging.path(), &scenario, &sim, &summary, &capture, png)
         .with_context(|| format!("writing the run folder {}", out.display()))?;
     staging.commit()?;
     print_table(&scenario, &summary, &out);

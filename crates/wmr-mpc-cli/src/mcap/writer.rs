@@ -551,7 +551,8 @@ mod tests {
             let path = temp_file(mode.as_str());
             let mut tracker = s.tracker().unwrap();
             let closed_loop = s.closed_loop().unwrap();
-            let (sim, _) = simulate(&closed_loop, &mut tracker, &s, Some(&path), |_, _| {}).unwrap();
+            let (sim, _) =
+                simulate(&closed_loop, &mut tracker, &s, Some(&path), |_, _| {}).unwrap();
             let bytes = std::fs::read(&path).unwrap();
             std::fs::remove_file(&path).ok();
             let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();

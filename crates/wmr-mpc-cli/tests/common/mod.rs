@@ -80,6 +80,7 @@ pub const RUN_FILES: &[&str] = &[
     ".wmr-mpc.json",
     "config.toml",
     "error.svg",
+    "horizon.svg",
     "log.csv",
     "path.svg",
     "run.mcap",
