@@ -44,6 +44,14 @@ pub enum Error {
     /// The scenario text could not be parsed.
     #[error("{0}")]
     Parse(String),
+    /// A file could not be read.
+    #[error("cannot read {path}: {reason}")]
+    Io {
+        /// The file, as given.
+        path: String,
+        /// What went wrong (the system's message).
+        reason: String,
+    },
     /// A QP backend refused its set-up data.
     #[error("QP set-up failed: {0}")]
     Qp(#[from] QpError),

@@ -310,6 +310,7 @@ pub const PRESETS: &[&str] = &[
     "paper-circle-robust-plain",
     "fast-circle-wheel",
     "rounded-square-wheel",
+    "path-waypoints",
 ];
 
 /// The text of a shipped scenario file, embedded at build time.
@@ -327,6 +328,15 @@ fn shipped_text(name: &str) -> Option<&'static str> {
         "paper-circle-robust-plain" => {
             include_str!("../../../scenarios/paper-circle-robust-plain.toml")
         }
+        "path-waypoints" => include_str!("../../../scenarios/path-waypoints.toml"),
+        _ => return None,
+    })
+}
+
+/// The text of a data file next to the shipped scenarios (a path's `file`).
+fn shipped_file(name: &str) -> Option<&'static str> {
+    Some(match name {
+        "path-waypoints.csv" => include_str!("../../../scenarios/path-waypoints.csv"),
         _ => return None,
     })
 }
@@ -334,8 +344,19 @@ fn shipped_text(name: &str) -> Option<&'static str> {
 impl Scenario {
     /// A built-in scenario by name (the shipped file of that name).
     pub fn preset(name: &str) -> Result<Self> {
+        let read = |file: &str| {
+            shipped_file(file)
+                .map(|text| (format!("scenarios/{file}"), text.to_string()))
+                .ok_or_else(|| {
+                    Error::invalid(
+                        "reference.file",
+                        format!("{file:?}"),
+                        "is not a shipped file",
+                    )
+                })
+        };
         match shipped_text(name) {
-            Some(text) => Scenario::from_toml(text),
+            Some(text) => Scenario::from_toml_reading(text, &read),
             None => Err(Error::invalid(
                 "scenario",
                 name,
@@ -344,9 +365,49 @@ impl Scenario {
         }
     }
 
-    /// Parses a scenario from TOML text and validates it.
+    /// Parses a scenario from TOML text and validates it. A path reference
+    /// given by `file` needs [`Scenario::load`] (there is no folder to read
+    /// it from).
     pub fn from_toml(text: &str) -> Result<Self> {
         let s: Scenario = toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Reads a scenario file and the path file it names (`[reference] file`,
+    /// relative to the scenario file's folder), which it inlines: the
+    /// result, and its [`to_toml`](Self::to_toml), are self-contained.
+    pub fn load(path: impl AsRef<std::path::Path>) -> Result<Self> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| Error::Io {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        })?;
+        let folder = path.parent().unwrap_or(std::path::Path::new(""));
+        let read = |file: &str| {
+            let full = folder.join(file);
+            let label = full.display().to_string();
+            std::fs::read_to_string(&full)
+                .map(|text| (label.clone(), text))
+                .map_err(|e| {
+                    Error::invalid(
+                        "reference.file",
+                        format!("{file:?}"),
+                        format!("cannot read {label}: {e}"),
+                    )
+                })
+        };
+        Scenario::from_toml_reading(&text, &read)
+    }
+
+    /// Parses, reads the path file through `read` (name as written to the
+    /// name to show and the text), validates.
+    fn from_toml_reading(
+        text: &str,
+        read: &dyn Fn(&str) -> Result<(String, String)>,
+    ) -> Result<Self> {
+        let mut s: Scenario = toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))?;
+        s.reference.resolve(read)?;
         s.validate()?;
         Ok(s)
     }
@@ -503,7 +564,8 @@ impl Scenario {
 
     /// Builds the reference trajectory.
     pub fn build_reference(&self) -> Result<Box<dyn Reference>> {
-        self.reference.build()
+        self.reference
+            .build(&self.robot, self.controller.output_point)
     }
 
     /// Builds the closed loop (plant, measurement, initial state, timing)

@@ -21,7 +21,8 @@ fn every_preset_is_valid_and_named_after_its_file() {
     for name in wmr_mpc::scenario::PRESETS {
         let s = Scenario::preset(name).unwrap();
         assert_eq!(&s.name, name);
-        assert_eq!(s, Scenario::from_toml(&shipped(name)).unwrap());
+        let file = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        assert_eq!(s, Scenario::load(file).unwrap());
         assert!(
             s.plant.torque_limit.is_some() || *name == "paper-circle",
             "{name} sets a torque limit"

@@ -1,18 +1,33 @@
 //! Reference trajectories for the output point: position, velocity and
-//! acceleration at any time, all analytic.
+//! acceleration at any time: analytic shapes, and [`Path`]s through sampled
+//! points (timed, or untimed with a time law under speed, acceleration,
+//! lateral-acceleration and wheel-speed limits).
 //!
 //! A controller reads `y*(t)`, `y*'(t)` and `y*''(t)`; the MPC reads them over
 //! its whole horizon (preview). Implementations must be smooth where they are
 //! sampled and cheap (they are called `N + 1` times per control step).
 
+pub mod arc_length;
+pub mod hermite;
 pub mod jet;
+mod lookup;
+pub mod path;
+mod path_spec;
+mod path_table;
+mod piecewise;
 mod shapes;
 mod spec;
+pub mod spline;
 mod suite;
+pub mod time_law;
 
+pub use path::Path;
+pub use path_spec::{PathLimits, PathSource, PathSpec};
+pub use path_table::{Column, PathTable};
 pub use shapes::{Circle, FigureEight, Line};
 pub use spec::ReferenceSpec;
 pub use suite::{Lemniscate, RoundedSquare, TwoCircles};
+pub use time_law::{ProfilePoint, SpeedLimits, SpeedProfile, Start, WheelSpeedLimit};
 
 use nalgebra::Vector2;
 

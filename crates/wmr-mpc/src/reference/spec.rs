@@ -3,8 +3,13 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
+use super::path_spec::{PathLimits, PathSpec};
+use super::path_table::Column;
+use super::time_law::Start;
 use super::{Circle, FigureEight, Lemniscate, Line, Reference, RoundedSquare, TwoCircles};
 use crate::error::{finite, positive, Error, Result};
+use crate::feedback::OutputPoint;
+use crate::model::RobotParams;
 
 /// A reference trajectory as a scenario names it (`kind = "circle"`, ...).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -67,6 +72,10 @@ pub enum ReferenceSpec {
         /// Speed along the path (m/s). Default 1.
         speed: f64,
     },
+    /// A [`Path`](super::Path) through sampled points: timed (`t, x, y`) or
+    /// untimed (`x, y`, optional `speed` caps) with a time law under
+    /// `[reference.limits]` ([`PathSpec`]).
+    Path(PathSpec),
 }
 
 fn one() -> f64 {
@@ -98,6 +107,7 @@ enum RawKind {
     Lemniscate,
     TwoCircles,
     RoundedSquare,
+    Path,
 }
 
 /// The `[reference]` table as written: the keys of every kind. Read as a
@@ -121,11 +131,15 @@ struct RawReference {
     side: Option<f64>,
     corner_radius: Option<f64>,
     speed: Option<f64>,
+    file: Option<String>,
+    points: Option<Vec<Vec<f64>>>,
+    columns: Option<Vec<Column>>,
+    limits: Option<PathLimits>,
 }
 
 impl RawReference {
     /// The keys given besides `kind`, with their names.
-    fn given(&self) -> [(&'static str, bool); 12] {
+    fn given(&self) -> [(&'static str, bool); 16] {
         [
             ("center", self.center.is_some()),
             ("radius", self.radius.is_some()),
@@ -139,6 +153,10 @@ impl RawReference {
             ("side", self.side.is_some()),
             ("corner_radius", self.corner_radius.is_some()),
             ("speed", self.speed.is_some()),
+            ("file", self.file.is_some()),
+            ("points", self.points.is_some()),
+            ("columns", self.columns.is_some()),
+            ("limits", self.limits.is_some()),
         ]
     }
 }
@@ -160,6 +178,7 @@ impl TryFrom<RawReference> for ReferenceSpec {
                 "rounded-square",
                 &["center", "side", "corner_radius", "speed"],
             ),
+            RawKind::Path => ("path", &["file", "points", "columns", "limits"]),
         };
         if let Some((key, _)) = raw
             .given()
@@ -205,6 +224,12 @@ impl TryFrom<RawReference> for ReferenceSpec {
                 corner_radius: raw.corner_radius.unwrap_or_else(half),
                 speed: raw.speed.unwrap_or_else(one),
             },
+            RawKind::Path => ReferenceSpec::Path(PathSpec::from_keys(
+                raw.file,
+                raw.points,
+                raw.columns,
+                raw.limits,
+            )?),
         })
     }
 }
@@ -242,7 +267,7 @@ pub const MAX_MOTION_SCALE: f64 = 1e100;
 /// Checks that a reference of speed scale `speed` and acceleration scale
 /// `acceleration` (bounds of `|y*'|`, `|y*''|`) stays within
 /// [`MAX_MOTION_SCALE`]; `fields` are the settings that set them.
-fn motion_scale(fields: &str, speed: f64, acceleration: f64) -> Result<()> {
+pub(super) fn motion_scale(fields: &str, speed: f64, acceleration: f64) -> Result<()> {
     if speed <= MAX_MOTION_SCALE && acceleration <= MAX_MOTION_SCALE {
         return Ok(());
     }
@@ -258,6 +283,9 @@ fn motion_scale(fields: &str, speed: f64, acceleration: f64) -> Result<()> {
 impl ReferenceSpec {
     /// Checks every value.
     pub fn validate(&self) -> Result<()> {
+        if let ReferenceSpec::Path(p) = self {
+            return p.validate();
+        }
         self.validate_values()?;
         // Bounds of the speed and the acceleration of each shape.
         match *self {
@@ -301,6 +329,7 @@ impl ReferenceSpec {
                 speed,
                 speed * speed / corner_radius,
             ),
+            ReferenceSpec::Path(_) => Ok(()),
         }
     }
 
@@ -357,11 +386,14 @@ impl ReferenceSpec {
                 positive("reference.corner_radius", corner_radius)?;
                 positive("reference.speed", speed)
             }
+            ReferenceSpec::Path(_) => Ok(()),
         }
     }
 
-    /// Builds the trajectory (after [`validate`](Self::validate)).
-    pub fn build(&self) -> Result<Box<dyn Reference>> {
+    /// Builds the trajectory (after [`validate`](Self::validate)) for
+    /// `robot` controlled at `point`: a path's wheel-speed limit needs the
+    /// geometry (the analytic shapes do not use it).
+    pub fn build(&self, robot: &RobotParams, point: OutputPoint) -> Result<Box<dyn Reference>> {
         self.validate()?;
         let v = |a: [f64; 2]| Vector2::new(a[0], a[1]);
         Ok(match *self {
@@ -412,6 +444,16 @@ impl ReferenceSpec {
                 corner_radius,
                 speed,
             }),
+            ReferenceSpec::Path(ref p) => Box::new(p.build(robot, point, Start::default())?),
         })
+    }
+
+    /// Reads the CSV file of a path given as `file` (see [`PathSpec::resolve`]);
+    /// other references are left as they are.
+    pub fn resolve(&mut self, read: &dyn Fn(&str) -> Result<(String, String)>) -> Result<()> {
+        match self {
+            ReferenceSpec::Path(p) => p.resolve(read),
+            _ => Ok(()),
+        }
     }
 }
