@@ -11,7 +11,8 @@ use crate::console::{out, outln};
 use crate::output::{write_run_folder, RunSummary};
 use crate::{Finished, UserError};
 
-/// Loads a scenario from a file path or a preset name.
+/// Loads a scenario from a file path (with the path file it names,
+/// relative to it) or a preset name.
 pub fn load_scenario(arg: Option<&str>) -> Result<Scenario> {
     let Some(arg) = arg else {
         return Ok(Scenario::default());
@@ -20,15 +21,16 @@ pub fn load_scenario(arg: Option<&str>) -> Result<Scenario> {
     if !path.exists() && PRESETS.contains(&arg) {
         return Ok(Scenario::preset(arg)?);
     }
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        UserError(format!(
-            "cannot read scenario file {}: {e} (built-in scenarios: {})",
-            path.display(),
-            PRESETS.join(", ")
-        ))
-    })?;
-    Scenario::from_toml(&text)
-        .map_err(|e| UserError(format!("invalid scenario {}: {e}", path.display())).into())
+    Scenario::load(path).map_err(|e| {
+        UserError(match e {
+            wmr_mpc::Error::Io { path, reason } => format!(
+                "cannot read scenario file {path}: {reason} (built-in scenarios: {})",
+                PRESETS.join(", ")
+            ),
+            e => format!("invalid scenario {}: {e}", path.display()),
+        })
+        .into()
+    })
 }
 
 /// Runs the command.

@@ -24,7 +24,13 @@ enum Input {
     Bytes(&'static [u8]),
     /// These arguments.
     Args(&'static [&'static str]),
+    /// `wmr-mpc run bad.toml --out out` with `bad.toml` holding [`PATH_TOML`]
+    /// (a path reference read from `path.csv`) and `path.csv` these bytes.
+    Csv(&'static [u8]),
 }
+
+/// A scenario whose reference is the path in `path.csv`.
+const PATH_TOML: &str = "[reference]\nkind = \"path\"\nfile = \"path.csv\"\n";
 
 /// One row of the table.
 struct Case {
@@ -55,7 +61,7 @@ macro_rules! cases {
     };
 }
 
-use Input::{Args, Bytes, Toml};
+use Input::{Args, Bytes, Csv, Toml};
 
 cases! {
     // TOML syntax and structure: reported by the `toml` crate with line,
@@ -323,6 +329,63 @@ cases! {
     sweep_success_after_end: "success judged after the end of the run",
         Args(&["sweep", "tiny.toml", "--runs", "2", "--out", "out"]),
         ["uncertainty.success.after = 15", "duration 0.2"];
+
+    // Path references (`[reference] kind = "path"`): the file, its rows and
+    // columns, inline points, the limits.
+    path_file_missing: "a path file that does not exist",
+        Toml("[reference]\nkind = \"path\"\nfile = \"nope.csv\"\n"),
+        ["reference.file = \"nope.csv\"", "No such file"];
+    path_file_unreadable: "a directory as path file",
+        Toml("[reference]\nkind = \"path\"\nfile = \"adir\"\n"),
+        ["reference.file = \"adir\"", "Is a directory"];
+    path_file_empty: "an empty path file",
+        Csv(b""), ["path.csv", "the file is empty"];
+    path_file_not_utf8: "a path file that is not UTF-8",
+        Csv(b"x,y\n\xff,1\n"), ["reference.file = \"path.csv\"", "valid UTF-8"];
+    path_one_point: "a path of one point",
+        Csv(b"x,y\n1,2\n"), ["path.csv: 1 point", "at least 2"];
+    path_one_inline_point: "inline points: only one",
+        Toml("[reference]\nkind = \"path\"\npoints = [[1.0, 2.0]]\n"),
+        ["reference.points: 1 point", "at least 2"];
+    path_nan: "NaN in a path file",
+        Csv(b"x,y\n0,0\n1,nan\n"), ["path.csv, row 2 (line 3), column 2 (y) = NaN", "finite"];
+    path_infinite_inline: "an infinite inline coordinate",
+        Toml("[reference]\nkind = \"path\"\npoints = [[0.0, 0.0], [inf, 1.0]]\n"),
+        ["reference.points[1][0] = inf", "finite"];
+    path_not_a_number: "a value that is not a number",
+        Csv(b"x,y\n0,0\n1,one\n"), ["path.csv, row 2 (line 3), column 2 (y) = \"one\"", "not a number"];
+    path_time_not_increasing: "timestamps not strictly increasing",
+        Csv(b"t,x,y\n0,0,0\n1,1,0\n0.5,2,0\n"),
+        ["path.csv, row 3 (line 4), column 1 (t) = 0.5", "strictly increasing", "t = 1"];
+    path_duplicate_point: "a point repeating the one before",
+        Csv(b"x,y\n0,0\n1,1\n1,1\n2,0\n"), ["path.csv, row 3 (line 4) = (1, 1)", "repeats"];
+    path_unknown_column: "an unknown column",
+        Csv(b"x,y,z\n0,0,0\n1,1,1\n"), ["path.csv, header, column 3 = \"z\"", "not a path column"];
+    path_missing_column: "a header without `y`",
+        Csv(b"t,x\n0,0\n1,1\n"), ["path.csv: no column `y`"];
+    path_speed_with_time: "speed caps on a timed path",
+        Csv(b"t,x,y,speed\n0,0,0,1\n1,1,0,1\n"), ["path.csv, header, column 4 = speed", "untimed"];
+    path_row_length: "a row with a value too many",
+        Csv(b"x,y\n0,0\n1,1,1\n"), ["path.csv, row 2 (line 3) = 3 values", "2 columns"];
+    path_inline_row_length: "an inline row with a value too few",
+        Toml("[reference]\nkind = \"path\"\npoints = [[0.0, 0.0, 0.0], [1.0, 1.0]]\n"),
+        ["reference.points[1] = 2 values", "t, x, y need 3"];
+    path_zero_speed_limit: "a zero speed limit",
+        Toml("[reference]\nkind = \"path\"\npoints = [[0.0, 0.0], [1.0, 0.0]]\n[reference.limits]\nspeed = 0.0\n"),
+        ["reference.limits.speed = 0", "positive"];
+    path_negative_acceleration: "a negative acceleration limit",
+        Toml("[reference]\nkind = \"path\"\npoints = [[0.0, 0.0], [1.0, 0.0]]\n[reference.limits]\nacceleration = -0.5\n"),
+        ["reference.limits.acceleration = -0.5", "positive"];
+    path_zero_speed_cap: "a zero speed cap at a point",
+        Csv(b"x,y,speed\n0,0,1\n1,0,0\n"), ["path.csv, row 2 (line 3), column 3 (speed) = 0", "impossible"];
+    path_limits_on_timed: "limits on a timed path",
+        Toml("[reference]\nkind = \"path\"\npoints = [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]]\n[reference.limits]\nspeed = 1.0\n"),
+        ["reference.limits, reference.columns", "timed"];
+    path_points_and_file: "both `points` and `file`",
+        Toml("[reference]\nkind = \"path\"\nfile = \"path.csv\"\npoints = [[0.0, 0.0], [1.0, 0.0]]\n"),
+        ["both `points` and `file`"];
+    path_neither_points_nor_file: "neither `points` nor `file`",
+        Toml("[reference]\nkind = \"path\"\n"), ["needs `points", "or `file"];
 }
 
 /// A valid scenario of 4 steps.
@@ -369,6 +432,11 @@ fn run(case: &Case, dir: &Path) -> Output {
         }
         Args(args) => {
             cmd.args(args);
+        }
+        Csv(bytes) => {
+            std::fs::write(dir.join("bad.toml"), PATH_TOML).unwrap();
+            std::fs::write(dir.join("path.csv"), bytes).unwrap();
+            cmd.args(["run", "bad.toml", "--out", "out"]);
         }
     }
     cmd.output().expect("run wmr-mpc")
@@ -434,6 +502,9 @@ fn check(case: &Case) {
     if !matches!(case.input, Args(_)) {
         expected.push("bad.toml".into());
     }
+    if matches!(case.input, Csv(_)) {
+        expected.push("path.csv".into());
+    }
     expected.sort();
     assert_eq!(listing(&dir), expected, "{}: files left behind", case.id);
     if let Args(args) = case.input {
@@ -469,19 +540,24 @@ fn cell(text: &str) -> String {
         .join("<br>")
 }
 
+/// Bytes as text, non-printable ones escaped.
+fn printable(bytes: &[u8]) -> String {
+    bytes
+        .iter()
+        .map(|&b| match b {
+            b'\n' | b' '..=b'~' => char::from(b).to_string(),
+            _ => format!("\\x{b:02x}"),
+        })
+        .collect()
+}
+
 fn input_cell(input: &Input) -> String {
     match input {
         Toml(text) => cell(text),
-        Bytes(bytes) => cell(
-            &bytes
-                .iter()
-                .map(|&b| match b {
-                    b'\n' | b' '..=b'~' => char::from(b).to_string(),
-                    _ => format!("\\x{b:02x}"),
-                })
-                .collect::<String>(),
-        ),
+        Bytes(bytes) => cell(&printable(bytes)),
         Args(args) => cell(&format!("wmr-mpc {}", args.join(" "))),
+        Csv([]) => cell(&format!("{PATH_TOML}path.csv: (empty)")),
+        Csv(bytes) => cell(&format!("{PATH_TOML}path.csv:\n{}", printable(bytes))),
     }
 }
 
