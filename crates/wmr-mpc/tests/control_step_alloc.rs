@@ -22,12 +22,8 @@ fn the_counter_sees_allocations() {
 /// a fresh `FlMpc` and counts the allocations of every step after the
 /// first. Returns the number of steps with an active QP row.
 fn check(scenario: &Scenario) -> usize {
+    let sim = scenario.simulate().unwrap();
     let reference = scenario.build_reference().unwrap();
-    let mut run = scenario.controller().unwrap();
-    let sim = scenario
-        .closed_loop(reference.as_ref())
-        .unwrap()
-        .run(&mut run);
     assert!(sim.records.len() > 100);
     let model = RobotModel::new(scenario.robot).unwrap();
     let mut mpc = FlMpc::new(
@@ -40,8 +36,12 @@ fn check(scenario: &Scenario) -> usize {
     mpc.compute(first.t, &first.measured, reference.as_ref());
     let mut active = 0;
     for r in &sim.records[1..] {
-        let (command, count) = allocations(|| mpc.compute(r.t, &r.measured, reference.as_ref()));
+        let ((command, horizon), count) = allocations(|| {
+            let command = mpc.compute(r.t, &r.measured, reference.as_ref());
+            (command, mpc.prediction().map(|p| p.outputs.len()))
+        });
         assert_eq!(count, 0, "t = {}: {count} allocations", r.t);
+        assert_eq!(horizon, Some(scenario.controller.mpc.horizon + 1));
         let qp = command.qp.expect("fl-mpc reports its QPs");
         assert!(qp.status.is_solved(), "t = {}: {qp:?}", r.t);
         active += usize::from(qp.active_rows > 0);
@@ -70,4 +70,53 @@ fn control_step_with_output_bounds_does_not_allocate() {
     });
     let active = check(&scenario);
     assert!(active > 100, "bounds active on {active} steps only");
+}
+
+/// The robot-facing step (`Tracker::compute`: odometry conversion,
+/// controller, set-points) allocates nothing either, in box mode, wheel
+/// mode and with the observer, for the three outputs (the observer only
+/// with torques, which is what it supports).
+#[test]
+fn tracker_step_does_not_allocate_in_any_mode_or_output() {
+    use wmr_mpc::control::{Odometry, OutputMode};
+    let observer = {
+        let mut s = Scenario::preset("paper-circle-robust").unwrap();
+        s.duration = 10.0;
+        s
+    };
+    let wheel = Scenario::preset("fast-circle-wheel").unwrap();
+    let cases = [
+        (Scenario::default(), true),
+        (wheel, true),
+        (observer, false),
+    ];
+    for (base, velocity_outputs) in cases {
+        assert!(base.controller.mpc.observer.is_some() != velocity_outputs);
+        let outputs: &[OutputMode] = if velocity_outputs {
+            &[
+                OutputMode::Torque,
+                OutputMode::WheelSpeed,
+                OutputMode::Twist,
+            ]
+        } else {
+            &[OutputMode::Torque]
+        };
+        for &output in outputs {
+            let mut scenario = base.clone();
+            scenario.controller.output = output;
+            let sim = scenario.simulate().unwrap();
+            let mut tracker = scenario.tracker().unwrap();
+            let odometry: Vec<Odometry> = sim
+                .records
+                .iter()
+                .map(|r| Odometry::of_state(&r.measured, &scenario.robot))
+                .collect();
+            tracker.compute(0.0, &odometry[0]).unwrap();
+            for (r, o) in sim.records.iter().zip(&odometry).skip(1) {
+                let (command, count) = allocations(|| tracker.compute(r.t, o));
+                assert_eq!(count, 0, "{} {output:?} t = {}", scenario.name, r.t);
+                assert_eq!(command.unwrap().mode(), output);
+            }
+        }
+    }
 }
