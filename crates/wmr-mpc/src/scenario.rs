@@ -395,7 +395,7 @@ impl Scenario {
                 })
         };
         match shipped_text(name) {
-            Some(text) => Scenario::from_toml_reading(text, &read),
+            Some(text) => Scenario::parse(text, Some(&read)),
             None => Err(Error::invalid(
                 "scenario",
                 name,
@@ -408,17 +408,7 @@ impl Scenario {
     /// given by `file` needs [`Scenario::load`] (there is no folder to read
     /// it from).
     pub fn from_toml(text: &str) -> Result<Self> {
-        let mut s: Scenario = toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))?;
-        // Canonical form: a drive stated equal to the one the output needs
-        // is the default (so that `to_toml`, which states it, round-trips).
-        if s.plant.drive.is_some() {
-            let stated = s.plant.drive.take();
-            if Some(s.drive_kind()) != stated {
-                s.plant.drive = stated;
-            }
-        }
-        s.validate()?;
-        Ok(s)
+        Scenario::parse(text, None)
     }
 
     /// Reads a scenario file and the path file it names (`[reference] file`,
@@ -444,17 +434,25 @@ impl Scenario {
                     )
                 })
         };
-        Scenario::from_toml_reading(&text, &read)
+        Scenario::parse(&text, Some(&read))
     }
 
-    /// Parses, reads the path file through `read` (name as written to the
-    /// name to show and the text), validates.
-    fn from_toml_reading(
-        text: &str,
-        read: &dyn Fn(&str) -> Result<(String, String)>,
-    ) -> Result<Self> {
+    /// Parses, reads the path file through `read` if given (name as written
+    /// to the name to show and the text; without, a `file` is refused by
+    /// `validate`), canonicalizes, validates.
+    fn parse(text: &str, read: Option<&dyn Fn(&str) -> Result<(String, String)>>) -> Result<Self> {
         let mut s: Scenario = toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))?;
-        s.reference.resolve(read)?;
+        if let Some(read) = read {
+            s.reference.resolve(read)?;
+        }
+        // Canonical form: a drive stated equal to the one the output needs
+        // is the default (so that `to_toml`, which states it, round-trips).
+        if s.plant.drive.is_some() {
+            let stated = s.plant.drive.take();
+            if Some(s.drive_kind()) != stated {
+                s.plant.drive = stated;
+            }
+        }
         s.validate()?;
         Ok(s)
     }

@@ -34,11 +34,7 @@ fn sampling_paths_does_not_allocate() {
 fn control_step_on_a_path_does_not_allocate() {
     let scenario = Scenario::preset("path-waypoints").unwrap();
     let reference = scenario.build_reference().unwrap();
-    let mut run = scenario.controller().unwrap();
-    let sim = scenario
-        .closed_loop(reference.as_ref())
-        .unwrap()
-        .run(&mut run);
+    let sim = scenario.simulate().unwrap();
     let model = RobotModel::new(scenario.robot).unwrap();
     let mut mpc = FlMpc::new(
         model,

@@ -12,11 +12,7 @@ use wmr_mpc::scenario::Scenario;
 use wmr_mpc::sim::Simulation;
 
 fn run(s: &Scenario) -> Simulation {
-    let reference = s.build_reference().unwrap();
-    let mut controller = s.controller().unwrap();
-    s.closed_loop(reference.as_ref())
-        .unwrap()
-        .run(&mut controller)
+    s.simulate().unwrap()
 }
 
 /// A fresh temporary folder for one test.
@@ -141,8 +137,14 @@ fn file_resolves_relative_to_the_scenario_and_inlines() {
     let text = s.to_toml();
     assert!(!text.contains("p.csv"), "{text}");
     std::fs::write(dir.join("config.toml"), &text).unwrap();
-    assert_eq!(Scenario::load(dir.join("config.toml")).unwrap(), s);
-    assert_eq!(Scenario::from_toml(&text).unwrap(), s);
+    let again = Scenario::load(dir.join("config.toml")).unwrap();
+    assert_eq!(again.reference, s.reference);
+    assert_eq!(
+        again.to_toml(),
+        text,
+        "the resolved scenario is a fixed point"
+    );
+    assert_eq!(Scenario::from_toml(&text).unwrap(), again);
     std::fs::remove_dir_all(&dir).ok();
 }
 

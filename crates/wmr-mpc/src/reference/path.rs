@@ -281,20 +281,24 @@ mod tests {
         let (x, y): (Vec<f64>, Vec<f64>) =
             t.iter().map(|&t| (2.0 * t.cos(), 2.0 * t.sin())).unzip();
         let scenario = crate::scenario::Scenario::default();
-        let run = |r: &dyn Reference| {
-            let mut c = scenario.controller().unwrap();
-            scenario.closed_loop(r).unwrap().run(c.as_mut()).records
+        let run = |r: std::sync::Arc<dyn Reference>| {
+            let mut tracker = scenario.tracker().unwrap();
+            tracker.set_reference(r);
+            scenario.closed_loop().unwrap().run(&mut tracker).records
         };
-        let analytic = run(scenario.build_reference().unwrap().as_ref());
-        let apart = |r: &dyn Reference| {
+        let analytic = scenario.simulate().unwrap().records;
+        let apart = |r: std::sync::Arc<dyn Reference>| {
             run(r)
                 .iter()
                 .zip(&analytic)
                 .map(|(a, b)| (a.point - b.point).norm())
                 .fold(0.0, f64::max)
         };
-        let cubic = apart(&Cubic(Spline::not_a_knot(&t, &points(&x, &y))));
-        let quintic = apart(&Path::timed(&t, &x, &y).unwrap());
+        let cubic = apart(std::sync::Arc::new(Cubic(Spline::not_a_knot(
+            &t,
+            &points(&x, &y),
+        ))));
+        let quintic = apart(std::sync::Arc::new(Path::timed(&t, &x, &y).unwrap()));
         assert!(cubic > 0.9e-3, "cubic {cubic:e} m");
         assert!(quintic < 1e-6, "quintic {quintic:e} m");
     }
