@@ -15,7 +15,7 @@ use crate::error::{finite, non_negative, positive, Error, Result};
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotParams, RobotState};
 use crate::mpc::{FlMpc, MpcSettings};
-use crate::reference::{Reference, ReferenceSpec};
+use crate::reference::{ReadFile, Reference, ReferenceSpec};
 use crate::sim::effects::{validate_pulses, validate_slips};
 use crate::sim::{
     ClosedLoop, Disturbances, Drive, ForcePulse, Mismatch, Plant, SensorNoise, Simulation,
@@ -440,7 +440,7 @@ impl Scenario {
     /// Parses, reads the path file through `read` if given (name as written
     /// to the name to show and the text; without, a `file` is refused by
     /// `validate`), canonicalizes, validates.
-    fn parse(text: &str, read: Option<&dyn Fn(&str) -> Result<(String, String)>>) -> Result<Self> {
+    fn parse(text: &str, read: Option<&ReadFile>) -> Result<Self> {
         let mut s: Scenario = toml::from_str(text).map_err(|e| Error::Parse(e.to_string()))?;
         if let Some(read) = read {
             s.reference.resolve(read)?;

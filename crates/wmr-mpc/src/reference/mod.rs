@@ -22,7 +22,7 @@ mod suite;
 pub mod time_law;
 
 pub use path::Path;
-pub use path_spec::{PathLimits, PathSource, PathSpec};
+pub use path_spec::{PathLimits, PathSource, PathSpec, ReadFile};
 pub use path_table::{Column, PathTable};
 pub use shapes::{Circle, FigureEight, Line};
 pub use spec::ReferenceSpec;

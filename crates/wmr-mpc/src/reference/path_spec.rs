@@ -37,6 +37,10 @@ use crate::error::{positive, Error, Result};
 use crate::feedback::OutputPoint;
 use crate::model::RobotParams;
 
+/// Reads a path file for [`PathSpec::resolve`]: given the file name as
+/// written, returns the name to show in errors and the file's text.
+pub type ReadFile<'a> = dyn Fn(&str) -> Result<(String, String)> + 'a;
+
 /// Where the points of a path come from.
 #[derive(Clone, Debug, PartialEq)]
 pub enum PathSource {
@@ -197,7 +201,7 @@ impl PathSpec {
     /// Reads the file of a `file` source: `read` gets the file name as
     /// written and returns the name to show in errors and the text. A
     /// points source is left as it is.
-    pub fn resolve(&mut self, read: &dyn Fn(&str) -> Result<(String, String)>) -> Result<()> {
+    pub fn resolve(&mut self, read: &ReadFile) -> Result<()> {
         if let PathSource::File(f) = &self.source {
             let (label, text) = read(f)?;
             self.source = PathSource::Points(PathTable::from_csv(&text, &label)?);

@@ -3,7 +3,7 @@
 use nalgebra::Vector2;
 use serde::{Deserialize, Serialize};
 
-use super::path_spec::{PathLimits, PathSpec};
+use super::path_spec::{PathLimits, PathSpec, ReadFile};
 use super::path_table::Column;
 use super::time_law::Start;
 use super::{Circle, FigureEight, Lemniscate, Line, Reference, RoundedSquare, TwoCircles};
@@ -450,7 +450,7 @@ impl ReferenceSpec {
 
     /// Reads the CSV file of a path given as `file` (see [`PathSpec::resolve`]);
     /// other references are left as they are.
-    pub fn resolve(&mut self, read: &dyn Fn(&str) -> Result<(String, String)>) -> Result<()> {
+    pub fn resolve(&mut self, read: &ReadFile) -> Result<()> {
         match self {
             ReferenceSpec::Path(p) => p.resolve(read),
             _ => Ok(()),
