@@ -1,7 +1,8 @@
 //! The cost of sampling a reference over one MPC horizon (`N + 1 = 21`
 //! samples 0.05 s apart, what `fl-mpc` reads per control step): the
 //! analytic circle against a timed path through it (321 samples at 10 Hz)
-//! and an untimed path (the shipped `path-waypoints`, 4000 grid cells)
+//! and an untimed path (the shipped `path-waypoints`, 4000 grid cells);
+//! and the whole `fl-mpc` step with each kind of reference
 //! (`cargo bench -p wmr-mpc --bench path_sample`).
 
 #![allow(missing_docs)]
@@ -53,5 +54,36 @@ fn horizon(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, horizon);
+/// The whole `fl-mpc` step (`Controller::compute`) along the measured
+/// states of a closed-loop run: the paper circle with its analytic
+/// reference against `path-waypoints` with its untimed path.
+fn control_step(c: &mut Criterion) {
+    let mut g = c.benchmark_group("control_step_by_reference");
+    g.warm_up_time(Duration::from_millis(500))
+        .measurement_time(Duration::from_secs(2))
+        .sample_size(30);
+    for name in ["paper-circle", "path-waypoints"] {
+        let s = Scenario::preset(name).unwrap();
+        let states: Vec<_> = s
+            .simulate()
+            .unwrap()
+            .records
+            .iter()
+            .map(|r| (r.t, r.measured))
+            .collect();
+        let reference = s.build_reference().unwrap();
+        let mut controller = s.controller().unwrap();
+        let mut k = 0usize;
+        g.bench_function(name, |b| {
+            b.iter(|| {
+                let (t, state) = &states[k];
+                k = (k + 1) % states.len();
+                controller.compute(*t, state, reference.as_ref()).tau
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, horizon, control_step);
 criterion_main!(benches);

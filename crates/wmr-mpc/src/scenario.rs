@@ -15,7 +15,7 @@ use crate::error::{finite, non_negative, positive, Error, Result};
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotParams, RobotState};
 use crate::mpc::{FlMpc, MpcSettings};
-use crate::reference::{ReadFile, Reference, ReferenceSpec};
+use crate::reference::{Path, ReadFile, Reference, ReferenceSpec, Start};
 use crate::sim::effects::{validate_pulses, validate_slips};
 use crate::sim::{
     ClosedLoop, Disturbances, Drive, ForcePulse, Mismatch, Plant, SensorNoise, Simulation,
@@ -693,6 +693,18 @@ impl Scenario {
     pub fn build_reference(&self) -> Result<Box<dyn Reference>> {
         self.reference
             .build(&self.robot, self.controller.output_point)
+    }
+
+    /// The reference as a [`Path`] when it is one (`kind = "path"`), with
+    /// its speed profile ([`Path::profile`]) for a figure; `None` for the
+    /// analytic shapes.
+    pub fn build_path(&self) -> Result<Option<Path>> {
+        match &self.reference {
+            ReferenceSpec::Path(p) => p
+                .build(&self.robot, self.controller.output_point, Start::default())
+                .map(Some),
+            _ => Ok(None),
+        }
     }
 
     /// The robot's control loop for the scenario's controller: controller,

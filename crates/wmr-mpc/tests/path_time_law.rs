@@ -69,6 +69,10 @@ fn peak_wheel_speed(path: &Path, w: &WheelSpeedLimit, phi0: f64, dt: f64) -> f64
 /// (by more than the spline's length error on a circle, 1e-3).
 fn within_two_percent(path: &Path, optimum: f64) {
     let duration = path.end_time() - path.start_time();
+    eprintln!(
+        "duration {duration:.4} s, optimum {optimum:.4} s, {:+.2} %",
+        100.0 * (duration / optimum - 1.0)
+    );
     assert!(
         duration >= optimum * (1.0 - 1e-3),
         "{duration} s vs optimum {optimum} s"
@@ -115,6 +119,7 @@ fn straight_line_is_within_two_percent_of_the_optimum() {
     };
     let path = Path::untimed(&x, &y, None, &limits).unwrap();
     let optimum = 20.0 / 1.0 + 1.0 / 0.5;
+    within_two_percent(&path, optimum);
     let duration = path.end_time() - path.start_time();
     assert!(
         duration >= optimum * (1.0 - 1e-9),
@@ -227,6 +232,7 @@ fn every_limit_holds_on_the_sampled_reference() {
         ("lateral acceleration", lateral, 0.4),
         ("wheel speed", wheel, 8.5),
     ];
+    eprintln!("measured maxima (name, value, limit): {measured:?}");
     for (name, value, limit) in measured {
         assert!(
             value <= limit * 1.01,

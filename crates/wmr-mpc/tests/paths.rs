@@ -148,6 +148,23 @@ fn file_resolves_relative_to_the_scenario_and_inlines() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The speed profile a figure draws: the shipped path's, under its limits
+/// (speed 1 m/s, wheels 8 rad/s), from rest to rest along the whole path.
+#[test]
+fn the_profile_of_a_scenario_path() {
+    let s = Scenario::preset("path-waypoints").unwrap();
+    let path = s.build_path().unwrap().expect("a path reference");
+    let p = path.profile().expect("untimed");
+    let pts = p.samples(0.05);
+    let first = pts[0];
+    let last = pts[pts.len() - 1];
+    assert_eq!((first.arc_length, first.speed), (0.0, 0.0));
+    assert!((last.arc_length - path.length()).abs() < 1e-12 && last.speed == 0.0);
+    let top = pts.iter().map(|q| q.speed).fold(0.0, f64::max);
+    assert!(top <= 1.0 + 1e-9 && top > 0.99, "top speed {top}");
+    assert!(Scenario::default().build_path().unwrap().is_none());
+}
+
 /// The shipped preset and its file load alike (the preset reads its CSV
 /// from the embedded copy).
 #[test]

@@ -188,6 +188,31 @@ mod tests {
         assert!((s.eval(0.4).value - f(0.4)).amax() < 1e-14);
     }
 
+    /// The cubic spline's acceleration error on the 10 Hz circle, against
+    /// the quintic's (module docs): 1.4e-2 against 1.4e-5 m/s^2.
+    #[test]
+    fn acceleration_error_cubic_against_quintic() {
+        let knots: Vec<f64> = (0..=100).map(|i| i as f64 * 0.1).collect();
+        let values: Vec<_> = knots
+            .iter()
+            .map(|&t| Vector2::new(2.0 * t.cos(), 2.0 * t.sin()))
+            .collect();
+        let cubic = super::super::spline::Spline::not_a_knot(&knots, &values);
+        let quintic = QuinticHermite::quintic_hermite(&knots, &values);
+        let worst = |s: &dyn Fn(f64) -> Vector2<f64>| {
+            (0..=10_000)
+                .map(|k| {
+                    let t = k as f64 * 1e-3;
+                    (s(t) + Vector2::new(2.0 * t.cos(), 2.0 * t.sin())).norm()
+                })
+                .fold(0.0, f64::max)
+        };
+        let c = worst(&|t| cubic.eval(t).d2);
+        let q = worst(&|t| quintic.eval(t).d2);
+        eprintln!("acceleration error at 10 Hz: cubic {c:e}, quintic {q:e} m/s^2");
+        assert!(c > 1e-2 && q < 2e-5, "cubic {c:e}, quintic {q:e}");
+    }
+
     /// On the paper's circle the error falls as `h^6` (position), `h^5`
     /// (velocity), `h^4` (acceleration); at 10 Hz it is below the module
     /// doc's bound away from the ends, below 1e-8 m in the end
@@ -217,6 +242,10 @@ mod tests {
             (e0, e1, e2, inner)
         };
         let (a, b) = (errors(0.2), errors(0.1));
+        eprintln!(
+            "10 Hz: position {:e} m ({:e} m away from the ends), acceleration {:e} m/s^2",
+            b.0, b.3, b.2
+        );
         let order = |x: f64, y: f64| (x / y).log2();
         assert!(order(a.0, b.0) > 5.5, "position order {}", order(a.0, b.0));
         assert!(order(a.1, b.1) > 4.5, "velocity order {}", order(a.1, b.1));

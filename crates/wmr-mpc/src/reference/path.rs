@@ -53,6 +53,29 @@ use super::{RefSample, Reference};
 use crate::error::{Error, Result};
 
 /// A path reference through sampled points (see the [module docs](self)).
+///
+/// ```
+/// use wmr_mpc::reference::{Path, PathTable, Reference, SpeedLimits, Start};
+///
+/// // Waypoints with a time law: from rest at t = 0 to rest at the end.
+/// let limits = SpeedLimits { speed: 0.8, ..SpeedLimits::default() };
+/// let path = Path::untimed(&[0.0, 2.0, 3.0, 3.0], &[0.0, 0.0, 1.0, 3.0], None, &limits)?;
+/// let r = path.sample(2.0); // position, velocity, acceleration at t = 2 s
+/// assert!(r.speed() <= 0.8 + 1e-9);
+/// let profile = path.profile().unwrap(); // arc length, speed, time: for a figure
+/// assert!(profile.samples(0.1).iter().all(|p| p.speed <= 0.8 + 1e-9));
+///
+/// // A new plan from the current state: at t = 5 s, moving at 0.5 m/s.
+/// let start = Start { time: 5.0, speed: 0.5, heading: None };
+/// let next = Path::untimed_from(&[3.0, 3.0, 1.0], &[3.0, 5.0, 6.0], None, &limits, start)?;
+/// assert!((next.sample(5.0).speed() - 0.5).abs() < 1e-12);
+///
+/// // A timed path from a CSV text (t, x, y).
+/// let table = PathTable::from_csv("t,x,y\n0,0,0\n1,1,0\n2,2,0.5\n", "plan.csv")?;
+/// let timed = table.to_path(&limits, Start::default())?;
+/// assert_eq!(timed.end_time(), 2.0);
+/// # Ok::<(), wmr_mpc::Error>(())
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Path {
     shape: Shape,
