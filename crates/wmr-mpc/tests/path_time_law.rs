@@ -406,4 +406,88 @@ fn impossible_starts_are_errors() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("limits.smoothing = 0"), "{e}");
+    let err = |limits: SpeedLimits| {
+        Path::untimed(&long, &[0.0; 11], None, &limits)
+            .unwrap_err()
+            .to_string()
+    };
+    let e = err(SpeedLimits {
+        smoothing: 1e300,
+        ..l
+    });
+    assert!(e.contains("cannot be told apart"), "{e}");
+    let e = err(SpeedLimits { speed: 1e-300, ..l });
+    assert!(e.contains("not finite"), "{e}");
+}
+
+/// The heading offset's equation is stiff (rate `1/l`): with the output
+/// point 1 cm ahead of the axle and a long path (grid cells of 4 cm), the
+/// wheel-speed bound on a circle still settles at its steady value
+/// `r omega / (sqrt(1 - l^2 kappa^2) + b kappa)`.
+#[test]
+fn wheel_bound_with_a_point_near_the_axle_on_a_long_path() {
+    let (x, y): (Vec<f64>, Vec<f64>) = (0..=200)
+        .map(|i| {
+            let a = 0.25 * TAU * i as f64 / 200.0;
+            (100.0 * a.cos(), 100.0 * a.sin())
+        })
+        .unzip();
+    let robot = wmr_mpc::model::RobotParams::default();
+    let point = wmr_mpc::feedback::OutputPoint {
+        x_r: -0.29,
+        y_r: 0.0,
+    };
+    let wheels = WheelSpeedLimit::new(&robot, point, 6.0);
+    assert!((wheels.forward_offset - 0.01).abs() < 1e-12);
+    let limits = SpeedLimits {
+        speed: 5.0,
+        lateral_acceleration: f64::INFINITY,
+        wheel_speed: Some(wheels),
+        ..SpeedLimits::default()
+    };
+    let path = Path::untimed(&x, &y, None, &limits).unwrap();
+    let kappa: f64 = 0.01;
+    let v_c = 0.15 * 6.0 / ((1.0 - (0.01 * kappa).powi(2)).sqrt() + 0.75 * kappa);
+    let p = path.profile().unwrap();
+    let mid = p.sample(0.5 * (p.start_time() + p.end_time()));
+    assert!(
+        (mid.speed - v_c).abs() < 0.01 * v_c,
+        "speed {} vs {v_c}",
+        mid.speed
+    );
+}
+
+/// The same with cells 5000 times the offset (a 20 km arc, the point 1 mm
+/// ahead of the axle): the heading offset's stiff equation stays stable.
+#[test]
+fn wheel_bound_with_cells_far_longer_than_the_offset() {
+    let radius = 50_000.0;
+    let (x, y): (Vec<f64>, Vec<f64>) = (0..=400)
+        .map(|i| {
+            let a = 0.4 * i as f64 / 400.0;
+            (radius * a.cos(), radius * a.sin())
+        })
+        .unzip();
+    let robot = wmr_mpc::model::RobotParams::default();
+    let point = wmr_mpc::feedback::OutputPoint {
+        x_r: -0.299,
+        y_r: 0.0,
+    };
+    let wheels = WheelSpeedLimit::new(&robot, point, 6.0);
+    let limits = SpeedLimits {
+        speed: 5.0,
+        wheel_speed: Some(wheels),
+        ..SpeedLimits::default()
+    };
+    let path = Path::untimed(&x, &y, None, &limits).unwrap();
+    assert!(path.length() / 4000.0 >= 4999.0 * wheels.forward_offset);
+    let kappa = 1.0 / radius;
+    let v_c = 0.15 * 6.0 / (1.0 + 0.75 * kappa);
+    let p = path.profile().unwrap();
+    let mid = p.sample(0.5 * (p.start_time() + p.end_time()));
+    assert!(
+        (mid.speed - v_c).abs() < 0.01 * v_c,
+        "speed {} vs {v_c}",
+        mid.speed
+    );
 }

@@ -82,7 +82,10 @@ impl ArcLengthCurve {
         if !spline.is_finite() || !total.is_finite() {
             return Err(Error::Inconsistent {
                 fields: "path points".into(),
-                reason: format!("the spline through them overflows (chord length {total:e} m)"),
+                reason: format!(
+                    "the spline through them overflows: consecutive points too close for their \
+                     turns, or coordinates too large (chord length {total:e} m)"
+                ),
             });
         }
         // Nodes uniform in lambda within each interval.

@@ -145,6 +145,9 @@ fn plural(n: usize, noun: &str) -> String {
 }
 
 fn names(columns: &[Column]) -> String {
+    if columns.is_empty() {
+        return "none".into();
+    }
     columns
         .iter()
         .map(|c| c.name())

@@ -42,7 +42,8 @@
 //! independent of the speed. The heading the robot needs is fixed by the
 //! geometry and its heading at the start (`alpha(0) = 0` when it starts
 //! aligned with the path), so `alpha(s)` is integrated once (RK4 on the
-//! grid) and the bound is `u <= r omega_max / g(alpha(s))`. On a circle of
+//! grid, in steps of at most `l/2`: the equation is stiff when the point is
+//! near the axle) and the bound is `u <= r omega_max / g(alpha(s))`. On a circle of
 //! curvature `kappa` the angle settles at `sin(alpha) = l kappa` (length
 //! scale `l cos(alpha)`) and the bound is the familiar `r omega_max /
 //! (sqrt(1 - l^2 kappa^2) + b |kappa|)` for `y_r = 0`.
@@ -336,6 +337,23 @@ impl SpeedProfile {
         let eroded = erode(&grid, &limit, window * u_max + cell);
         let (time, arc, speed) =
             fastest(&grid, &eroded, limits.acceleration, start, window, length)?;
+        let duration = time[time.len() - 1] - time[0];
+        if !duration.is_finite() {
+            return Err(Error::Inconsistent {
+                fields: "path limits".into(),
+                reason: format!("the profile's duration {duration:e} s is not finite"),
+            });
+        }
+        if let Some(k) = time.windows(2).position(|w| w[1] <= w[0]) {
+            return Err(Error::Inconsistent {
+                fields: "path limits".into(),
+                reason: format!(
+                    "the profile's times cannot be told apart at t = {:e} s (a window of {window:e} s \
+                     or limits this small do not fit a float's precision)",
+                    time[k]
+                ),
+            });
+        }
         let n = time.len();
         let mut accel = Vec::with_capacity(n - 1);
         let mut area = Vec::with_capacity(n);
@@ -346,13 +364,10 @@ impl SpeedProfile {
             accel.push(a);
             area.push(area[k] + dt * (arc[k] + dt * (speed[k] / 2.0 + dt * a / 6.0)));
         }
-        if !time[n - 1].is_finite() || !area[n - 1].is_finite() {
+        if !area[n - 1].is_finite() {
             return Err(Error::Inconsistent {
                 fields: "path limits".into(),
-                reason: format!(
-                    "the profile's duration {:e} s is not finite",
-                    time[n - 1] - time[0]
-                ),
+                reason: format!("the profile's duration {duration:e} s is not finite"),
             });
         }
         Ok(SpeedProfile {
@@ -491,23 +506,51 @@ fn cap_at(caps: &[f64], knots: &[f64], i: usize, lambda: f64) -> f64 {
     caps[i] + w * (caps[i + 1] - caps[i])
 }
 
+/// Most integration steps of the heading offset per grid cell.
+const MAX_HEADING_STEPS: f64 = 256.0;
+
 /// `alpha` at the grid nodes: RK4 on `d alpha/ds = kappa - sin(alpha) / l`
-/// from `alpha0`, the curvature at cell midpoints from the spline.
+/// from `alpha0`. The equation is stiff when the output point is near the
+/// axle (rate `1/l`), so each cell is cut into steps of at most `l/2` (RK4
+/// is stable up to `2.78 l`; past [`MAX_HEADING_STEPS`] steps, backward
+/// Euler, stable at any step), with the curvature quadratic through its
+/// values at the cell's ends and middle (from the spline).
 fn heading_offsets(curve: &ArcLengthCurve, l: f64, alpha0: f64) -> Vec<f64> {
     let nodes = curve.nodes();
     let mut alpha = Vec::with_capacity(nodes.len());
     alpha.push(alpha0);
+    let f = |k: f64, a: f64| k - a.sin() / l;
     for w in nodes.windows(2) {
         let (n0, n1) = (w[0], w[1]);
         let h = n1.s - n0.s;
+        let (k0, k1) = (n0.curvature, n1.curvature);
         let km = curve.curvature_at(n0.interval, 0.5 * (n0.lambda + n1.lambda));
-        let f = |k: f64, a: f64| k - a.sin() / l;
-        let a = alpha[alpha.len() - 1];
-        let k1 = f(n0.curvature, a);
-        let k2 = f(km, a + 0.5 * h * k1);
-        let k3 = f(km, a + 0.5 * h * k2);
-        let k4 = f(n1.curvature, a + h * k3);
-        alpha.push(a + h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4));
+        let kappa =
+            |x: f64| k0 + x * ((4.0 * km - 3.0 * k0 - k1) + x * (2.0 * (k0 + k1) - 4.0 * km));
+        let wanted = (2.0 * h / l.abs()).ceil().max(1.0);
+        let steps = wanted.min(MAX_HEADING_STEPS);
+        let dx = 1.0 / steps;
+        let hs = h * dx;
+        let mut a = alpha[alpha.len() - 1];
+        for q in 0..steps as usize {
+            let x = q as f64 * dx;
+            if wanted > MAX_HEADING_STEPS {
+                // Cells far longer than l: backward Euler, stable at any
+                // step (Newton on a - a_n - hs f(kappa, a) = 0).
+                let (an, k) = (a, kappa(x + dx));
+                for _ in 0..8 {
+                    let r = a - an - hs * f(k, a);
+                    a -= r / (1.0 + hs * a.cos() / l);
+                }
+                continue;
+            }
+            let k1 = f(kappa(x), a);
+            let k2 = f(kappa(x + 0.5 * dx), a + 0.5 * hs * k1);
+            let k3 = f(kappa(x + 0.5 * dx), a + 0.5 * hs * k2);
+            let k4 = f(kappa(x + dx), a + hs * k3);
+            a += hs / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+        }
+        alpha.push(a);
     }
     alpha
 }
