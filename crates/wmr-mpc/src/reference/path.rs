@@ -14,9 +14,10 @@
 //!   derivation), reparametrized by arc length
 //!   ([`arc_length`](super::arc_length)) and run along by the time law of
 //!   [`time_law`](super::time_law). For waypoints the shape is what counts:
-//!   the cubic spline is the classic curve of least bending through them,
-//!   and not-a-knot ends need no end slopes the points do not give (a
-//!   natural spline would force zero curvature at the ends).
+//!   the cubic spline is the classic interpolant of waypoints (the natural
+//!   one is the interpolant of least `int S''^2`, a linearized bending
+//!   energy), and not-a-knot ends need no end slopes the points do not
+//!   give, where the natural spline forces zero curvature at the ends.
 //! - A **timed** path is the C2 quintic Hermite interpolant `(x(t), y(t))`
 //!   through the samples, its derivatives at the knots from local fits of
 //!   degree 6 ([`hermite`](super::hermite), with the error derivation). For
