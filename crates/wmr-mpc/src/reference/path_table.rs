@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::path::Path;
 use super::time_law::{SpeedLimits, Start};
-use crate::error::{Error, Result};
+use crate::error::{number, position, Error, Result};
 
 /// A column of a path table.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -156,7 +156,8 @@ fn names(columns: &[Column]) -> String {
 }
 
 /// Checks the values of a table given column by column (equal lengths):
-/// at least two points, every value finite, times strictly increasing,
+/// at least two points, every value finite, coordinates from a scenario or
+/// a file within `MAX_POSITION`, times strictly increasing,
 /// no point of an untimed path equal to the one before, speed caps positive.
 /// `columns` gives the order in which the row's values are checked and
 /// named.
@@ -180,19 +181,28 @@ pub(crate) fn check_values<'a>(
         for (j, &c) in columns.iter().enumerate() {
             let v = get(c).map_or(0.0, |col| col[i]);
             if !v.is_finite() {
-                return Err(Error::invalid(at.cell(i, j, c), v, "must be finite"));
+                return Err(Error::invalid(
+                    at.cell(i, j, c),
+                    number(v),
+                    "must be finite",
+                ));
+            }
+            // Coordinates in scenarios within the bound of every scenario
+            // position (the Rust API takes any finite ones, e.g. UTM).
+            if matches!(c, Column::X | Column::Y) && !matches!(at, Locator::Slices) {
+                position(&at.cell(i, j, c), v)?;
             }
             if c == Column::Speed && v <= 0.0 {
                 return Err(Error::invalid(
                     at.cell(i, j, c),
-                    v,
+                    number(v),
                     "a speed cap must be positive (a zero cap makes the path impossible)",
                 ));
             }
             if c == Column::T && i > 0 && v <= t.map_or(0.0, |t| t[i - 1]) {
                 return Err(Error::invalid(
                     at.cell(i, j, c),
-                    v,
+                    number(v),
                     format!(
                         "times must be strictly increasing (the row before has t = {})",
                         t.map_or(0.0, |t| t[i - 1])
@@ -203,7 +213,7 @@ pub(crate) fn check_values<'a>(
         if t.is_none() && i > 0 && x[i] == x[i - 1] && y[i] == y[i - 1] {
             return Err(Error::invalid(
                 at.row(i),
-                format!("({}, {})", x[i], y[i]),
+                format!("({}, {})", number(x[i]), number(y[i])),
                 "repeats the point before it (an untimed path needs distinct consecutive points)",
             ));
         }

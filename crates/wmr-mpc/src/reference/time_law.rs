@@ -97,7 +97,7 @@ use nalgebra::Vector2;
 
 use super::arc_length::ArcLengthCurve;
 use super::lookup::IntervalIndex;
-use crate::error::{finite, non_negative, positive, Error, Result};
+use crate::error::{finite, non_negative, number, positive, Error, Result};
 use crate::feedback::OutputPoint;
 use crate::model::RobotParams;
 
@@ -223,7 +223,7 @@ pub(crate) fn check_limit_values(
     if lateral_acceleration.is_nan() || lateral_acceleration <= 0.0 {
         return Err(Error::invalid(
             f("lateral_acceleration"),
-            lateral_acceleration,
+            number(lateral_acceleration),
             "must be positive (inf for none)",
         ));
     }
@@ -594,8 +594,12 @@ fn fastest(
     let too_fast = |at: f64, limit: f64| Error::Inconsistent {
         fields: "start.speed, path limits".into(),
         reason: format!(
-            "the start speed {u0} m/s exceeds the path's speed limit {limit} m/s at s = {at} m \
-             (within the first {lead} m, run at the start speed)"
+            "the start speed {} m/s exceeds the path's speed limit {} m/s at s = {} m \
+             (within the first {} m, run at the start speed)",
+            number(u0),
+            number(limit),
+            number(at),
+            number(lead)
         ),
     };
     // Grid nodes past the lead-in, and the lead-in's end.
