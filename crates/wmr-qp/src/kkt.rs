@@ -91,6 +91,44 @@ pub fn kkt_residual(
     worst
 }
 
+/// Whether `ray` (one entry per row) certifies that the hard rows of
+/// `problem` admit no point for the bounds `lo`, `hi`: it is zero on soft
+/// rows, uses only finite bounds, `|G' r|_inf <= tol max_c sum_i |G_ic r_i|`
+/// and `sigma(r) = sum_i (hi_i max(r_i, 0) + lo_i min(r_i, 0)) <
+/// -tol sum_i |b_i r_i|` (Farkas: any `u` with `lo <= G u <= hi` would give
+/// `0 = r' G u <= sigma(r) < 0`). Allocates; for backends and tests.
+pub fn certifies_infeasibility(
+    problem: &QpProblem,
+    lo: &[f64],
+    hi: &[f64],
+    ray: &[f64],
+    tol: f64,
+) -> bool {
+    let (n, m) = (problem.num_variables(), problem.num_rows());
+    if ray.len() != m || lo.len() != m || hi.len() != m {
+        return false;
+    }
+    let mut gr = vec![0.0; n];
+    let mut size = vec![0.0; n];
+    let (mut sigma, mut sigma_abs) = (0.0, 0.0);
+    for i in (0..m).filter(|&i| ray[i] != 0.0) {
+        let r = ray[i];
+        let b = if r > 0.0 { hi[i] } else { lo[i] };
+        if problem.soft[i].is_some() || !b.is_finite() || !r.is_finite() {
+            return false;
+        }
+        sigma += b * r;
+        sigma_abs += (b * r).abs();
+        for c in 0..n {
+            gr[c] += problem.g[(i, c)] * r;
+            size[c] += (problem.g[(i, c)] * r).abs();
+        }
+    }
+    let size = size.iter().fold(0.0f64, |a, x| a.max(*x));
+    let residual = gr.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+    size > 0.0 && residual <= tol * size && sigma < -tol * sigma_abs
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -10,5 +10,5 @@ mod kkt;
 pub mod problem;
 
 pub use dual_active_set::{DualActiveSet, DualActiveSetSettings};
-pub use kkt::kkt_residual;
+pub use kkt::{certifies_infeasibility, kkt_residual};
 pub use problem::{QpError, QpProblem, QpSolver, QpStatus, SoftPenalty, SolveInfo};

@@ -80,7 +80,8 @@ impl QpProblem {
         count as u32
     }
 
-    /// Checks shapes, finiteness, symmetry and the penalty weights.
+    /// Checks shapes, finiteness, symmetry and the penalty weights; the
+    /// error names the offending entry and its value.
     pub fn check(&self) -> Result<(), QpError> {
         let n = self.h.nrows();
         if n == 0 || self.h.ncols() != n {
@@ -98,83 +99,302 @@ impl QpProblem {
                 what: "soft must have one entry per row of G",
             });
         }
-        if self.h.iter().chain(self.g.iter()).any(|x| !x.is_finite()) {
-            return Err(QpError::NotFinite);
-        }
+        check_matrix("H", &self.h)?;
+        check_matrix("G", &self.g)?;
         let scale = self.h.amax().max(1.0);
         for i in 0..n {
             for j in 0..i {
-                if (self.h[(i, j)] - self.h[(j, i)]).abs() > 1e-12 * scale {
-                    return Err(QpError::NotSymmetric);
+                let (lower, upper) = (self.h[(i, j)], self.h[(j, i)]);
+                if (lower - upper).abs() > 1e-12 * scale {
+                    return Err(QpError::NotSymmetric {
+                        row: i,
+                        col: j,
+                        lower,
+                        upper,
+                    });
                 }
             }
         }
-        for p in self.soft.iter().flatten() {
-            let linear_ok = p.linear > 0.0 && p.linear.is_finite();
-            let quadratic_ok = p.quadratic >= 0.0 && p.quadratic.is_finite();
-            if !(linear_ok && quadratic_ok) {
-                return Err(QpError::BadPenalty);
+        for (row, p) in self.soft.iter().enumerate() {
+            if let Some(p) = p {
+                let linear_ok = p.linear > 0.0 && p.linear.is_finite();
+                let quadratic_ok = p.quadratic >= 0.0 && p.quadratic.is_finite();
+                if !(linear_ok && quadratic_ok) {
+                    return Err(QpError::BadPenalty {
+                        row,
+                        linear: p.linear,
+                        quadratic: p.quadratic,
+                    });
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Checks the data of one solve: `f` of length n with finite entries,
+    /// `lo`, `hi` of length m without NaN, `lo_i < +inf`, `hi_i > -inf`,
+    /// and `lo_i <= hi_i` on hard rows (a soft row may have `lo > hi`: its
+    /// slack covers the gap). The error names the entry and its value.
+    /// [`QpSolver::solve`] reports the same cases as
+    /// [`QpStatus::InvalidData`] (crossed bounds of a hard row as
+    /// [`QpStatus::Infeasible`]); [`QpSolver::try_solve`] returns this error.
+    pub fn check_data(&self, f: &[f64], lo: &[f64], hi: &[f64]) -> Result<(), QpError> {
+        let (n, m) = (self.num_variables(), self.num_rows());
+        for (field, len, expected) in [("f", f.len(), n), ("lo", lo.len(), m), ("hi", hi.len(), m)]
+        {
+            if len != expected {
+                return Err(QpError::Dimension {
+                    field,
+                    expected,
+                    found: len,
+                });
+            }
+        }
+        if let Some((i, &value)) = f.iter().enumerate().find(|(_, x)| !x.is_finite()) {
+            return Err(QpError::NotFinite {
+                field: "f",
+                row: i,
+                col: None,
+                value,
+            });
+        }
+        for i in 0..m {
+            for (field, value, wrong) in [
+                ("lo", lo[i], lo[i].is_nan() || lo[i] == f64::INFINITY),
+                ("hi", hi[i], hi[i].is_nan() || hi[i] == f64::NEG_INFINITY),
+            ] {
+                if wrong {
+                    return Err(QpError::NotFinite {
+                        field,
+                        row: i,
+                        col: None,
+                        value,
+                    });
+                }
+            }
+            if self.soft[i].is_none() && lo[i] > hi[i] {
+                return Err(QpError::CrossedBounds {
+                    row: i,
+                    lo: lo[i],
+                    hi: hi[i],
+                });
             }
         }
         Ok(())
     }
 }
 
-/// Misuse of a QP backend (bad set-up data). Outcomes of a solve are [`QpStatus`].
+/// [`QpError::NotFinite`] for the first NaN or infinite entry of `matrix`
+/// (named `field`), if any.
+pub fn check_matrix(field: &'static str, matrix: &DMatrix<f64>) -> Result<(), QpError> {
+    for r in 0..matrix.nrows() {
+        for c in 0..matrix.ncols() {
+            let value = matrix[(r, c)];
+            if !value.is_finite() {
+                return Err(QpError::NotFinite {
+                    field,
+                    row: r,
+                    col: Some(c),
+                    value,
+                });
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Misuse of a QP backend: bad set-up data, settings or per-solve data.
+/// Outcomes of a solve are [`QpStatus`]. Every variant names the entry and
+/// its value.
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
 pub enum QpError {
-    /// Matrix or vector sizes do not agree.
+    /// Matrix sizes of the set-up data do not agree.
     Shape {
         /// Which sizes disagree.
         what: &'static str,
     },
-    /// `H` or `G` holds a NaN or infinite entry.
-    NotFinite,
-    /// `H` is not symmetric.
-    NotSymmetric,
-    /// `H` is not positive definite (its Cholesky factorization failed).
-    NotPositiveDefinite,
-    /// A soft-row penalty is not positive and finite.
-    BadPenalty,
+    /// A vector of one solve has the wrong length.
+    Dimension {
+        /// `"f"`, `"lo"` or `"hi"`.
+        field: &'static str,
+        /// The length it must have.
+        expected: usize,
+        /// The length it has.
+        found: usize,
+    },
+    /// An entry is NaN or infinite where it must be finite (a bound may be
+    /// infinite on its own side only: `lo = -inf`, `hi = +inf`).
+    NotFinite {
+        /// `"H"`, `"G"`, `"f"`, `"lo"` or `"hi"`.
+        field: &'static str,
+        /// Row (or index of a vector entry).
+        row: usize,
+        /// Column, for a matrix.
+        col: Option<usize>,
+        /// The value.
+        value: f64,
+    },
+    /// `H` is not symmetric: `H[row, col]` (`lower`, below the diagonal)
+    /// differs from `H[col, row]` (`upper`) by more than `1e-12 max(1, max |H|)`.
+    NotSymmetric {
+        /// Row of the lower entry.
+        row: usize,
+        /// Column of the lower entry.
+        col: usize,
+        /// `H[row, col]`.
+        lower: f64,
+        /// `H[col, row]`.
+        upper: f64,
+    },
+    /// `H` is not positive definite to working precision: its Cholesky
+    /// factorization failed at `row`, or the pivot of `row` is below the
+    /// backend's relative pivot tolerance (`relative_pivot` is
+    /// `L_rr^2 / H_rr`, the share of `H_rr` left after the earlier rows;
+    /// zero if the factorization failed).
+    NotPositiveDefinite {
+        /// First row whose pivot failed the test.
+        row: usize,
+        /// Its relative pivot.
+        relative_pivot: f64,
+    },
+    /// The penalty of a soft row is not positive and finite.
+    BadPenalty {
+        /// The row.
+        row: usize,
+        /// Its `linear` weight (must be positive and finite).
+        linear: f64,
+        /// Its `quadratic` weight (must be non-negative and finite).
+        quadratic: f64,
+    },
+    /// A hard row has `lo > hi`.
+    CrossedBounds {
+        /// The row.
+        row: usize,
+        /// Its lower bound.
+        lo: f64,
+        /// Its upper bound.
+        hi: f64,
+    },
+    /// A setting is outside its range.
+    BadSetting {
+        /// The setting's name.
+        field: &'static str,
+        /// Its value.
+        value: f64,
+        /// The range it must lie in.
+        range: &'static str,
+    },
 }
 
 impl std::fmt::Display for QpError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             QpError::Shape { what } => write!(f, "QP shape mismatch: {what}"),
-            QpError::NotFinite => write!(f, "QP data holds a NaN or infinite entry"),
-            QpError::NotSymmetric => write!(f, "QP Hessian is not symmetric"),
-            QpError::NotPositiveDefinite => write!(f, "QP Hessian is not positive definite"),
-            QpError::BadPenalty => write!(f, "soft-row penalty must be positive and finite"),
+            QpError::Dimension {
+                field,
+                expected,
+                found,
+            } => write!(f, "QP data {field} has length {found}, expected {expected}"),
+            QpError::NotFinite {
+                field,
+                row,
+                col: Some(col),
+                value,
+            } => write!(f, "QP data {field}[{row}, {col}] = {value} is not finite"),
+            QpError::NotFinite {
+                field, row, value, ..
+            } => write!(f, "QP data {field}[{row}] = {value} is not allowed"),
+            QpError::NotSymmetric {
+                row,
+                col,
+                lower,
+                upper,
+            } => write!(
+                f,
+                "QP Hessian is not symmetric: H[{row}, {col}] = {lower} but H[{col}, {row}] = {upper}"
+            ),
+            QpError::NotPositiveDefinite {
+                row,
+                relative_pivot,
+            } => write!(
+                f,
+                "QP Hessian is not positive definite to working precision: pivot of row {row} \
+                 is {relative_pivot:e} of its diagonal"
+            ),
+            QpError::BadPenalty {
+                row,
+                linear,
+                quadratic,
+            } => write!(
+                f,
+                "soft row {row}: penalty linear = {linear}, quadratic = {quadratic} \
+                 (linear must be positive, quadratic non-negative, both finite)"
+            ),
+            QpError::CrossedBounds { row, lo, hi } => {
+                write!(f, "hard row {row} has lo = {lo} > hi = {hi}")
+            }
+            QpError::BadSetting {
+                field,
+                value,
+                range,
+            } => write!(f, "QP setting {field} = {value} must lie in {range}"),
         }
     }
 }
 
 impl std::error::Error for QpError {}
 
-/// Outcome of one solve.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+/// Outcome of one solve. Backends document which they use and what the
+/// solution holds for each; [`Self::is_solved`] is true for `Solved` only.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum QpStatus {
-    /// Solved to the backend's tolerance.
+    /// Solved, and the final point passed the backend's check of the KKT
+    /// conditions in the problem's own units (see the backend's settings).
     Solved,
+    /// The backend stopped at a reduced accuracy it calls almost solved
+    /// (Clarabel's `AlmostSolved`); the point is near the optimum, not
+    /// verified to the full tolerance.
+    AlmostSolved,
+    /// The backend finished, but the final point failed its check of the
+    /// KKT conditions (rounding trouble: a nearly singular `H`, nearly
+    /// parallel rows); the solution holds that point.
+    Inaccurate,
     /// The iteration cap was reached; the solution holds the backend's
     /// documented fallback (see the backend).
     MaxIterations,
-    /// The hard rows admit no point (e.g. `lo > hi` on a hard row).
+    /// The hard rows admit no point: a hard row's bounds contradict
+    /// themselves, or the backend found a certificate (a dual ray) and
+    /// verified it.
     Infeasible,
-    /// The backend failed numerically; the solution holds its fallback.
+    /// The backend failed numerically (also: an infeasibility it could not
+    /// verify); the solution holds its fallback.
     NumericalError,
-    /// The per-step data (cost or bounds) held a NaN.
+    /// The per-step data (cost or bounds) was invalid: wrong length, NaN,
+    /// an infinite cost, `lo = +inf` or `hi = -inf`
+    /// ([`QpProblem::check_data`] names the entry).
     InvalidData,
 }
 
 impl QpStatus {
+    /// Every status, from the most to the least trustworthy result.
+    pub const ALL: [QpStatus; 7] = [
+        QpStatus::Solved,
+        QpStatus::AlmostSolved,
+        QpStatus::Inaccurate,
+        QpStatus::MaxIterations,
+        QpStatus::Infeasible,
+        QpStatus::NumericalError,
+        QpStatus::InvalidData,
+    ];
+
     /// Short lower-case name used in logs and summaries.
     pub fn as_str(self) -> &'static str {
         match self {
             QpStatus::Solved => "solved",
+            QpStatus::AlmostSolved => "almost_solved",
+            QpStatus::Inaccurate => "inaccurate",
             QpStatus::MaxIterations => "max_iterations",
             QpStatus::Infeasible => "infeasible",
             QpStatus::NumericalError => "numerical_error",
@@ -182,9 +402,37 @@ impl QpStatus {
         }
     }
 
-    /// Whether the solution can be used as the optimum.
+    /// Whether the solution can be used as the optimum (`Solved` only).
     pub fn is_solved(self) -> bool {
         self == QpStatus::Solved
+    }
+
+    /// How little the solution can be trusted: 0 for `Solved`, then
+    /// `AlmostSolved` (near the optimum), `Inaccurate` (a finished solve
+    /// whose point failed the check), `MaxIterations` (an intermediate
+    /// point), `Infeasible` (no point satisfies the hard rows),
+    /// `NumericalError` (a fallback point), `InvalidData` (no new point at
+    /// all). A step that solves several QPs reports the status of the
+    /// highest severity ([`Self::worst`]).
+    pub fn severity(self) -> u8 {
+        match self {
+            QpStatus::Solved => 0,
+            QpStatus::AlmostSolved => 1,
+            QpStatus::Inaccurate => 2,
+            QpStatus::MaxIterations => 3,
+            QpStatus::Infeasible => 4,
+            QpStatus::NumericalError => 5,
+            QpStatus::InvalidData => 6,
+        }
+    }
+
+    /// The one of `self` and `other` with the higher [`Self::severity`].
+    pub fn worst(self, other: QpStatus) -> QpStatus {
+        if other.severity() > self.severity() {
+            other
+        } else {
+            self
+        }
     }
 }
 
@@ -209,8 +457,21 @@ pub trait QpSolver: Send {
     fn name(&self) -> &'static str;
 
     /// Solves with linear cost `f` (length n) and bounds `lo`, `hi` (length m).
-    /// Slices of the wrong length give [`QpStatus::InvalidData`].
+    /// Data that [`QpProblem::check_data`] refuses gives
+    /// [`QpStatus::InvalidData`] (a hard row with `lo > hi`:
+    /// [`QpStatus::Infeasible`]); it never panics.
     fn solve(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> SolveInfo;
+
+    /// [`Self::solve`], but data that [`QpProblem::check_data`] refuses is
+    /// returned as that error (naming the entry) and nothing is solved.
+    fn try_solve(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Result<SolveInfo, QpError> {
+        self.problem().check_data(f, lo, hi)?;
+        Ok(self.solve(f, lo, hi))
+    }
+
+    /// The problem the backend was set up with (with the rows of the last
+    /// [`Self::update_rows`]).
+    fn problem(&self) -> &QpProblem;
 
     /// Primal solution `u` of the last solve (length n).
     fn solution(&self) -> &[f64];

@@ -18,7 +18,7 @@
 //! `adaptive_rho_interval = 25` (OSQP's default of 0 picks the interval from
 //! measured set-up time, which makes runs differ), everything else OSQP's
 //! default. Status mapping: `Solved` → [`QpStatus::Solved`];
-//! `SolvedInaccurate` → [`QpStatus::NumericalError`] (the solution is
+//! `SolvedInaccurate` → [`QpStatus::Inaccurate`] (the solution is
 //! OSQP's iterate); `MaxIterationsReached`, `TimeLimitReached` →
 //! [`QpStatus::MaxIterations`] (OSQP's iterate); primal infeasible (also
 //! inaccurate) → [`QpStatus::Infeasible`]; anything else →
@@ -175,7 +175,10 @@ fn setup(
     // Column-major iteration; exact zeros are left out of the pattern.
     let p_csc = CscMatrix::from_column_iter(nv, nv, p.iter().copied());
     let a_csc = CscMatrix::from_column_iter(m + 2 * k, nv, a.iter().copied());
-    Problem::new(p_csc, q, a_csc, l, u, settings).map_err(|_| QpError::NotPositiveDefinite)
+    Problem::new(p_csc, q, a_csc, l, u, settings).map_err(|_| QpError::NotPositiveDefinite {
+        row: 0,
+        relative_pivot: 0.0,
+    })
 }
 
 impl QpSolver for OsqpQp {
@@ -228,7 +231,7 @@ impl QpSolver for OsqpQp {
         let iterations = result.iter();
         let (status, iterate) = match result {
             Status::Solved(s) => (QpStatus::Solved, Some(s)),
-            Status::SolvedInaccurate(s) => (QpStatus::NumericalError, Some(s)),
+            Status::SolvedInaccurate(s) => (QpStatus::Inaccurate, Some(s)),
             Status::MaxIterationsReached(s) | Status::TimeLimitReached(s) => {
                 (QpStatus::MaxIterations, Some(s))
             }
@@ -245,6 +248,10 @@ impl QpSolver for OsqpQp {
             iterations,
             active_rows: self.active_rows(lo, hi),
         }
+    }
+
+    fn problem(&self) -> &QpProblem {
+        &self.problem
     }
 
     fn solution(&self) -> &[f64] {
@@ -269,9 +276,7 @@ impl QpSolver for OsqpQp {
                 what: "new G must have the shape of the old one",
             });
         }
-        if g.iter().any(|x| !x.is_finite()) {
-            return Err(QpError::NotFinite);
-        }
+        wmr_mpc::qp::problem::check_matrix("G", g)?;
         // The sparsity pattern may change: set OSQP up anew (allocates).
         self.problem.g.copy_from(g);
         self.solver = setup(

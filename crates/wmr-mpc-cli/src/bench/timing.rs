@@ -1,7 +1,6 @@
 //! Replaying a recorded instance sequence through a backend, timing every
 //! solve, and the exact solutions the answers are compared with.
 
-use std::collections::BTreeMap;
 use std::time::Instant;
 
 use wmr_mpc::qp::{
@@ -71,8 +70,9 @@ pub struct Measured {
     pub times_ns: Vec<f64>,
     /// Replays made.
     pub repeats: usize,
-    /// Solves (of the first replay) whose status was not `Solved`, by status.
-    pub not_solved: BTreeMap<QpStatus, usize>,
+    /// Solves (of the first replay) whose status was not `Solved`, by status
+    /// (in the order of [`QpStatus::ALL`], statuses that occurred only).
+    pub not_solved: Vec<(QpStatus, usize)>,
     /// Largest `|u - u_exact|` over every instance and component (first replay).
     pub max_error: f64,
 }
@@ -80,7 +80,7 @@ pub struct Measured {
 impl Measured {
     /// The unsolved count with its statuses, e.g. `3 (max_iterations 3)`.
     pub fn not_solved_text(&self) -> String {
-        let total: usize = self.not_solved.values().sum();
+        let total: usize = self.not_solved.iter().map(|(_, c)| c).sum();
         if total == 0 {
             return "0".into();
         }
@@ -118,7 +118,7 @@ pub fn measure(
 ) -> Result<Measured, QpError> {
     let count = rec.instances.len();
     let mut times = vec![f64::INFINITY; count];
-    let mut not_solved = BTreeMap::new();
+    let mut counts = [0usize; QpStatus::ALL.len()];
     let mut max_error: f64 = 0.0;
     let start = Instant::now();
     let mut done = 0;
@@ -138,7 +138,8 @@ pub fn measure(
             times[i] = times[i].min(ns);
             if done == 0 {
                 if info.status != QpStatus::Solved {
-                    *not_solved.entry(info.status).or_insert(0) += 1;
+                    let k = QpStatus::ALL.iter().position(|s| *s == info.status);
+                    counts[k.unwrap_or(0)] += 1;
                 }
                 for (u, e) in solver.solution().iter().zip(&exact[i]) {
                     max_error = max_error.max((u - e).abs());
@@ -150,7 +151,11 @@ pub fn measure(
     Ok(Measured {
         times_ns: times,
         repeats: done,
-        not_solved,
+        not_solved: QpStatus::ALL
+            .into_iter()
+            .zip(counts)
+            .filter(|(_, c)| *c > 0)
+            .collect(),
         max_error,
     })
 }

@@ -199,8 +199,10 @@ impl AxisQp {
 
     /// Solves the QP of the last [`update`](Self::update) and returns the
     /// output acceleration to apply now and the solve report. Whatever the
-    /// status, the returned input is the backend's solution (or its fallback)
-    /// clipped to the hard input bounds.
+    /// status, the returned input is the backend's solution (or its fallback:
+    /// on `Inaccurate` the point that failed the backend's check) clipped to
+    /// the hard input bounds; any status but `Solved` makes the step count
+    /// as a fallback step (`Metrics::qp_fallback_steps`).
     pub fn solve(&mut self, refs: &[AxisRef]) -> (f64, SolveInfo) {
         let info = self.solver.solve(&self.f, &self.lo, &self.hi);
         let u0 = self.solver.solution()[0];

@@ -145,7 +145,7 @@ impl FlMpc {
             let (vi, info) = axis.solve(&self.refs);
             report.solve_us += start.elapsed().as_secs_f64() * 1e6;
             v[i] = vi;
-            report.status = report.status.max(info.status);
+            report.status = report.status.worst(info.status);
             report.iterations += info.iterations;
             report.active_rows += info.active_rows;
         }

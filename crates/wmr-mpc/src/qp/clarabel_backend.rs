@@ -5,12 +5,21 @@
 //! rows with an infinite bound side are left out; a hard row with equal
 //! bounds becomes an equality (zero cone). It allocates on every solve: it is
 //! the accuracy reference and the fallback of the project, not the fast path.
+//!
+//! Statuses: Clarabel's `Solved` becomes [`QpStatus::Solved`] only if the
+//! point also passes [`kkt_residual`] `<= check_tolerance` in the problem's
+//! own units, else [`QpStatus::Inaccurate`]; `AlmostSolved` is
+//! [`QpStatus::AlmostSolved`]; `PrimalInfeasible` is
+//! [`QpStatus::Infeasible`] only if Clarabel's dual ray passes
+//! [`certifies_infeasibility`], else [`QpStatus::NumericalError`] (as is
+//! `AlmostPrimalInfeasible`).
 
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{DefaultSettings, DefaultSolver, IPSolver, SolverStatus, SupportedConeT};
 use nalgebra::DMatrix;
 
-use wmr_qp::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
+use wmr_qp::problem::{check_matrix, QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
+use wmr_qp::{certifies_infeasibility, kkt_residual};
 
 /// Settings of [`ClarabelQp`].
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -21,6 +30,9 @@ pub struct ClarabelSettings {
     pub max_iterations: u32,
     /// Tolerance for reporting a row as active. Default `1e-7`.
     pub active_tolerance: f64,
+    /// A `Solved` point must have [`kkt_residual`] at most this, and a dual
+    /// ray must pass [`certifies_infeasibility`] with it. Default `1e-7`.
+    pub check_tolerance: f64,
 }
 
 impl Default for ClarabelSettings {
@@ -29,12 +41,14 @@ impl Default for ClarabelSettings {
             tolerance: 1e-13,
             max_iterations: 200,
             active_tolerance: 1e-7,
+            check_tolerance: 1e-7,
         }
     }
 }
 
 /// QP backend on Clarabel. On any status but `Solved` the solution is
-/// Clarabel's last iterate if it is finite, else the previous solution.
+/// Clarabel's last iterate if it is finite, else the previous solution (on
+/// `Infeasible`: the previous solution; Clarabel's `z` is then a ray).
 pub struct ClarabelQp {
     problem: QpProblem,
     settings: ClarabelSettings,
@@ -48,7 +62,10 @@ impl ClarabelQp {
     pub fn new(problem: &QpProblem, settings: ClarabelSettings) -> Result<Self, QpError> {
         problem.check()?;
         if problem.h.clone().cholesky().is_none() {
-            return Err(QpError::NotPositiveDefinite);
+            return Err(QpError::NotPositiveDefinite {
+                row: 0,
+                relative_pivot: 0.0,
+            });
         }
         let (n, m) = (problem.num_variables(), problem.num_rows());
         Ok(ClarabelQp {
@@ -90,28 +107,18 @@ impl QpSolver for ClarabelQp {
 
     fn solve(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> SolveInfo {
         let (n, m) = (self.problem.num_variables(), self.problem.num_rows());
-        let invalid = SolveInfo {
-            status: QpStatus::InvalidData,
+        let report = |status| SolveInfo {
+            status,
             iterations: 0,
             active_rows: 0,
         };
-        if f.len() != n || lo.len() != m || hi.len() != m {
-            return invalid;
-        }
-        if f.iter().chain(lo).chain(hi).any(|x| x.is_nan()) || f.iter().any(|x| x.is_infinite()) {
-            return invalid;
+        match self.problem.check_data(f, lo, hi) {
+            Ok(()) => {}
+            Err(QpError::CrossedBounds { .. }) => return report(QpStatus::Infeasible),
+            Err(_) => return report(QpStatus::InvalidData),
         }
         let soft = self.soft_index();
         let k = soft.iter().flatten().count();
-        for i in 0..m {
-            if soft[i].is_none() && lo[i] > hi[i] {
-                return SolveInfo {
-                    status: QpStatus::Infeasible,
-                    iterations: 0,
-                    active_rows: 0,
-                };
-            }
-        }
         let g_row = |i: usize, sign: f64| -> Vec<(usize, f64)> {
             (0..n)
                 .filter(|&j| self.problem.g[(i, j)] != 0.0)
@@ -201,38 +208,44 @@ impl QpSolver for ClarabelQp {
         };
         let mut solver = match DefaultSolver::new(&p_csc, &q, &a, &b, &cones, settings) {
             Ok(s) => s,
-            Err(_) => {
-                return SolveInfo {
-                    status: QpStatus::NumericalError,
-                    iterations: 0,
-                    active_rows: 0,
-                }
-            }
+            Err(_) => return report(QpStatus::NumericalError),
         };
         solver.solve();
         let sol = &solver.solution;
-        let status = match sol.status {
-            SolverStatus::Solved | SolverStatus::AlmostSolved => QpStatus::Solved,
+        let mut status = match sol.status {
+            SolverStatus::Solved => QpStatus::Solved,
+            SolverStatus::AlmostSolved => QpStatus::AlmostSolved,
             SolverStatus::MaxIterations | SolverStatus::MaxTime => QpStatus::MaxIterations,
-            SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => {
-                QpStatus::Infeasible
-            }
+            SolverStatus::PrimalInfeasible => QpStatus::Infeasible,
             _ => QpStatus::NumericalError,
         };
-        if sol.x.iter().all(|x| x.is_finite()) {
-            self.u.copy_from_slice(&sol.x[..n]);
-            self.y.iter_mut().for_each(|y| *y = 0.0);
-            self.s.iter_mut().for_each(|s| *s = 0.0);
-            for (r, row) in rows.iter().enumerate() {
-                if let Some((i, sign)) = row.dual_of {
-                    self.y[i] += sign * sol.z[r];
-                }
+        // Row multipliers (or the dual ray) from Clarabel's z.
+        let mut y = vec![0.0; m];
+        for (r, row) in rows.iter().enumerate() {
+            if let Some((i, sign)) = row.dual_of {
+                y[i] += sign * sol.z[r];
             }
+        }
+        let tol = self.settings.check_tolerance;
+        if status == QpStatus::Infeasible
+            && !certifies_infeasibility(&self.problem, lo, hi, &y, tol)
+        {
+            status = QpStatus::NumericalError;
+        }
+        if sol.x.iter().all(|x| x.is_finite()) && status != QpStatus::Infeasible {
+            self.u.copy_from_slice(&sol.x[..n]);
+            self.y.copy_from_slice(&y);
+            self.s.iter_mut().for_each(|s| *s = 0.0);
             for i in 0..m {
                 if let Some(j) = soft[i] {
                     self.s[i] = sol.x[n + j].max(0.0);
                 }
             }
+        }
+        if status == QpStatus::Solved
+            && kkt_residual(&self.problem, f, lo, hi, &self.u, &self.y, &self.s) > tol
+        {
+            status = QpStatus::Inaccurate;
         }
         let active =
             self.problem
@@ -242,6 +255,10 @@ impl QpSolver for ClarabelQp {
             iterations: sol.iterations,
             active_rows: active,
         }
+    }
+
+    fn problem(&self) -> &QpProblem {
+        &self.problem
     }
 
     fn solution(&self) -> &[f64] {
@@ -266,9 +283,7 @@ impl QpSolver for ClarabelQp {
                 what: "new G must have the shape of the old one",
             });
         }
-        if g.iter().any(|x| !x.is_finite()) {
-            return Err(QpError::NotFinite);
-        }
+        check_matrix("G", g)?;
         self.problem.g.copy_from(g);
         Ok(())
     }

@@ -74,9 +74,8 @@ impl<'a> Bytes<'a> {
 /// What one QP input did (for statistics).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct QpOutcome {
-    /// Solves with each status: solved, max iterations, infeasible,
-    /// numerical error, invalid data.
-    pub statuses: [u32; 5],
+    /// Solves with each status, in the order of [`QpStatus::ALL`].
+    pub statuses: [u32; 7],
     /// Largest KKT residual of a `Solved` solve.
     pub worst_residual: f64,
     /// Largest ratio of the KKT residual to its threshold.
@@ -86,13 +85,7 @@ pub struct QpOutcome {
 }
 
 fn status_index(s: QpStatus) -> usize {
-    match s {
-        QpStatus::Solved => 0,
-        QpStatus::MaxIterations => 1,
-        QpStatus::Infeasible => 2,
-        QpStatus::NumericalError => 3,
-        _ => 4,
-    }
+    QpStatus::ALL.iter().position(|t| *t == s).unwrap_or(0)
 }
 
 /// The KKT threshold of a solve: `max(1e-9, 1e-13 cond(H) A Y)` with the

@@ -110,86 +110,16 @@ use crate::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
 mod factor;
 mod row_matrix;
+mod settings;
 #[cfg(test)]
 mod tests;
+mod verify;
 mod working_set;
+
+pub use settings::DualActiveSetSettings;
 
 use factor::{axpy, dot, CholeskyFactor, GramFactor};
 use row_matrix::RowMatrix;
-
-/// Settings of [`DualActiveSet`].
-#[derive(Clone, Debug, PartialEq)]
-pub struct DualActiveSetSettings {
-    /// Cap on the number of working-set changes per solve (adds, drops,
-    /// piece changes, null-space steps). Default `1000`.
-    pub max_iterations: u32,
-    /// A row counts as violated when its normalised violation
-    /// `(G_i u - hi_i) / nu_i` (a distance in the `H`-norm) exceeds
-    /// `primal_tolerance * (1 + |hi_i| / nu_i)`; likewise for `lo_i`.
-    /// Default `1e-10`.
-    pub primal_tolerance: f64,
-    /// A working multiplier may overshoot a breakpoint by
-    /// `dual_tolerance * (1 + max |yh|)` (scaled units) before the step is
-    /// cut; the overshoot is clipped. Default `1e-12`.
-    pub dual_tolerance: f64,
-    /// A hard row whose pivot in the working-set factor is below
-    /// `singular_tolerance` times its diagonal (its squared distance from
-    /// the span of the working rows, in normalised units) is treated as
-    /// linearly dependent. Default `1e-11`.
-    pub singular_tolerance: f64,
-    /// Start every solve from the previous working set. Default `true`.
-    pub warm_start: bool,
-    /// Shift of the warm start for receding-horizon use: row `i` starts from
-    /// the previous state of row `i + shift_stride` when that row lies in the
-    /// same block (see [`Self::shift_block`]), otherwise from its own previous
-    /// state. `0` (the default) means no shift. For a stage-major row layout
-    /// (all rows of stage 0, then stage 1, ...) set it to the rows per stage
-    /// and `shift_block = 0`; for a block layout (N rows of one kind, then N
-    /// of the next, ...) set it to `1` and `shift_block = N`.
-    pub shift_stride: usize,
-    /// Length of the blocks within which [`Self::shift_stride`] shifts;
-    /// `0` (the default) means one block of all rows.
-    pub shift_block: usize,
-    /// On a cold start (no previous working set, or `warm_start = false`)
-    /// start from the simple-bound rows (rows of `G` with one nonzero) that
-    /// the unconstrained minimiser violates, instead of from an empty
-    /// working set. Rows that should not be there leave through the ratio
-    /// test (O(k^2) each). Halves the cold-start iterations when most inputs
-    /// saturate. Default `true`.
-    pub seed_simple_bounds: bool,
-}
-
-impl Default for DualActiveSetSettings {
-    /// `max_iterations = 1000`, `primal_tolerance = 1e-10`,
-    /// `dual_tolerance = 1e-12`, `singular_tolerance = 1e-11`,
-    /// `warm_start = true`, `shift_stride = 0`, `shift_block = 0`,
-    /// `seed_simple_bounds = true`.
-    fn default() -> Self {
-        Self {
-            max_iterations: 1000,
-            primal_tolerance: 1e-10,
-            dual_tolerance: 1e-12,
-            singular_tolerance: 1e-11,
-            warm_start: true,
-            shift_stride: 0,
-            shift_block: 0,
-            seed_simple_bounds: true,
-        }
-    }
-}
-
-impl DualActiveSetSettings {
-    fn check(&self) -> Result<(), QpError> {
-        let ok = |t: f64| t.is_finite() && t > 0.0 && t < 1.0;
-        if ok(self.primal_tolerance) && ok(self.dual_tolerance) && ok(self.singular_tolerance) {
-            Ok(())
-        } else {
-            Err(QpError::Shape {
-                what: "dual active-set tolerances must lie in (0, 1)",
-            })
-        }
-    }
-}
 
 /// How a row's slack is priced.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -324,26 +254,61 @@ pub struct DualActiveSet {
     col: Vec<f64>,
     zbuf: Vec<f64>,
     ystar: Vec<f64>,
+    /// The set-up data in the problem's units and the buffers of the final
+    /// check and of the infeasibility certificate.
+    check: verify::Check,
+    /// Whether `check.ray` holds the dual ray of the last `Infeasible` solve.
+    has_certificate: bool,
+    /// The final check's residual of the last solve (infinite if none).
+    residual: f64,
+}
+
+/// The Cholesky factor of `h`, refused when a pivot is below
+/// `pivot_tolerance` times its diagonal (or the factorization fails).
+fn cholesky(h: &DMatrix<f64>, pivot_tolerance: f64) -> Result<DMatrix<f64>, QpError> {
+    let n = h.nrows();
+    let Some(chol) = nalgebra::Cholesky::new(h.clone()) else {
+        // Find the row where it failed, for the message.
+        let mut row = 0;
+        for k in 1..=n {
+            if nalgebra::Cholesky::new(h.view((0, 0), (k, k)).into_owned()).is_none() {
+                row = k - 1;
+                break;
+            }
+        }
+        return Err(QpError::NotPositiveDefinite {
+            row,
+            relative_pivot: 0.0,
+        });
+    };
+    let l = chol.l();
+    for i in 0..n {
+        let relative_pivot = l[(i, i)] * l[(i, i)] / h[(i, i)];
+        if !(relative_pivot >= pivot_tolerance && l[(i, i)].is_finite()) {
+            return Err(QpError::NotPositiveDefinite {
+                row: i,
+                relative_pivot,
+            });
+        }
+    }
+    Ok(l)
 }
 
 impl DualActiveSet {
     /// Sets the solver up for `problem`: checks it, factors `H`, forms the
     /// normalised rows and their Gram matrix and allocates every buffer.
     ///
-    /// Errors: those of [`QpProblem::check`], [`QpError::NotPositiveDefinite`]
-    /// if the Cholesky factorization of `H` fails, and [`QpError::Shape`] for
-    /// settings with a tolerance outside `(0, 1)`.
+    /// Errors: those of [`QpProblem::check`] and
+    /// [`DualActiveSetSettings::validate`], and
+    /// [`QpError::NotPositiveDefinite`] if the Cholesky factorization of `H`
+    /// fails or a pivot is below
+    /// [`DualActiveSetSettings::pivot_tolerance`] of its diagonal.
     pub fn new(problem: &QpProblem, settings: DualActiveSetSettings) -> Result<Self, QpError> {
         problem.check()?;
-        settings.check()?;
+        settings.validate()?;
         let n = problem.num_variables();
         let m = problem.num_rows();
-        let l = nalgebra::Cholesky::new(problem.h.clone())
-            .ok_or(QpError::NotPositiveDefinite)?
-            .l();
-        if l.iter().any(|x| !x.is_finite()) || (0..n).any(|i| l[(i, i)] <= 0.0) {
-            return Err(QpError::NotPositiveDefinite);
-        }
+        let l = cholesky(&problem.h, settings.pivot_tolerance)?;
         let mut kind = Vec::with_capacity(m);
         let mut rho1 = Vec::with_capacity(m);
         let mut rho2 = Vec::with_capacity(m);
@@ -419,12 +384,32 @@ impl DualActiveSet {
             col: vec![0.0; cap],
             zbuf: vec![0.0; cap],
             ystar: vec![0.0; cap],
+            check: verify::Check::new(problem),
+            has_certificate: false,
+            residual: f64::INFINITY,
         };
         solver.hard = solver.kind.iter().map(|k| *k == Kind::Hard).collect();
         solver.soft_rows = (0..m).filter(|&i| !solver.hard[i]).collect();
         solver.mark.fill(true);
         solver.compute_rows(&problem.g);
         Ok(solver)
+    }
+
+    /// The largest relative KKT residual of the last solve's final check
+    /// (verify module docs); infinite when the last solve did not end in a
+    /// check (any status but `Solved` and `Inaccurate`).
+    pub fn last_residual(&self) -> f64 {
+        self.residual
+    }
+
+    /// The dual ray `r` (one entry per row, problem units) that certified
+    /// the last solve's [`QpStatus::Infeasible`]: `G' r = 0` and
+    /// `sum_i (hi_i max(r_i, 0) + lo_i min(r_i, 0)) < 0` within
+    /// [`DualActiveSetSettings::check_tolerance`]. `None` after any other
+    /// status, and when the data alone was contradictory (a hard row with
+    /// `lo > hi`, or a hard zero row with `0` outside `[lo, hi]`).
+    pub fn certificate(&self) -> Option<&[f64]> {
+        self.has_certificate.then_some(&self.check.ray[..])
     }
 
     /// The settings in use.
@@ -435,7 +420,7 @@ impl DualActiveSet {
     /// Replaces the settings (e.g. to switch the warm-start shift off for a
     /// re-solve at the same time step). Errors as in [`Self::new`].
     pub fn set_settings(&mut self, settings: DualActiveSetSettings) -> Result<(), QpError> {
-        settings.check()?;
+        settings.validate()?;
         self.settings = settings;
         Ok(())
     }
@@ -508,9 +493,14 @@ impl DualActiveSet {
             return Err(QpStatus::InvalidData);
         }
         // Branch-free scans (they vectorise).
-        let nan_bounds = lo.iter().chain(hi).fold(false, |a, x| a | x.is_nan());
+        let bad_lo = lo
+            .iter()
+            .fold(false, |a, x| a | x.is_nan() | (*x == f64::INFINITY));
+        let bad_hi = hi
+            .iter()
+            .fold(false, |a, x| a | x.is_nan() | (*x == f64::NEG_INFINITY));
         let bad_cost = f.iter().fold(false, |a, x| a | !x.is_finite());
-        if nan_bounds || bad_cost {
+        if bad_lo || bad_hi || bad_cost {
             return Err(QpStatus::InvalidData);
         }
         // u0 = -H^{-1} f, as a sum of columns of the symmetric H^{-1}.
@@ -525,8 +515,7 @@ impl DualActiveSet {
         let mut infeasible = false;
         for i in 0..m {
             let (l, h) = (lo[i], hi[i]);
-            infeasible |=
-                (l == f64::INFINITY) | (h == f64::NEG_INFINITY) | (self.hard[i] & (l > h));
+            infeasible |= self.hard[i] & (l > h);
             self.lo_s[i] = l * self.inv_norm[i];
             self.hi_s[i] = h * self.inv_norm[i];
         }
@@ -584,7 +573,15 @@ impl DualActiveSet {
 
     /// Writes the outputs for `status` from the current multipliers and the
     /// primal point `u`, `w` formed from them.
-    fn finish(&mut self, status: QpStatus, iterations: u32, lo: &[f64], hi: &[f64]) -> SolveInfo {
+    fn finish(
+        &mut self,
+        status: QpStatus,
+        iterations: u32,
+        f: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+    ) -> SolveInfo {
+        self.residual = f64::INFINITY;
         if status == QpStatus::NumericalError || self.u.iter().any(|x| !x.is_finite()) {
             return self.fallback_unconstrained(QpStatus::NumericalError, iterations);
         }
@@ -593,7 +590,26 @@ impl DualActiveSet {
         } else {
             self.outputs(lo, hi)
         };
-        if status == QpStatus::Infeasible {
+        let tol = self.settings.check_tolerance;
+        let status = match status {
+            QpStatus::Solved => {
+                self.residual = self.final_residual(f, lo, hi);
+                if self.residual <= tol {
+                    QpStatus::Solved
+                } else {
+                    QpStatus::Inaccurate
+                }
+            }
+            QpStatus::Infeasible if !self.certifies_infeasibility(lo, hi) => {
+                self.has_certificate = false;
+                QpStatus::NumericalError
+            }
+            other => other,
+        };
+        if matches!(
+            status,
+            QpStatus::Infeasible | QpStatus::Inaccurate | QpStatus::NumericalError
+        ) {
             self.clear_working_set();
         }
         SolveInfo {
@@ -694,6 +710,7 @@ impl QpSolver for DualActiveSet {
     }
 
     fn solve(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> SolveInfo {
+        self.has_certificate = false;
         match self.prepare(f, lo, hi) {
             Ok(()) => {}
             Err(QpStatus::InvalidData) => {
@@ -709,11 +726,15 @@ impl QpSolver for DualActiveSet {
             self.clear_working_set();
             self.u.copy_from_slice(&self.u0);
             self.w.copy_from_slice(&self.w0);
-            return self.finish(QpStatus::Solved, 0, lo, hi);
+            return self.finish(QpStatus::Solved, 0, f, lo, hi);
         }
         self.warm_start();
         let (status, iterations) = self.run();
-        self.finish(status, iterations, lo, hi)
+        self.finish(status, iterations, f, lo, hi)
+    }
+
+    fn problem(&self) -> &QpProblem {
+        &self.check.problem
     }
 
     fn solution(&self) -> &[f64] {
@@ -738,9 +759,8 @@ impl QpSolver for DualActiveSet {
                 what: "new G must have the shape of the set-up G",
             });
         }
-        if g.iter().any(|x| !x.is_finite()) {
-            return Err(QpError::NotFinite);
-        }
+        crate::problem::check_matrix("G", g)?;
+        self.check.set_rows(g);
         // Only rows that changed are recomputed; the working-set factor stays
         // valid unless one of its rows changed (the working set itself stays
         // as the warm start either way).

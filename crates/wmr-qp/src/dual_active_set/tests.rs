@@ -333,14 +333,44 @@ fn update_rows_changes_the_constraints() {
 #[test]
 fn set_up_errors() {
     let p = problem(&[1.0, 2.0, 2.0, 1.0], 2, &[], vec![]);
+    // [[1, 2], [2, 1]] is indefinite: the factorization fails at row 1.
     let e = DualActiveSet::new(&p, DualActiveSetSettings::default()).unwrap_err();
-    assert_eq!(e, QpError::NotPositiveDefinite);
+    assert_eq!(
+        e,
+        QpError::NotPositiveDefinite {
+            row: 1,
+            relative_pivot: 0.0
+        }
+    );
+    // [[1, 1], [1, 1 + 1e-15]]: positive definite in exact arithmetic, but
+    // the pivot of row 1 is 1e-15 of its diagonal (condition number ~4e15).
+    let p = problem(&[1.0, 1.0, 1.0, 1.0 + 1e-15], 2, &[], vec![]);
+    let e = DualActiveSet::new(&p, DualActiveSetSettings::default()).unwrap_err();
+    let QpError::NotPositiveDefinite {
+        row: 1,
+        relative_pivot,
+    } = e
+    else {
+        panic!("{e:?}");
+    };
+    assert!(relative_pivot < 1e-14, "{relative_pivot:e}");
+    assert!(e.to_string().contains("row 1"), "{e}");
     let p = problem(&[1.0], 1, &[], vec![]);
     let bad = DualActiveSetSettings {
         primal_tolerance: 0.0,
         ..DualActiveSetSettings::default()
     };
-    assert!(DualActiveSet::new(&p, bad).is_err());
+    let e = DualActiveSet::new(&p, bad).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            QpError::BadSetting {
+                field: "primal_tolerance",
+                ..
+            }
+        ),
+        "{e:?}"
+    );
 }
 
 #[test]

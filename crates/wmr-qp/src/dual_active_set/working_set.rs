@@ -542,6 +542,18 @@ impl DualActiveSet {
                 }
             }
             if !alpha.is_finite() {
+                // The dual objective decreases without bound along the
+                // direction: it is the ray that `finish` verifies.
+                self.check.ray.fill(0.0);
+                for q in 0..k {
+                    let d = -dir * self.zbuf[q];
+                    if d.abs() > dtol {
+                        let i = self.ws[q];
+                        self.check.ray[i] = d * self.inv_norm[i];
+                    }
+                }
+                self.check.ray[j] = dir * self.inv_norm[j];
+                self.has_certificate = true;
                 return Err(AddError::Infeasible);
             }
             for q in 0..k {

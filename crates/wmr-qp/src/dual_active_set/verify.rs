@@ -1,0 +1,186 @@
+//! The checks of [`DualActiveSet`] in the problem's own units: the final
+//! point before `Solved` is reported, and the dual ray before `Infeasible`
+//! is.
+//!
+//! **Final point.** With `umax = max_j |u_j|`, every relative residual must
+//! be at most [`check_tolerance`](super::DualActiveSetSettings::check_tolerance):
+//!
+//! ```text
+//! stationarity   |H u + f + G' y|_i / (1 + |f_i| + |H_i|_1 umax + sum_k |G_ki y_k|)
+//! rows           max(lo_i - s_i - G_i u, G_i u - hi_i - s_i, 0) / (1 + |G_i|_1 umax + |b_i|)
+//! complementarity  y_i < 0 only at lo_i - s_i, y_i > 0 only at hi_i + s_i:
+//!                |G_i u - b_i| / (1 + |G_i|_1 umax + |b_i|) * |y_i| / (1 + |y_i|)
+//!                (|y_i| / (1 + |y_i|) if that side is infinite)
+//! slacks         hard rows s_i = 0; soft rows s_i >= 0, |y_i| <= c_i = rho1_i + rho2_i s_i,
+//!                |y_i| = c_i where s_i > 0 (relative to 1 + c_i)
+//! ```
+//!
+//! `|H_i|_1 umax` bounds `sum_j |H_ij u_j|`, the size of the terms whose
+//! rounding the residual sees (likewise for the rows). A soft row with
+//! `lo > hi` is checked as its equivalent soft equality row at the midpoint
+//! (as [`crate::kkt_residual`] does). O(n^2 + nnz(G)) per solve.
+//!
+//! **Dual ray.** `r` (one entry per row, zero on soft rows) certifies that
+//! the hard rows admit no point when `G' r = 0` and
+//! `sigma(r) = sum_i (hi_i max(r_i, 0) + lo_i min(r_i, 0)) < 0`: for any
+//! `u` with `lo <= G u <= hi`, `0 = r' G u <= sigma(r)`. It is accepted when
+//! `|G' r|_inf <= tol max_c sum_i |G_ic r_i|` and
+//! `sigma(r) < -tol sum_i |b_i r_i|` (every `b_i` used finite).
+
+use nalgebra::DMatrix;
+
+use super::factor::dot;
+use super::{DualActiveSet, Kind};
+use crate::problem::QpProblem;
+
+/// The set-up data the checks need, and their buffers.
+#[derive(Clone, Debug)]
+pub(super) struct Check {
+    /// The problem as set up (rows as last updated).
+    pub(super) problem: QpProblem,
+    /// `H` row-major (n x n).
+    h: Vec<f64>,
+    /// `|H_i|_1` per row.
+    h_l1: Vec<f64>,
+    /// `|G_i|_1` per row.
+    g_l1: Vec<f64>,
+    /// Scratch of length n: `G' y` and `sum_k |G_ki y_k|`.
+    gy: Vec<f64>,
+    gy_abs: Vec<f64>,
+    /// The dual ray of the last certified infeasibility (length m).
+    pub(super) ray: Vec<f64>,
+}
+
+impl Check {
+    pub(super) fn new(problem: &QpProblem) -> Self {
+        let (n, m) = (problem.num_variables(), problem.num_rows());
+        let mut h = vec![0.0; n * n];
+        for r in 0..n {
+            for c in 0..n {
+                h[r * n + c] = problem.h[(r, c)];
+            }
+        }
+        let h_l1 = h
+            .chunks_exact(n)
+            .map(|r| r.iter().map(|x| x.abs()).sum())
+            .collect();
+        let mut check = Check {
+            problem: problem.clone(),
+            h,
+            h_l1,
+            g_l1: vec![0.0; m],
+            gy: vec![0.0; n],
+            gy_abs: vec![0.0; n],
+            ray: vec![0.0; m],
+        };
+        check.set_rows(&problem.g);
+        check
+    }
+
+    /// Takes the rows of `g` (same shape). No allocation.
+    pub(super) fn set_rows(&mut self, g: &DMatrix<f64>) {
+        self.problem.g.copy_from(g);
+        for (i, l1) in self.g_l1.iter_mut().enumerate() {
+            *l1 = g.row(i).iter().map(|x| x.abs()).sum();
+        }
+    }
+}
+
+impl DualActiveSet {
+    /// The largest relative KKT residual of the outputs `u`, `y`, `s` (see
+    /// the module docs).
+    pub(super) fn final_residual(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
+        let (n, m) = (self.n, self.m);
+        let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let c = &mut self.check;
+        c.gy.fill(0.0);
+        c.gy_abs.fill(0.0);
+        for k in (0..m).filter(|&k| self.y[k] != 0.0) {
+            let (a, b) = self.span[k];
+            let yk = self.y[k];
+            let row = &self.g_raw[k * n + a..k * n + b];
+            for ((g, ga), x) in c.gy[a..b].iter_mut().zip(&mut c.gy_abs[a..b]).zip(row) {
+                *g += x * yk;
+                *ga += (x * yk).abs();
+            }
+        }
+        let mut worst: f64 = 0.0;
+        for i in 0..n {
+            let r = dot(&c.h[i * n..(i + 1) * n], &self.u) + f[i] + c.gy[i];
+            let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax + c.gy_abs[i];
+            worst = worst.max(r.abs() / scale);
+        }
+        for k in 0..m {
+            let (a, b) = self.span[k];
+            let gu = dot(&self.g_raw[k * n + a..k * n + b], &self.u[a..b]);
+            let scale = 1.0 + c.g_l1[k] * umax;
+            let (mut l, mut h, mut s) = (lo[k], hi[k], self.s[k]);
+            let (mut rho1, rho2) = (self.rho1[k], self.rho2[k]);
+            let hard = self.kind[k] == Kind::Hard;
+            if !hard && l > h {
+                let d = 0.5 * (l - h);
+                rho1 += rho2 * d;
+                (l, h, s) = (l - d, l - d, s - d);
+            }
+            let rel = |gap: f64, b: f64| gap / (scale + b.abs());
+            worst = worst.max(rel((l - s - gu).max(0.0), l));
+            worst = worst.max(rel((gu - h - s).max(0.0), h));
+            let y = self.y[k];
+            let weight = y.abs() / (1.0 + y.abs());
+            let side = if y < 0.0 { l - s } else { h + s };
+            if y != 0.0 {
+                let gap = if side.is_finite() {
+                    rel((gu - side).abs(), side)
+                } else {
+                    1.0
+                };
+                worst = worst.max(gap * weight);
+            }
+            if hard {
+                worst = worst.max(s.abs() / scale);
+            } else {
+                let cap = rho1 + rho2 * s;
+                worst = worst.max((-s).max(0.0) / scale);
+                worst = worst.max((y.abs() - cap).max(0.0) / (1.0 + cap));
+                if s > 0.0 {
+                    let share = (s / scale).min(1.0);
+                    worst = worst.max(share * (cap - y.abs()).abs() / (1.0 + cap));
+                }
+            }
+        }
+        if worst.is_nan() {
+            f64::INFINITY
+        } else {
+            worst
+        }
+    }
+
+    /// Whether the ray held in `check.ray` (problem units) certifies that
+    /// the hard rows admit no point (module docs).
+    pub(super) fn certifies_infeasibility(&mut self, lo: &[f64], hi: &[f64]) -> bool {
+        let (n, m) = (self.n, self.m);
+        let tol = self.settings.check_tolerance;
+        let c = &mut self.check;
+        c.gy.fill(0.0);
+        c.gy_abs.fill(0.0);
+        let (mut sigma, mut sigma_abs) = (0.0, 0.0);
+        for i in (0..m).filter(|&i| c.ray[i] != 0.0) {
+            let r = c.ray[i];
+            let b = if r > 0.0 { hi[i] } else { lo[i] };
+            if self.kind[i] != Kind::Hard || !b.is_finite() {
+                return false;
+            }
+            sigma += b * r;
+            sigma_abs += (b * r).abs();
+            let (a, e) = self.span[i];
+            let row = &self.g_raw[i * n + a..i * n + e];
+            for ((g, ga), x) in c.gy[a..e].iter_mut().zip(&mut c.gy_abs[a..e]).zip(row) {
+                *g += x * r;
+                *ga += (x * r).abs();
+            }
+        }
+        let size = c.gy_abs.iter().fold(0.0f64, |a, x| a.max(*x));
+        let residual = c.gy.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        size > 0.0 && residual <= tol * size && sigma < -tol * sigma_abs
+    }
+}
