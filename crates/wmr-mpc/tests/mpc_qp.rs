@@ -7,7 +7,8 @@ use wmr_mpc::discrete::double_integrator;
 use wmr_mpc::mpc::axis::{AxisQp, AxisRef};
 use wmr_mpc::mpc::prediction::{dare, finite_horizon_lq_gain};
 use wmr_mpc::mpc::{AxisBounds, MpcSettings, SolverKind};
-use wmr_mpc::qp::kkt_residual;
+// The testkit's independent KKT verifier.
+use wmr_qp_testkit::verify::residual as kkt_residual;
 
 fn refs(n: usize, h: f64, t0: f64) -> Vec<AxisRef> {
     // The x axis of the paper's circle.

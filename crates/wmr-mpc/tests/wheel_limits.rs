@@ -17,10 +17,12 @@ use wmr_mpc::mpc::limits::RowKind;
 use wmr_mpc::mpc::{
     ConstraintMode, CoupledQp, FlMpc, Limits, MpcSettings, ObserverSettings, SolverKind,
 };
-use wmr_mpc::qp::{kkt_residual, QpStatus};
+use wmr_mpc::qp::QpStatus;
+// The testkit's independent KKT verifier.
 use wmr_mpc::reference::{Circle, RefSample, Reference};
 use wmr_mpc::scenario::Scenario;
 use wmr_mpc::sim::{Plant, Simulation};
+use wmr_qp_testkit::verify::residual as kkt_residual;
 
 fn shipped(name: &str) -> Scenario {
     let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));

@@ -7,10 +7,14 @@
 
 use nalgebra::DMatrix;
 use wmr_mpc::qp::{
-    kkt_residual, ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpProblem,
-    QpSolver, QpStatus, SoftPenalty,
+    ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver,
+    QpStatus, SoftPenalty,
 };
+use wmr_qp_testkit::verify;
+// The testkit's verifier (written from the optimality conditions,
+// independent of the library's `qp::kkt_residual`).
 use wmr_mpc::scenario::Scenario;
+use wmr_qp_testkit::verify::residual as kkt_residual;
 
 /// Most control steps a scenario input runs.
 pub const MAX_STEPS: f64 = 5.0;
@@ -95,7 +99,7 @@ fn status_index(s: QpStatus) -> usize {
 /// `c = sum_i |y_i| |G_i| / lambda_min(H)` bounds the terms of
 /// `H^-1 G' y`, and `|.|` are max norms (`|G_i|` the row's 2-norm).
 ///
-/// [`kkt_residual`] is relative (each entry scaled by `1 +` the size of its
+/// The verifier's residuals are relative (scaled by `1 +` the size of their
 /// terms). A
 /// backward-stable solve leaves it at a few `u_r` (`u_r = 1.1e-16`) for
 /// stationarity, and at about `u_r cond(H)` for the row values `G u` of
@@ -268,6 +272,13 @@ pub fn run_qp(data: &[u8], check_infeasible: bool) -> QpOutcome {
             }
             QpStatus::Infeasible => {
                 assert!(any_hard, "finding: infeasible without hard rows");
+                if let Some(ray) = solver.certificate() {
+                    assert!(
+                        verify::is_farkas_ray(&problem, &lo, &hi, ray, 1e-9),
+                        "finding: Infeasible with a ray the verifier refuses, solve {k} of {solves}\n{}",
+                        describe(&problem, solver.settings(), &f, &lo, &hi, u, y, s)
+                    );
+                }
                 // A Clarabel solution that passes the KKT check proves the
                 // problem feasible.
                 let reference = ClarabelQp::new(&problem, ClarabelSettings::default());

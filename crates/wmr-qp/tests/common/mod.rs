@@ -1,6 +1,6 @@
 //! Shared helpers of the QP backend tests: random problems, a condensed MPC
-//! problem like the controller's, the Clarabel reference and an independent
-//! KKT check.
+//! problem like the controller's, the Clarabel reference and the
+//! independent KKT check of `wmr-qp-testkit`.
 
 #![allow(dead_code)]
 
@@ -14,44 +14,7 @@ use wmr_qp::problem::{QpProblem, SoftPenalty};
 
 pub const INF: f64 = f64::INFINITY;
 
-/// Small deterministic generator (SplitMix64), so that a failing case is
-/// reproducible from its seed.
-pub struct Rng(u64);
-
-impl Rng {
-    pub fn new(seed: u64) -> Self {
-        Rng(seed ^ 0x9E37_79B9_7F4A_7C15)
-    }
-
-    pub fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        z ^ (z >> 31)
-    }
-
-    /// Uniform in [0, 1).
-    pub fn unit(&mut self) -> f64 {
-        (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    /// Uniform in [a, b).
-    pub fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.unit()
-    }
-
-    /// Standard normal (Box-Muller).
-    pub fn normal(&mut self) -> f64 {
-        let u1 = self.unit().max(1e-300);
-        let u2 = self.unit();
-        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-    }
-
-    pub fn below(&mut self, n: usize) -> usize {
-        (self.next_u64() % n as u64) as usize
-    }
-}
+pub use wmr_qp_testkit::families::Rng;
 
 /// One QP instance: set-up data plus per-solve data.
 #[derive(Clone, Debug)]
@@ -389,9 +352,10 @@ pub fn clarabel_reference_with(inst: &Instance, eps: f64) -> Option<Vec<f64>> {
 }
 
 /// Largest relative violation of the KKT conditions of the instance at
-/// `(u, y, s)` ([`wmr_qp::kkt_residual`]).
+/// `(u, y, s)`, by the testkit's verifier (written from the optimality
+/// conditions, not the library's `kkt_residual`).
 pub fn kkt_residual(inst: &Instance, u: &[f64], y: &[f64], s: &[f64]) -> f64 {
-    wmr_qp::kkt_residual(&inst.problem, &inst.f, &inst.lo, &inst.hi, u, y, s)
+    wmr_qp_testkit::verify::kkt(&inst.problem, &inst.f, &inst.lo, &inst.hi, u, y, s).max()
 }
 
 /// Relative distance `max_i |a_i - b_i| / (1 + max |b|)`.
