@@ -37,7 +37,10 @@ fn set_up_data_with_nan_or_inf_is_refused_by_entry() {
     }
     let mut p = problem();
     p.h[(0, 1)] = 0.7;
-    assert!(matches!(new(&p), Err(QpError::NotSymmetric { row: 1, col: 0, .. })));
+    assert!(matches!(
+        new(&p),
+        Err(QpError::NotSymmetric { row: 1, col: 0, .. })
+    ));
     let mut p = problem();
     p.soft.pop();
     assert!(matches!(new(&p), Err(QpError::Shape { .. })));

@@ -271,3 +271,43 @@ pub fn machine() -> String {
         .unwrap_or_else(|| "unknown CPU".into());
     format!("{cores} cores (nproc), {model}")
 }
+
+#[cfg(test)]
+mod tests {
+    use super::super::instances::{record, Class};
+    use super::*;
+
+    /// The working-set changes of the warm dual active-set solver over the
+    /// recorded instances of `wmr-mpc bench` (30 s, both axes), pinned: the
+    /// iteration counts are deterministic, so a change of the method that
+    /// makes them grow shows here, where timing cannot (DAQP's habit). The
+    /// numbers are those of the base solver (51135d3) and of today's, from
+    /// `crates/wmr-qp/bench-vs-base/run.sh` (column "changes").
+    #[test]
+    fn working_set_changes_on_the_recorded_instances_are_pinned() {
+        for (class, n, pinned) in [
+            (Class::OutputBounds, 10, 144),
+            (Class::OutputBounds, 20, 154),
+            (Class::Saturation, 10, 46),
+            (Class::Saturation, 20, 98),
+        ] {
+            let rec = record(&class.scenario(n, 30.0)).unwrap();
+            let mut solvers: Vec<_> = rec
+                .problems
+                .iter()
+                .map(|p| dual_active_set_warm(p).unwrap())
+                .collect();
+            let mut changes = 0u32;
+            for (i, inst) in rec.instances.iter().enumerate() {
+                let info = solvers[i % rec.problems.len()].solve(&inst.f, &inst.lo, &inst.hi);
+                assert_eq!(info.status, QpStatus::Solved, "{} N={n} #{i}", class.id());
+                changes += info.iterations;
+            }
+            assert!(
+                changes.abs_diff(pinned) <= pinned / 20,
+                "{} N={n}: {changes} working-set changes, pinned {pinned}",
+                class.id()
+            );
+        }
+    }
+}

@@ -108,6 +108,7 @@ use nalgebra::DMatrix;
 
 use crate::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
+mod bounds_path;
 mod factor;
 mod row_matrix;
 mod settings;
@@ -257,10 +258,14 @@ pub struct DualActiveSet {
     /// The set-up data in the problem's units and the buffers of the final
     /// check and of the infeasibility certificate.
     check: verify::Check,
+    /// Set-up data and buffers of the bounds path.
+    bounds: bounds_path::BoundsPath,
     /// Whether `check.ray` holds the dual ray of the last `Infeasible` solve.
     has_certificate: bool,
     /// The final check's residual of the last solve (infinite if none).
     residual: f64,
+    /// Whether `u0`, `w0` belong to this solve's `f` already.
+    u0_fresh: bool,
 }
 
 /// The Cholesky factor of `h`, refused when a pivot is below
@@ -385,8 +390,10 @@ impl DualActiveSet {
             zbuf: vec![0.0; cap],
             ystar: vec![0.0; cap],
             check: verify::Check::new(problem),
+            bounds: bounds_path::BoundsPath::new(n, m),
             has_certificate: false,
             residual: f64::INFINITY,
+            u0_fresh: false,
         };
         solver.hard = solver.kind.iter().map(|k| *k == Kind::Hard).collect();
         solver.soft_rows = (0..m).filter(|&i| !solver.hard[i]).collect();
@@ -459,6 +466,10 @@ impl DualActiveSet {
                 zc.fill(0.0);
                 self.gh.clear_row(i);
             }
+            let (a, b) = self.span[i];
+            let hard = self.kind[i] == Kind::Hard && self.norm[i] > 0.0;
+            self.bounds
+                .set_row(i, &self.g_raw[i * n..(i + 1) * n], (a, b), hard);
             let nu = self.norm[i];
             self.r1_base[i] = if nu > 0.0 { self.rho1[i] * nu } else { 0.0 };
             self.rho2h[i] = self.rho2[i] * nu * nu;
@@ -503,13 +514,6 @@ impl DualActiveSet {
         if bad_lo || bad_hi || bad_cost {
             return Err(QpStatus::InvalidData);
         }
-        // u0 = -H^{-1} f, as a sum of columns of the symmetric H^{-1}.
-        self.u0.fill(0.0);
-        for (c, fc) in f.iter().enumerate() {
-            let (a, b) = self.h_inv_span[c];
-            axpy(-fc, &self.h_inv[c * n + a..c * n + b], &mut self.u0[a..b]);
-        }
-        self.gh.mul(&self.u0, &mut self.w0);
         let ptol = self.settings.primal_tolerance;
         // Scaled bounds and the simple infeasibility tests, branch-free.
         let mut infeasible = false;
@@ -546,6 +550,20 @@ impl DualActiveSet {
         } else {
             Ok(())
         }
+    }
+
+    /// The unconstrained minimiser `u0 = -H^{-1} f` and its normalised row
+    /// values `w0`.
+    fn unconstrained(&mut self, f: &[f64]) {
+        let n = self.n;
+        // A sum of columns of the symmetric H^{-1}.
+        self.u0.fill(0.0);
+        for (c, fc) in f.iter().enumerate() {
+            let (a, b) = self.h_inv_span[c];
+            axpy(-fc, &self.h_inv[c * n + a..c * n + b], &mut self.u0[a..b]);
+        }
+        self.gh.mul(&self.u0, &mut self.w0);
+        self.u0_fresh = true;
     }
 
     /// Whether the unconstrained minimiser satisfies every row.
@@ -593,7 +611,7 @@ impl DualActiveSet {
         let tol = self.settings.check_tolerance;
         let status = match status {
             QpStatus::Solved => {
-                self.residual = self.final_residual(f, lo, hi);
+                self.residual = self.final_residual(f, lo, hi, false);
                 if self.residual <= tol {
                     QpStatus::Solved
                 } else {
@@ -720,7 +738,18 @@ impl QpSolver for DualActiveSet {
                     active_rows: 0,
                 }
             }
-            Err(status) => return self.fallback_unconstrained(status, 0),
+            Err(status) => {
+                self.unconstrained(f);
+                return self.fallback_unconstrained(status, 0);
+            }
+        }
+        self.u0_fresh = false;
+        let cold = self.predict();
+        if let Some(info) = self.bounds_path(f, lo, hi) {
+            return info;
+        }
+        if !self.u0_fresh {
+            self.unconstrained(f);
         }
         if self.unconstrained_is_feasible() {
             self.clear_working_set();
@@ -728,7 +757,7 @@ impl QpSolver for DualActiveSet {
             self.w.copy_from_slice(&self.w0);
             return self.finish(QpStatus::Solved, 0, f, lo, hi);
         }
-        self.warm_start();
+        self.warm_start(cold);
         let (status, iterations) = self.run();
         self.finish(status, iterations, f, lo, hi)
     }

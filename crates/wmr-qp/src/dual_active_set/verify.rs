@@ -16,9 +16,11 @@
 //! ```
 //!
 //! `|H_i|_1 umax` bounds `sum_j |H_ij u_j|`, the size of the terms whose
-//! rounding the residual sees (likewise for the rows). A soft row with
+//! rounding the residual sees (likewise for the rows; `G_i u` is the row
+//! value the solver formed from the final `u`, times `nu_i`). A soft row with
 //! `lo > hi` is checked as its equivalent soft equality row at the midpoint
-//! (as [`crate::kkt_residual`] does). O(n^2 + nnz(G)) per solve.
+//! (as [`crate::kkt_residual`] does). O(n^2 + m) per solve, plus
+//! O(n) per row with a nonzero multiplier.
 //!
 //! **Dual ray.** `r` (one entry per row, zero on soft rows) certifies that
 //! the hard rows admit no point when `G' r = 0` and
@@ -29,7 +31,7 @@
 
 use nalgebra::DMatrix;
 
-use super::factor::dot;
+use super::factor::axpy;
 use super::{DualActiveSet, Kind};
 use crate::problem::QpProblem;
 
@@ -49,6 +51,8 @@ pub(super) struct Check {
     gy_abs: Vec<f64>,
     /// The dual ray of the last certified infeasibility (length m).
     pub(super) ray: Vec<f64>,
+    /// `H u + f` of the last check (length n).
+    grad: Vec<f64>,
 }
 
 impl Check {
@@ -72,9 +76,37 @@ impl Check {
             gy: vec![0.0; n],
             gy_abs: vec![0.0; n],
             ray: vec![0.0; m],
+            grad: vec![0.0; n],
         };
         check.set_rows(&problem.g);
         check
+    }
+
+    /// `H` (row-major).
+    pub(super) fn h(&self) -> &[f64] {
+        &self.h
+    }
+
+    /// `|H_c|_1`.
+    pub(super) fn h_l1(&self, c: usize) -> f64 {
+        self.h_l1[c]
+    }
+
+    /// Forms `H u + f` (a sum of the columns of the symmetric `H`, which
+    /// vectorises). O(n^2).
+    pub(super) fn gradient(&mut self, u: &[f64], f: &[f64]) {
+        let n = u.len();
+        self.grad.copy_from_slice(f);
+        for (c, &uc) in u.iter().enumerate() {
+            if uc != 0.0 {
+                axpy(uc, &self.h[c * n..(c + 1) * n], &mut self.grad);
+            }
+        }
+    }
+
+    /// Entry `c` of the last [`Self::gradient`].
+    pub(super) fn gradient_entry(&self, c: usize) -> f64 {
+        self.grad[c]
     }
 
     /// Takes the rows of `g` (same shape). No allocation.
@@ -88,9 +120,19 @@ impl Check {
 
 impl DualActiveSet {
     /// The largest relative KKT residual of the outputs `u`, `y`, `s` (see
-    /// the module docs).
-    pub(super) fn final_residual(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
+    /// the module docs); with `gradient_ready`, `H u + f` of this `u` is
+    /// already in the check's buffer.
+    pub(super) fn final_residual(
+        &mut self,
+        f: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+        gradient_ready: bool,
+    ) -> f64 {
         let (n, m) = (self.n, self.m);
+        if !gradient_ready {
+            self.check.gradient(&self.u, f);
+        }
         let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         let c = &mut self.check;
         c.gy.fill(0.0);
@@ -106,45 +148,42 @@ impl DualActiveSet {
         }
         let mut worst: f64 = 0.0;
         for i in 0..n {
-            let r = dot(&c.h[i * n..(i + 1) * n], &self.u) + f[i] + c.gy[i];
+            let r = c.grad[i] + c.gy[i];
             let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax + c.gy_abs[i];
             worst = worst.max(r.abs() / scale);
         }
-        for k in 0..m {
-            let (a, b) = self.span[k];
-            let gu = dot(&self.g_raw[k * n + a..k * n + b], &self.u[a..b]);
-            let scale = 1.0 + c.g_l1[k] * umax;
-            let (mut l, mut h, mut s) = (lo[k], hi[k], self.s[k]);
-            let (mut rho1, rho2) = (self.rho1[k], self.rho2[k]);
-            let hard = self.kind[k] == Kind::Hard;
-            if !hard && l > h {
-                let d = 0.5 * (l - h);
-                rho1 += rho2 * d;
-                (l, h, s) = (l - d, l - d, s - d);
+        if self.special {
+            for k in 0..m {
+                worst = worst.max(self.row_residual(k, lo, hi, umax));
             }
-            let rel = |gap: f64, b: f64| gap / (scale + b.abs());
-            worst = worst.max(rel((l - s - gu).max(0.0), l));
-            worst = worst.max(rel((gu - h - s).max(0.0), h));
-            let y = self.y[k];
-            let weight = y.abs() / (1.0 + y.abs());
-            let side = if y < 0.0 { l - s } else { h + s };
-            if y != 0.0 {
-                let gap = if side.is_finite() {
-                    rel((gu - side).abs(), side)
-                } else {
-                    1.0
-                };
-                worst = worst.max(gap * weight);
+        } else {
+            // Without zero rows and crossed soft rows only rows with a
+            // multiplier can have a slack or a complementarity gap (the
+            // outputs are zero elsewhere): a branch-free scan of the row
+            // bounds, then those rows in full.
+            for k in 0..m {
+                let gu = self.w[k] * self.norm[k];
+                let scale = 1.0 + c.g_l1[k] * umax;
+                let (l, h, s) = (lo[k], hi[k], self.s[k]);
+                let below = (l - s - gu).max(0.0) / (scale + l.abs());
+                let above = (gu - h - s).max(0.0) / (scale + h.abs());
+                worst = worst.max(below).max(above);
             }
-            if hard {
-                worst = worst.max(s.abs() / scale);
-            } else {
-                let cap = rho1 + rho2 * s;
-                worst = worst.max((-s).max(0.0) / scale);
-                worst = worst.max((y.abs() - cap).max(0.0) / (1.0 + cap));
-                if s > 0.0 {
-                    let share = (s / scale).min(1.0);
-                    worst = worst.max(share * (cap - y.abs()).abs() / (1.0 + cap));
+            for k in 0..m {
+                let y = self.y[k];
+                if self.hard[k] && y != 0.0 {
+                    // Complementarity of a hard row (its slack is zero).
+                    let side = if y < 0.0 { lo[k] } else { hi[k] };
+                    let gu = self.w[k] * self.norm[k];
+                    let scale = 1.0 + self.check.g_l1[k] * umax + side.abs();
+                    let gap = if side.is_finite() {
+                        (gu - side).abs() / scale
+                    } else {
+                        1.0
+                    };
+                    worst = worst.max(gap * y.abs() / (1.0 + y.abs()));
+                } else if y != 0.0 || self.s[k] != 0.0 {
+                    worst = worst.max(self.row_residual(k, lo, hi, umax));
                 }
             }
         }
@@ -153,6 +192,48 @@ impl DualActiveSet {
         } else {
             worst
         }
+    }
+
+    /// The residuals of row `k` (bounds, complementarity, slack; module
+    /// docs) with `umax = max |u_j|`.
+    fn row_residual(&self, k: usize, lo: &[f64], hi: &[f64], umax: f64) -> f64 {
+        // The row values of the final `u` (`w = Gh u`, formed from it by
+        // the last `primal`/`refine`) back in the problem's units.
+        let gu = self.w[k] * self.norm[k];
+        let scale = 1.0 + self.check.g_l1[k] * umax;
+        let (mut l, mut h, mut s) = (lo[k], hi[k], self.s[k]);
+        let (mut rho1, rho2) = (self.rho1[k], self.rho2[k]);
+        let hard = self.kind[k] == Kind::Hard;
+        if !hard && l > h {
+            let d = 0.5 * (l - h);
+            rho1 += rho2 * d;
+            (l, h, s) = (l - d, l - d, s - d);
+        }
+        let rel = |gap: f64, b: f64| gap / (scale + b.abs());
+        let mut worst = rel((l - s - gu).max(0.0), l).max(rel((gu - h - s).max(0.0), h));
+        let y = self.y[k];
+        if y != 0.0 {
+            let weight = y.abs() / (1.0 + y.abs());
+            let side = if y < 0.0 { l - s } else { h + s };
+            let gap = if side.is_finite() {
+                rel((gu - side).abs(), side)
+            } else {
+                1.0
+            };
+            worst = worst.max(gap * weight);
+        }
+        if hard {
+            worst = worst.max(s.abs() / scale);
+        } else {
+            let cap = rho1 + rho2 * s;
+            worst = worst.max((-s).max(0.0) / scale);
+            worst = worst.max((y.abs() - cap).max(0.0) / (1.0 + cap));
+            if s > 0.0 {
+                let share = (s / scale).min(1.0);
+                worst = worst.max(share * (cap - y.abs()).abs() / (1.0 + cap));
+            }
+        }
+        worst
     }
 
     /// Whether the ray held in `check.ray` (problem units) certifies that

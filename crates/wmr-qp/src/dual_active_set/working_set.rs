@@ -32,34 +32,43 @@ enum AddError {
 }
 
 impl DualActiveSet {
-    /// Builds the starting working set: the previous one (shifted if asked),
-    /// restricted to rows that are still valid and linearly independent, or
-    /// on a cold start the seed of [`super::DualActiveSetSettings::seed_simple_bounds`].
+    /// The predicted working set of this solve in `state_prev`: the
+    /// previous one (shifted if asked), restricted to rows that are still
+    /// valid with the current data; all inactive without warm start.
+    /// Returns whether it is empty (a cold start).
+    pub(super) fn predict(&mut self) -> bool {
+        let m = self.m;
+        if !self.settings.warm_start {
+            self.state_prev.fill(RowState::Inactive);
+            return true;
+        }
+        let stride = self.settings.shift_stride;
+        let block = match self.settings.shift_block {
+            0 => m,
+            b => b,
+        };
+        let mut cold = true;
+        for i in 0..m {
+            let src = if stride > 0 && i % block + stride < block && i + stride < m {
+                i + stride
+            } else {
+                i
+            };
+            self.state_prev[i] = self.validated(i, self.state[src]);
+            cold &= self.state_prev[i] == RowState::Inactive;
+        }
+        cold
+    }
+
+    /// Builds the starting working set from the prediction of
+    /// [`Self::predict`] (restricted to linearly independent rows), or on a
+    /// cold start the seed of [`super::DualActiveSetSettings::seed_simple_bounds`].
     /// The factor of the previous working set is reused (rows that leave
     /// are removed, rows that enter are appended) unless `G` changed or it
     /// has been updated for [`REBUILD_EVERY`] solves.
-    pub(super) fn warm_start(&mut self) {
+    pub(super) fn warm_start(&mut self, cold: bool) {
         let m = self.m;
         let warm = self.settings.warm_start;
-        let mut cold = true;
-        if warm {
-            let stride = self.settings.shift_stride;
-            let block = match self.settings.shift_block {
-                0 => m,
-                b => b,
-            };
-            for i in 0..m {
-                let src = if stride > 0 && i % block + stride < block && i + stride < m {
-                    i + stride
-                } else {
-                    i
-                };
-                self.state_prev[i] = self.validated(i, self.state[src]);
-                cold &= self.state_prev[i] == RowState::Inactive;
-            }
-        } else {
-            self.state_prev.fill(RowState::Inactive);
-        }
         if cold && self.settings.seed_simple_bounds {
             self.seed_simple_bounds();
         }
