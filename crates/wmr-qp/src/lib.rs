@@ -1,9 +1,13 @@
-//! Small dense convex QPs for model predictive control: the problem class,
-//! the backend interface ([`QpSolver`]) and a warm-started dual active-set
-//! solver ([`DualActiveSet`]).
+#![doc = include_str!("../README.md")]
 //!
-//! The crate depends on `nalgebra` only. See [`problem`] for the problem
-//! class and the sign conventions, [`dual_active_set`] for the method.
+//! # Modules
+//!
+//! [`problem`] states the problem class, the sign conventions and the
+//! types every backend reports with; [`dual_active_set`] the method of
+//! [`DualActiveSet`] (least-distance form, dual active-set iteration,
+//! warm start, the bounds path, the final check); [`kkt_residual`] and
+//! [`certifies_infeasibility`] are the checks in the problem's own units
+//! for callers that want to judge an answer themselves.
 
 pub mod dual_active_set;
 mod kkt;

@@ -28,7 +28,8 @@ fn variants() -> [DualActiveSetSettings; 3] {
 }
 
 /// Solves with every variant, checks `Solved`, KKT < 1e-9 and the distance
-/// to Clarabel < 1e-7. Returns the solution of the default settings.
+/// to Clarabel < 1e-7 (or < 1e-5 with an objective no worse than
+/// Clarabel's). Returns the solution of the default settings.
 ///
 /// Clarabel runs at 1e-14 here: with linearly dependent active rows its
 /// iterates converge slowly in `u` (at 1e-12 it is off by ~1e-6).
@@ -42,9 +43,12 @@ fn solve_checked(inst: &Instance) -> Vec<f64> {
         let kkt = kkt_residual(inst, qp.solution(), qp.multipliers(), qp.slacks());
         assert!(kkt < 1e-9, "KKT residual {kkt:e}");
         if let Some(r) = &reference {
+            // Near Clarabel, or (Clarabel converging slowly) a point that
+            // passed the KKT check with an objective no worse than its.
             let d = rel_diff(qp.solution(), r);
+            let (ours, theirs) = (objective(inst, qp.solution()), objective(inst, r));
             assert!(
-                d < 1e-7,
+                d < 1e-7 || (d < 1e-5 && ours <= theirs + 1e-12 * (1.0 + theirs.abs())),
                 "distance to Clarabel {d:e}, objective {:.15e} vs Clarabel's {:.15e}",
                 objective(inst, qp.solution()),
                 objective(inst, r)

@@ -189,8 +189,11 @@ impl DualActiveSet {
                 self.u[r] = bp.rhs[t];
             }
         }
-        // Gradient H u + f (kept for the final check), multipliers.
-        self.check.gradient(&self.u, f);
+        // Gradient H u + f and the multipliers of the fixed variables.
+        if !unconstrained {
+            // Kept for the final check (the multipliers need it anyway).
+            self.check.gradient(&self.u, f);
+        }
         self.y.fill(0.0);
         self.s.fill(0.0);
         let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
@@ -241,7 +244,11 @@ impl DualActiveSet {
             let near = |b: f64| b.is_finite() && (w - b).abs() <= ptol * (1.0 + b.abs());
             active += u32::from(self.y[i] != 0.0 || near(l) || near(h));
         }
-        self.residual = self.final_residual(f, lo, hi, true);
+        self.residual = if unconstrained {
+            self.unconstrained_residual(f, lo, hi)
+        } else {
+            self.final_residual(f, lo, hi, true)
+        };
         if self.residual > self.settings.check_tolerance {
             return None;
         }

@@ -15,6 +15,14 @@
 //!                |y_i| = c_i where s_i > 0 (relative to 1 + c_i)
 //! ```
 //!
+//! At the unconstrained minimiser `u0` (computed by the two triangular
+//! solves with the Cholesky factor `L` of `H`) the stationarity residual is
+//! not formed: it is bounded by the backward error of those solves
+//! (Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed.,
+//! Theorem 10.4: `(H + dH) u0 = -f`, `|dH| <= gamma_{3n+1} |L| |L'|`), i.e.
+//! `|H u0 + f|_i <= gamma_{3n+1} (|L| |L'| 1)_i max_j |u0_j|`, a bound set
+//! up once; only if the bound exceeds the tolerance is `H u0 + f` formed.
+//!
 //! `|H_i|_1 umax` bounds `sum_j |H_ij u_j|`, the size of the terms whose
 //! rounding the residual sees (likewise for the rows; `G_i u` is the row
 //! value the solver formed from the final `u`, times `nu_i`). A soft row with
@@ -53,10 +61,13 @@ pub(super) struct Check {
     pub(super) ray: Vec<f64>,
     /// `H u + f` of the last check (length n).
     grad: Vec<f64>,
+    /// Per row of `H`, the bound on the residual of a Cholesky solve per
+    /// unit of `max |u|` ([`super::factor::CholeskyFactor::residual_bound`]).
+    residual_bound: Vec<f64>,
 }
 
 impl Check {
-    pub(super) fn new(problem: &QpProblem) -> Self {
+    pub(super) fn new(problem: &QpProblem, residual_bound: Vec<f64>) -> Self {
         let (n, m) = (problem.num_variables(), problem.num_rows());
         let mut h = vec![0.0; n * n];
         for r in 0..n {
@@ -77,6 +88,7 @@ impl Check {
             gy_abs: vec![0.0; n],
             ray: vec![0.0; m],
             grad: vec![0.0; n],
+            residual_bound,
         };
         check.set_rows(&problem.g);
         check
@@ -186,6 +198,37 @@ impl DualActiveSet {
                     worst = worst.max(self.row_residual(k, lo, hi, umax));
                 }
             }
+        }
+        if worst.is_nan() {
+            f64::INFINITY
+        } else {
+            worst
+        }
+    }
+
+    /// [`Self::final_residual`] at the unconstrained minimiser (`u = u0`
+    /// from the Cholesky solves, `y = 0`, `s = 0`, no special rows): the
+    /// stationarity residual is bounded by the solve's backward error
+    /// (module docs), so it is formed only if that bound exceeds the
+    /// tolerance; then the rows, in one pass. O(n + m).
+    pub(super) fn unconstrained_residual(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
+        let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let c = &self.check;
+        let mut worst: f64 = 0.0;
+        for i in 0..self.n {
+            let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax;
+            worst = worst.max(c.residual_bound[i] * umax / scale);
+        }
+        if worst.is_nan() || worst > self.settings.check_tolerance {
+            return self.final_residual(f, lo, hi, false);
+        }
+        for k in 0..self.m {
+            let gu = self.w[k] * self.norm[k];
+            let scale = 1.0 + c.g_l1[k] * umax;
+            let (l, h) = (lo[k], hi[k]);
+            let below = (l - gu).max(0.0) / (scale + l.abs());
+            let above = (gu - h).max(0.0) / (scale + h.abs());
+            worst = worst.max(below).max(above);
         }
         if worst.is_nan() {
             f64::INFINITY
