@@ -35,6 +35,8 @@ pub(super) struct BoundsPath {
     coef: Vec<f64>,
     /// Per variable: the working bound row fixing it, or [`NONE`].
     var_row: Vec<usize>,
+    /// Per row: whether it is a working bound of this solve.
+    working: Vec<bool>,
     /// Free and fixed variables of this solve.
     free: Vec<usize>,
     fixed: Vec<usize>,
@@ -56,6 +58,7 @@ impl BoundsPath {
             col: vec![NONE; m],
             coef: vec![0.0; m],
             var_row: vec![NONE; n],
+            working: vec![false; m],
             free: Vec::with_capacity(n),
             fixed: Vec::with_capacity(n),
             factored: Vec::with_capacity(n),
@@ -131,6 +134,7 @@ impl DualActiveSet {
         let (n, m) = (self.n, self.m);
         let bp = &mut self.bounds;
         bp.var_row.fill(NONE);
+        bp.working.fill(false);
         bp.fixed.clear();
         for i in 0..m {
             match self.state_prev[i] {
@@ -141,6 +145,7 @@ impl DualActiveSet {
                         return None;
                     }
                     bp.var_row[c] = i;
+                    bp.working[i] = true;
                     bp.fixed.push(c);
                     let b = if side == Side::Upper { hi[i] } else { lo[i] };
                     self.u[c] = b / bp.coef[i];
@@ -229,20 +234,21 @@ impl DualActiveSet {
         } else {
             self.gh.mul(&self.u, &mut self.w);
         }
+        // Branch-free (it vectorises): no row may be violated, and the
+        // active rows are the working bounds and the rows at a bound.
         let ptol = self.settings.primal_tolerance;
-        let mut active = 0;
+        let (mut ok, mut active) = (true, 0u32);
         for i in 0..m {
             let (w, l, h) = (self.w[i], self.lo_s[i], self.hi_s[i]);
-            if bp.col[i] != NONE && bp.var_row[bp.col[i]] == i {
-                // A working bound: at its bound by construction.
-                active += 1;
-                continue;
-            }
-            if w - h > ptol * (1.0 + h.abs()) || l - w > ptol * (1.0 + l.abs()) {
-                return None;
-            }
-            let near = |b: f64| b.is_finite() && (w - b).abs() <= ptol * (1.0 + b.abs());
-            active += u32::from(self.y[i] != 0.0 || near(l) || near(h));
+            let working = bp.working[i];
+            let violated = (w - h > ptol * (1.0 + h.abs())) | (l - w > ptol * (1.0 + l.abs()));
+            let near_l = (l.abs() < f64::INFINITY) & ((w - l).abs() <= ptol * (1.0 + l.abs()));
+            let near_h = (h.abs() < f64::INFINITY) & ((w - h).abs() <= ptol * (1.0 + h.abs()));
+            ok &= working | !violated;
+            active += u32::from(working | near_l | near_h);
+        }
+        if !ok {
+            return None;
         }
         self.residual = if unconstrained {
             self.unconstrained_residual(f, lo, hi)

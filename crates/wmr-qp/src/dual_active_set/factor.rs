@@ -31,32 +31,6 @@ impl CholeskyFactor {
         Self { n, l: flat, first }
     }
 
-    /// The bound of Higham (*Accuracy and Stability of Numerical
-    /// Algorithms*, 2nd ed., 2002, Theorem 10.4) on the residual of a
-    /// solve with this computed factor: `x` from [`Self::solve_lower`] and
-    /// [`Self::solve_upper`] of `b` satisfies `(H + dH) x = b` with
-    /// `|dH| <= gamma_{3n+1} |L| |L'|`, so `|H x - b|_i <= bound_i max_j |x_j|`
-    /// with `bound_i = gamma_{3n+1} (|L| |L'| 1)_i`,
-    /// `gamma_k = k u / (1 - k u)`, `u = 2^-53`. O(n^2), for set-up.
-    pub(super) fn residual_bound(&self) -> Vec<f64> {
-        let n = self.n;
-        let unit = f64::EPSILON / 2.0;
-        let k = (3 * n + 1) as f64;
-        let gamma = k * unit / (1.0 - k * unit);
-        // (|L| |L'| 1)_i = sum_c |l_ic| (sum_j |l_jc|).
-        let column: Vec<f64> = (0..n)
-            .map(|c| (c..n).map(|j| self.l[j * n + c].abs()).sum())
-            .collect();
-        (0..n)
-            .map(|i| {
-                gamma
-                    * (0..=i)
-                        .map(|c| self.l[i * n + c].abs() * column[c])
-                        .sum::<f64>()
-            })
-            .collect()
-    }
-
     /// Overwrites `x` with `L^{-1} x`.
     pub(super) fn solve_lower(&self, x: &mut [f64]) {
         let n = self.n;
@@ -65,6 +39,27 @@ impl CholeskyFactor {
             let row = &self.l[r * n + a..r * n + r];
             let s = dot(row, &x[a..r]);
             x[r] = (x[r] - s) / self.l[r * n + r];
+        }
+    }
+
+    /// Writes `H^{-1} = L'^{-1} L^{-1}` into `out` (n x n, row-major; it
+    /// is symmetric). O(n^3), for set-up.
+    pub(super) fn inverse(&self, out: &mut [f64]) {
+        let n = self.n;
+        for c in 0..n {
+            let col = &mut out[c * n..(c + 1) * n];
+            col.fill(0.0);
+            col[c] = 1.0;
+            self.solve_lower(col);
+            self.solve_upper(col);
+        }
+        // Exactly symmetric, so that rows and columns are interchangeable.
+        for r in 0..n {
+            for c in 0..r {
+                let v = 0.5 * (out[r * n + c] + out[c * n + r]);
+                out[r * n + c] = v;
+                out[c * n + r] = v;
+            }
         }
     }
 
@@ -354,37 +349,6 @@ mod tests {
         f.finish_solve(&mut z);
         for r in 0..4 {
             assert!((z[r] - x[r]).abs() < 1e-12);
-        }
-    }
-
-    #[test]
-    fn the_residual_bound_of_a_cholesky_solve_holds() {
-        // H = A + t I for t from 1 down to 1e-12 (condition up to ~1e13).
-        for (seed, t) in [(1, 1.0), (2, 1e-6), (3, 1e-9), (4, 1e-12)] {
-            let k = 12;
-            let mut a = spd(k, seed);
-            for i in 0..k {
-                a[i * k + i] += t - 1.0;
-            }
-            let h = nalgebra::DMatrix::from_row_slice(k, k, &a);
-            let h = (&h + h.transpose()) * 0.5;
-            let l = nalgebra::Cholesky::new(h.clone()).unwrap().l();
-            let c = CholeskyFactor::from_lower(&l);
-            let bound = c.residual_bound();
-            let b: Vec<f64> = (0..k).map(|i| (i as f64 * 0.7).sin() * 1e3).collect();
-            let mut x = b.clone();
-            c.solve_lower(&mut x);
-            c.solve_upper(&mut x);
-            let xmax = x.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-            let hx = &h * nalgebra::DVector::from_column_slice(&x);
-            for i in 0..k {
-                let r = (hx[i] - b[i]).abs();
-                assert!(
-                    r <= bound[i] * xmax,
-                    "t = {t}, row {i}: {r:e} > {:e}",
-                    bound[i] * xmax
-                );
-            }
         }
     }
 

@@ -119,7 +119,7 @@ mod working_set;
 
 pub use settings::DualActiveSetSettings;
 
-use factor::{dot, CholeskyFactor, GramFactor};
+use factor::{axpy, dot, CholeskyFactor, GramFactor};
 use row_matrix::RowMatrix;
 
 /// How a row's slack is priced.
@@ -179,6 +179,11 @@ pub struct DualActiveSet {
     norm: Vec<f64>,
     /// `1 / nu_i`, zero for a zero row.
     inv_norm: Vec<f64>,
+    /// `H^{-1}` (n x n, symmetric), for the unconstrained minimiser.
+    h_inv: Vec<f64>,
+    /// Rows `first..last` holding the nonzeros of each column of `H^{-1}`
+    /// (half of it is zero for the two decoupled axes of the coupled MPC).
+    h_inv_span: Vec<(usize, usize)>,
     /// Normalised rows `G_i / nu_i`, stored for products `Gh x`.
     gh: RowMatrix,
     /// Columns `first..last` holding the nonzeros of each row of `G`.
@@ -325,12 +330,24 @@ impl DualActiveSet {
         let n_quad = kind.iter().filter(|k| **k == Kind::SoftQuad).count();
         let cap = m.min(n + n_quad);
         let chol = CholeskyFactor::from_lower(&l);
-        let residual_bound = chol.residual_bound();
+        let mut h_inv = vec![0.0; n * n];
+        chol.inverse(&mut h_inv);
+        let h_inv_span = h_inv
+            .chunks_exact(n)
+            .map(|col| {
+                let first = col.iter().position(|&x| x != 0.0).unwrap_or(0);
+                let last = col.iter().rposition(|&x| x != 0.0).map_or(0, |r| r + 1);
+                (first, last.max(first))
+            })
+            .collect();
+        let residual_bound = verify::inverse_residual_bound(&problem.h, &h_inv);
         let mut solver = Self {
             n,
             m,
             settings,
             chol,
+            h_inv,
+            h_inv_span,
             kind,
             rho1,
             rho2,
@@ -539,14 +556,13 @@ impl DualActiveSet {
     /// The unconstrained minimiser `u0 = -H^{-1} f` and its normalised row
     /// values `w0`.
     fn unconstrained(&mut self, f: &[f64]) {
-        // Two triangular solves with the Cholesky factor: backward stable,
-        // so the final check can bound the residual instead of forming it
-        // (`verify::unconstrained_residual`).
-        for (u, fc) in self.u0.iter_mut().zip(f) {
-            *u = -fc;
+        let n = self.n;
+        // A sum of columns of the symmetric H^{-1}.
+        self.u0.fill(0.0);
+        for (c, fc) in f.iter().enumerate() {
+            let (a, b) = self.h_inv_span[c];
+            axpy(-fc, &self.h_inv[c * n + a..c * n + b], &mut self.u0[a..b]);
         }
-        self.chol.solve_lower(&mut self.u0);
-        self.chol.solve_upper(&mut self.u0);
         self.gh.mul(&self.u0, &mut self.w0);
         self.u0_fresh = true;
     }

@@ -15,13 +15,14 @@
 //!                |y_i| = c_i where s_i > 0 (relative to 1 + c_i)
 //! ```
 //!
-//! At the unconstrained minimiser `u0` (computed by the two triangular
-//! solves with the Cholesky factor `L` of `H`) the stationarity residual is
-//! not formed: it is bounded by the backward error of those solves
-//! (Higham, *Accuracy and Stability of Numerical Algorithms*, 2nd ed.,
-//! Theorem 10.4: `(H + dH) u0 = -f`, `|dH| <= gamma_{3n+1} |L| |L'|`), i.e.
-//! `|H u0 + f|_i <= gamma_{3n+1} (|L| |L'| 1)_i max_j |u0_j|`, a bound set
-//! up once; only if the bound exceeds the tolerance is `H u0 + f` formed.
+//! At the unconstrained minimiser `u0 = -fl(X f)`, with `X` the computed
+//! `H^{-1}`, the stationarity residual is not formed but bounded, by a
+//! bound set up once: with `R = fl(H X) - I` (computed at set-up) and
+//! `|fl(A B) - A B| <= gamma_n |A| |B|` (Higham, *Accuracy and Stability of
+//! Numerical Algorithms*, 2nd ed., 2002, Section 3.5),
+//! `H u0 + f = -(H X - I) f - H e` with `|e| <= gamma_n |X| |f|`, so
+//! `|H u0 + f|_i <= (sum_j |R_ij| + 2 gamma_n (|H| |X| 1)_i) max_j |f_j|`.
+//! Only if that bound exceeds the tolerance is `H u0 + f` formed.
 //!
 //! `|H_i|_1 umax` bounds `sum_j |H_ij u_j|`, the size of the terms whose
 //! rounding the residual sees (likewise for the rows; `G_i u` is the row
@@ -61,8 +62,8 @@ pub(super) struct Check {
     pub(super) ray: Vec<f64>,
     /// `H u + f` of the last check (length n).
     grad: Vec<f64>,
-    /// Per row of `H`, the bound on the residual of a Cholesky solve per
-    /// unit of `max |u|` ([`super::factor::CholeskyFactor::residual_bound`]).
+    /// Per row of `H`, the bound on `|H u0 + f|_i` per unit of `max |f|`
+    /// ([`inverse_residual_bound`]).
     residual_bound: Vec<f64>,
 }
 
@@ -128,6 +129,34 @@ impl Check {
             *l1 = g.row(i).iter().map(|x| x.abs()).sum();
         }
     }
+}
+
+/// Per row `i`, `sum_j |R_ij| + 2 gamma_n (|H| |X| 1)_i` with
+/// `R = fl(H X) - I` for the computed inverse `X` (row-major): the bound on
+/// `|H u0 + f|_i` per unit of `max |f|` for `u0 = -fl(X f)` (module docs),
+/// doubled as a margin for the rounding of the bound itself. O(n^3), for
+/// set-up.
+pub(super) fn inverse_residual_bound(h: &DMatrix<f64>, x: &[f64]) -> Vec<f64> {
+    let n = h.nrows();
+    let unit = f64::EPSILON / 2.0;
+    let gamma = n as f64 * unit / (1.0 - n as f64 * unit);
+    (0..n)
+        .map(|i| {
+            let mut r = 0.0;
+            let mut size = 0.0;
+            for j in 0..n {
+                let (mut hx, mut abs) = (0.0, 0.0);
+                for k in 0..n {
+                    hx += h[(i, k)] * x[k * n + j];
+                    abs += (h[(i, k)] * x[k * n + j]).abs();
+                }
+                r += (hx - if i == j { 1.0 } else { 0.0 }).abs();
+                size += abs;
+            }
+            // Twice: a margin for the rounding of the bound itself.
+            2.0 * (r + 2.0 * gamma * size)
+        })
+        .collect()
 }
 
 impl DualActiveSet {
@@ -206,18 +235,18 @@ impl DualActiveSet {
         }
     }
 
-    /// [`Self::final_residual`] at the unconstrained minimiser (`u = u0`
-    /// from the Cholesky solves, `y = 0`, `s = 0`, no special rows): the
-    /// stationarity residual is bounded by the solve's backward error
-    /// (module docs), so it is formed only if that bound exceeds the
+    /// [`Self::final_residual`] at the unconstrained minimiser (`u = u0`,
+    /// `y = 0`, `s = 0`, no special rows): the stationarity residual is
+    /// bounded (module docs) and formed only if the bound exceeds the
     /// tolerance; then the rows, in one pass. O(n + m).
     pub(super) fn unconstrained_residual(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
         let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let fmax = f.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         let c = &self.check;
         let mut worst: f64 = 0.0;
         for i in 0..self.n {
             let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax;
-            worst = worst.max(c.residual_bound[i] * umax / scale);
+            worst = worst.max(c.residual_bound[i] * fmax / scale);
         }
         if worst.is_nan() || worst > self.settings.check_tolerance {
             return self.final_residual(f, lo, hi, false);
@@ -306,5 +335,41 @@ impl DualActiveSet {
         let size = c.gy_abs.iter().fold(0.0f64, |a, x| a.max(*x));
         let residual = c.gy.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         size > 0.0 && residual <= tol * size && sigma < -tol * sigma_abs
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::factor::CholeskyFactor;
+    use super::*;
+
+    #[test]
+    fn the_bound_on_the_unconstrained_residual_holds() {
+        // H = B B' + t I for t from 1 down to 1e-10, n = 12.
+        let n = 12;
+        let b = DMatrix::from_fn(n, n, |i, j| ((i * 7 + j * 3) as f64 * 0.37).sin());
+        for t in [1.0, 1e-4, 1e-7, 1e-10] {
+            let h = &b * b.transpose() + DMatrix::identity(n, n) * t;
+            let h = (&h + h.transpose()) * 0.5;
+            let l = nalgebra::Cholesky::new(h.clone()).unwrap().l();
+            let mut x = vec![0.0; n * n];
+            CholeskyFactor::from_lower(&l).inverse(&mut x);
+            let bound = inverse_residual_bound(&h, &x);
+            let f: Vec<f64> = (0..n).map(|i| 100.0 * (i as f64 * 1.3).cos()).collect();
+            let fmax = f.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+            let u0: Vec<f64> = (0..n)
+                .map(|r| -(0..n).map(|c| x[c * n + r] * f[c]).sum::<f64>())
+                .collect();
+            let r = &h * nalgebra::DVector::from_column_slice(&u0)
+                + nalgebra::DVector::from_column_slice(&f);
+            for i in 0..n {
+                assert!(
+                    r[i].abs() <= bound[i] * fmax,
+                    "t = {t}, row {i}: {:e} > {:e}",
+                    r[i].abs(),
+                    bound[i] * fmax
+                );
+            }
+        }
     }
 }

@@ -48,14 +48,24 @@ impl DualActiveSet {
             b => b,
         };
         let mut cold = true;
-        for i in 0..m {
-            let src = if stride > 0 && i % block + stride < block && i + stride < m {
-                i + stride
-            } else {
-                i
-            };
-            self.state_prev[i] = self.validated(i, self.state[src]);
-            cold &= self.state_prev[i] == RowState::Inactive;
+        // Block by block (no division per row): row i takes the state of
+        // row i + stride of its block, the last `stride` rows their own.
+        let mut start = 0;
+        while start < m {
+            let end = (start + block).min(m);
+            for i in start..end {
+                let src = if stride > 0 && i + stride < end {
+                    i + stride
+                } else {
+                    i
+                };
+                self.state_prev[i] = match self.state[src] {
+                    RowState::Inactive => RowState::Inactive,
+                    state => self.validated(i, state),
+                };
+                cold &= self.state_prev[i] == RowState::Inactive;
+            }
+            start = end;
         }
         cold
     }
