@@ -102,6 +102,23 @@
 //! row). A cold start begins from the simple bounds violated by the
 //! unconstrained minimiser ([`DualActiveSetSettings::seed_simple_bounds`]).
 //!
+//! **Bounds path.** Before any of this, a predicted working set (the
+//! warm start above) made of simple bounds only (hard rows with one
+//! nonzero), or empty, is tried in one shot from the reduced system of the
+//! free variables (`bounds_path`); the dual iteration runs only if that
+//! point fails a multiplier sign, a row or the final check.
+//!
+//! **Final check.** `Solved` is reported only after the final point passed
+//! a check of the KKT conditions in the problem's own units (`verify`;
+//! tolerance [`DualActiveSetSettings::check_tolerance`]), else
+//! [`QpStatus::Inaccurate`]; an infeasibility found by the iteration is
+//! reported only with its dual ray verified
+//! ([`DualActiveSet::certificate`]), else [`QpStatus::NumericalError`]. At
+//! set-up `H` must pass a relative pivot test
+//! ([`DualActiveSetSettings::pivot_tolerance`]): the method rests on
+//! `H^{-1}`, which is rounding noise for an `H` singular to working
+//! precision (there is no proximal-point loop for semidefinite `H`).
+//!
 //! **Outcomes.** See [`DualActiveSet`] for the fallbacks of every status.
 
 use nalgebra::DMatrix;
@@ -163,7 +180,9 @@ enum RowState {
 /// and the next solve starts cold. On [`QpStatus::InvalidData`] nothing is
 /// changed: solution, multipliers, slacks and warm start are the previous
 /// ones. On [`QpStatus::NumericalError`] the solution is the unconstrained
-/// minimiser and the next solve starts cold.
+/// minimiser and the next solve starts cold. On [`QpStatus::Inaccurate`]
+/// the solution is the final point that failed the check (its residual:
+/// [`DualActiveSet::last_residual`]) and the next solve starts cold.
 #[derive(Clone, Debug)]
 pub struct DualActiveSet {
     n: usize,
