@@ -2,7 +2,7 @@
 
 use crate::problem::QpError;
 
-/// Settings of [`DualActiveSet`].
+/// Settings of [`DualActiveSet`](super::DualActiveSet).
 #[derive(Clone, Debug, PartialEq)]
 pub struct DualActiveSetSettings {
     /// Cap on the number of working-set changes per solve (adds, drops,
@@ -43,7 +43,7 @@ pub struct DualActiveSetSettings {
     /// saturate. Default `true`.
     pub seed_simple_bounds: bool,
     /// Tolerance of the final check before `Solved` is reported (see
-    /// [`DualActiveSet`]): every relative KKT residual of the final point in
+    /// [`DualActiveSet`](super::DualActiveSet)): every relative KKT residual of the final point in
     /// the problem's own units (stationarity, rows, multiplier signs,
     /// complementarity, slacks) must be at most this. A point that fails
     /// is reported as [`QpStatus::Inaccurate`](crate::QpStatus::Inaccurate);

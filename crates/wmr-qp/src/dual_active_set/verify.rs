@@ -159,6 +159,18 @@ pub(super) fn inverse_residual_bound(h: &DMatrix<f64>, x: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// `max(lo - gu, gu - hi, 0)` relative to `scale + |bound|` (module docs),
+/// dividing only for a violated row (most rows hold: no division).
+#[inline]
+fn row_violation(lo: f64, hi: f64, gu: f64, scale: f64) -> f64 {
+    let (below, above) = (lo - gu, gu - hi);
+    if below > 0.0 || above > 0.0 {
+        (below.max(0.0) / (scale + lo.abs())).max(above.max(0.0) / (scale + hi.abs()))
+    } else {
+        0.0
+    }
+}
+
 impl DualActiveSet {
     /// The largest relative KKT residual of the outputs `u`, `y`, `s` (see
     /// the module docs); with `gradient_ready`, `H u + f` of this `u` is
@@ -206,9 +218,7 @@ impl DualActiveSet {
                 let gu = self.w[k] * self.norm[k];
                 let scale = 1.0 + c.g_l1[k] * umax;
                 let (l, h, s) = (lo[k], hi[k], self.s[k]);
-                let below = (l - s - gu).max(0.0) / (scale + l.abs());
-                let above = (gu - h - s).max(0.0) / (scale + h.abs());
-                worst = worst.max(below).max(above);
+                worst = worst.max(row_violation(l - s, h + s, gu, scale));
             }
             for k in 0..m {
                 let y = self.y[k];
@@ -255,9 +265,7 @@ impl DualActiveSet {
             let gu = self.w[k] * self.norm[k];
             let scale = 1.0 + c.g_l1[k] * umax;
             let (l, h) = (lo[k], hi[k]);
-            let below = (l - gu).max(0.0) / (scale + l.abs());
-            let above = (gu - h).max(0.0) / (scale + h.abs());
-            worst = worst.max(below).max(above);
+            worst = worst.max(row_violation(l, h, gu, scale));
         }
         if worst.is_nan() {
             f64::INFINITY
