@@ -564,10 +564,13 @@ impl DualActiveSet {
                 // The dual objective decreases without bound along the
                 // direction: it is the ray that `finish` verifies.
                 self.check.ray.fill(0.0);
+                // Components on soft rows are rounding (their slack pieces
+                // make K regular there) and are left out; the check of the
+                // ray in `finish` tells whether that was right.
                 for q in 0..k {
                     let d = -dir * self.zbuf[q];
-                    if d.abs() > dtol {
-                        let i = self.ws[q];
+                    let i = self.ws[q];
+                    if d.abs() > dtol && self.hard[i] {
                         self.check.ray[i] = d * self.inv_norm[i];
                     }
                 }
