@@ -28,8 +28,9 @@ work="$repo/target/bench-vs-base"
 wt="$work/base"
 mkdir -p "$work"
 git -C "$repo" worktree remove --force "$wt" 2>/dev/null || rm -rf "$wt"
-git -C "$repo" worktree prune
-git -C "$repo" worktree add --detach --quiet "$wt" "$base"
+# --force: also if a worktree of that path is still registered (removed by
+# hand); no `worktree prune`, which would touch other worktrees' records.
+git -C "$repo" worktree add --force --detach --quiet "$wt" "$base"
 trap 'git -C "$repo" worktree remove --force "$wt"' EXIT
 
 cargo build --release --quiet --manifest-path "$here/Cargo.toml" --target-dir "$work/target"
