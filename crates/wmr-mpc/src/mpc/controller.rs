@@ -175,7 +175,7 @@ impl FlMpc {
             report.solve_us += start.elapsed().as_secs_f64() * 1e6;
             v[i] = vi;
             axis.write_plan(&self.refs, i, &mut self.plan.inputs);
-            report.status = report.status.max(info.status);
+            report.status = report.status.worst(info.status);
             report.iterations += info.iterations;
             report.active_rows += info.active_rows;
         }

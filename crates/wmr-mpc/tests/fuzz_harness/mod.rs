@@ -7,10 +7,14 @@
 
 use nalgebra::DMatrix;
 use wmr_mpc::qp::{
-    kkt_residual, ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpProblem,
-    QpSolver, QpStatus, SoftPenalty,
+    ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver,
+    QpStatus, SoftPenalty,
 };
+use wmr_qp_testkit::verify;
+// The testkit's verifier (written from the optimality conditions,
+// independent of the library's `qp::kkt_residual`).
 use wmr_mpc::scenario::Scenario;
+use wmr_qp_testkit::verify::residual as kkt_residual;
 
 /// Most control steps a scenario input runs.
 pub const MAX_STEPS: f64 = 5.0;
@@ -71,9 +75,8 @@ impl<'a> Bytes<'a> {
 /// What one QP input did (for statistics).
 #[derive(Clone, Copy, Debug, Default)]
 pub struct QpOutcome {
-    /// Solves with each status: solved, max iterations, infeasible,
-    /// numerical error, invalid data.
-    pub statuses: [u32; 5],
+    /// Solves with each status, in the order of [`QpStatus::ALL`].
+    pub statuses: [u32; 7],
     /// Largest KKT residual of a `Solved` solve.
     pub worst_residual: f64,
     /// Largest ratio of the KKT residual to its threshold.
@@ -83,13 +86,7 @@ pub struct QpOutcome {
 }
 
 fn status_index(s: QpStatus) -> usize {
-    match s {
-        QpStatus::Solved => 0,
-        QpStatus::MaxIterations => 1,
-        QpStatus::Infeasible => 2,
-        QpStatus::NumericalError => 3,
-        _ => 4,
-    }
+    QpStatus::ALL.iter().position(|t| *t == s).unwrap_or(0)
 }
 
 /// The KKT threshold of a solve: `max(1e-9, 1e-13 cond(H) A Y)` with the
@@ -99,7 +96,7 @@ fn status_index(s: QpStatus) -> usize {
 /// `c = sum_i |y_i| |G_i| / lambda_min(H)` bounds the terms of
 /// `H^-1 G' y`, and `|.|` are max norms (`|G_i|` the row's 2-norm).
 ///
-/// [`kkt_residual`] is relative (each entry scaled by `1 +` the size of its
+/// The verifier's residuals are relative (scaled by `1 +` the size of their
 /// terms). A
 /// backward-stable solve leaves it at a few `u_r` (`u_r = 1.1e-16`) for
 /// stationarity, and at about `u_r cond(H)` for the row values `G u` of
@@ -272,6 +269,13 @@ pub fn run_qp(data: &[u8], check_infeasible: bool) -> QpOutcome {
             }
             QpStatus::Infeasible => {
                 assert!(any_hard, "finding: infeasible without hard rows");
+                if let Some(ray) = solver.certificate() {
+                    assert!(
+                        verify::is_farkas_ray(&problem, &lo, &hi, ray, 1e-9),
+                        "finding: Infeasible with a ray the verifier refuses, solve {k} of {solves}\n{}",
+                        describe(&problem, solver.settings(), &f, &lo, &hi, u, y, s)
+                    );
+                }
                 // A Clarabel solution that passes the KKT check proves the
                 // problem feasible.
                 let reference = ClarabelQp::new(&problem, ClarabelSettings::default());

@@ -10,6 +10,9 @@
 pub(super) struct CholeskyFactor {
     n: usize,
     l: Vec<f64>,
+    /// First nonzero column of each row (a block-diagonal `H` has a
+    /// block-diagonal `L`: the solves skip the zero blocks).
+    first: Vec<usize>,
 }
 
 impl CholeskyFactor {
@@ -22,15 +25,19 @@ impl CholeskyFactor {
                 flat[r * n + c] = l[(r, c)];
             }
         }
-        Self { n, l: flat }
+        let first = (0..n)
+            .map(|r| (0..r).find(|&c| flat[r * n + c] != 0.0).unwrap_or(r))
+            .collect();
+        Self { n, l: flat, first }
     }
 
     /// Overwrites `x` with `L^{-1} x`.
     pub(super) fn solve_lower(&self, x: &mut [f64]) {
         let n = self.n;
         for r in 0..n {
-            let row = &self.l[r * n..r * n + r];
-            let s = dot(row, &x[..r]);
+            let a = self.first[r];
+            let row = &self.l[r * n + a..r * n + r];
+            let s = dot(row, &x[a..r]);
             x[r] = (x[r] - s) / self.l[r * n + r];
         }
     }
@@ -62,8 +69,9 @@ impl CholeskyFactor {
         for r in (0..n).rev() {
             x[r] /= self.l[r * n + r];
             let xr = x[r];
-            let row = &self.l[r * n..r * n + r];
-            for (xc, lc) in x[..r].iter_mut().zip(row) {
+            let a = self.first[r];
+            let row = &self.l[r * n + a..r * n + r];
+            for (xc, lc) in x[a..r].iter_mut().zip(row) {
                 *xc -= lc * xr;
             }
         }

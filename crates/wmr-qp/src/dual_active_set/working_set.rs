@@ -32,34 +32,53 @@ enum AddError {
 }
 
 impl DualActiveSet {
-    /// Builds the starting working set: the previous one (shifted if asked),
-    /// restricted to rows that are still valid and linearly independent, or
-    /// on a cold start the seed of [`super::DualActiveSetSettings::seed_simple_bounds`].
-    /// The factor of the previous working set is reused (rows that leave
-    /// are removed, rows that enter are appended) unless `G` changed or it
-    /// has been updated for [`REBUILD_EVERY`] solves.
-    pub(super) fn warm_start(&mut self) {
+    /// The predicted working set of this solve in `state_prev`: the
+    /// previous one (shifted if asked), restricted to rows that are still
+    /// valid with the current data; all inactive without warm start.
+    /// Returns whether it is empty (a cold start).
+    pub(super) fn predict(&mut self) -> bool {
         let m = self.m;
-        let warm = self.settings.warm_start;
+        if !self.settings.warm_start {
+            self.state_prev.fill(RowState::Inactive);
+            return true;
+        }
+        let stride = self.settings.shift_stride;
+        let block = match self.settings.shift_block {
+            0 => m,
+            b => b,
+        };
         let mut cold = true;
-        if warm {
-            let stride = self.settings.shift_stride;
-            let block = match self.settings.shift_block {
-                0 => m,
-                b => b,
-            };
-            for i in 0..m {
-                let src = if stride > 0 && i % block + stride < block && i + stride < m {
+        // Block by block (no division per row): row i takes the state of
+        // row i + stride of its block, the last `stride` rows their own.
+        let mut start = 0;
+        while start < m {
+            let end = (start + block).min(m);
+            for i in start..end {
+                let src = if stride > 0 && i + stride < end {
                     i + stride
                 } else {
                     i
                 };
-                self.state_prev[i] = self.validated(i, self.state[src]);
+                self.state_prev[i] = match self.state[src] {
+                    RowState::Inactive => RowState::Inactive,
+                    state => self.validated(i, state),
+                };
                 cold &= self.state_prev[i] == RowState::Inactive;
             }
-        } else {
-            self.state_prev.fill(RowState::Inactive);
+            start = end;
         }
+        cold
+    }
+
+    /// Builds the starting working set from the prediction of
+    /// [`Self::predict`] (restricted to linearly independent rows), or on a
+    /// cold start the seed of [`super::DualActiveSetSettings::seed_simple_bounds`].
+    /// The factor of the previous working set is reused (rows that leave
+    /// are removed, rows that enter are appended) unless `G` changed or it
+    /// has been updated for [`REBUILD_EVERY`] solves.
+    pub(super) fn warm_start(&mut self, cold: bool) {
+        let m = self.m;
+        let warm = self.settings.warm_start;
         if cold && self.settings.seed_simple_bounds {
             self.seed_simple_bounds();
         }
@@ -542,6 +561,21 @@ impl DualActiveSet {
                 }
             }
             if !alpha.is_finite() {
+                // The dual objective decreases without bound along the
+                // direction: it is the ray that `finish` verifies.
+                self.check.ray.fill(0.0);
+                // Components on soft rows are rounding (their slack pieces
+                // make K regular there) and are left out; the check of the
+                // ray in `finish` tells whether that was right.
+                for q in 0..k {
+                    let d = -dir * self.zbuf[q];
+                    let i = self.ws[q];
+                    if d.abs() > dtol && self.hard[i] {
+                        self.check.ray[i] = d * self.inv_norm[i];
+                    }
+                }
+                self.check.ray[j] = dir * self.inv_norm[j];
+                self.has_certificate = true;
                 return Err(AddError::Infeasible);
             }
             for q in 0..k {
