@@ -9,47 +9,12 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 use wmr_mpc::metrics::Metrics;
 use wmr_mpc::scenario::Scenario;
-use wmr_mpc::sim::Simulation;
+use wmr_mpc::sim::{log, Simulation};
 
 use crate::UserError;
 
 /// The marker file of a run folder (a folder holding it may be replaced).
 const MARKER: &str = "summary.json";
-
-/// Columns of `log.csv`, in order.
-pub const LOG_COLUMNS: &[&str] = &[
-    "t",
-    "x_c",
-    "y_c",
-    "phi",
-    "theta_r",
-    "theta_l",
-    "omega_r",
-    "omega_l",
-    "tau_r",
-    "tau_l",
-    "tau_cmd_r",
-    "tau_cmd_l",
-    "x_p",
-    "y_p",
-    "x_ref",
-    "y_ref",
-    "e_x",
-    "e_y",
-    "error",
-    "v_x",
-    "v_y",
-    "solve_us",
-    "qp_status",
-    "qp_iterations",
-    "active_rows",
-    "tau_motor_r",
-    "tau_motor_l",
-    "omega_cmd_r",
-    "omega_cmd_l",
-    "v_cmd",
-    "w_cmd",
-];
 
 /// `summary.json`.
 #[derive(Serialize)]
@@ -191,60 +156,17 @@ impl Drop for Staging {
     }
 }
 
-/// Writes `log.csv` of `sim` into `dir`.
+/// Writes `log.csv` of `sim` into `dir`: the columns and values of
+/// [`wmr_mpc::sim::log`].
 pub fn write_log(dir: &Path, sim: &Simulation) -> Result<()> {
     let path = dir.join("log.csv");
     let mut w =
         csv::Writer::from_path(&path).with_context(|| format!("creating {}", path.display()))?;
-    w.write_record(LOG_COLUMNS)?;
-    let mut row: Vec<String> = Vec::with_capacity(LOG_COLUMNS.len());
+    w.write_record(log::COLUMNS)?;
+    let mut row: Vec<String> = Vec::with_capacity(log::COLUMNS.len());
     for r in &sim.records {
         row.clear();
-        let e = r.error();
-        let q = &r.state.q;
-        let nums = [
-            r.t,
-            q[0],
-            q[1],
-            q[2],
-            q[3],
-            q[4],
-            r.state.nu[0],
-            r.state.nu[1],
-            r.tau[0],
-            r.tau[1],
-            r.tau_cmd[0],
-            r.tau_cmd[1],
-            r.point[0],
-            r.point[1],
-            r.reference[0],
-            r.reference[1],
-            e[0],
-            e[1],
-            e.norm(),
-            r.v[0],
-            r.v[1],
-        ];
-        row.extend(nums.iter().map(|x| format!("{x}")));
-        match &r.qp {
-            Some(qp) => {
-                row.push(format!("{}", qp.solve_us));
-                row.push(qp.status.as_str().to_string());
-                row.push(qp.iterations.to_string());
-                row.push(qp.active_rows.to_string());
-            }
-            None => row.extend(["0", "none", "0", "0"].map(String::from)),
-        }
-        let sp = &r.setpoints;
-        let tail = [
-            r.motor_torque[0],
-            r.motor_torque[1],
-            sp.wheel_speed[0],
-            sp.wheel_speed[1],
-            sp.twist[0],
-            sp.twist[1],
-        ];
-        row.extend(tail.iter().map(|x| format!("{x}")));
+        row.extend(log::row(r).iter().map(|c| c.to_string()));
         w.write_record(&row)?;
     }
     w.flush()

@@ -12,6 +12,7 @@
 //! records and the tracking error use it.
 
 pub mod effects;
+pub mod log;
 mod plant;
 mod sensor;
 

@@ -1,0 +1,109 @@
+//! `wmr_mpc.Reference`: a reference trajectory of the output point, to
+//! sample from Python and to hand to a `Controller` as a new plan.
+
+use std::sync::Arc;
+
+use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyTuple;
+use wmr_mpc::reference::{Reference, ReferenceSpec};
+
+use crate::convert::check_finite;
+use crate::errors::{guard, to_py};
+use crate::scenario::PyScenario;
+
+/// Where a reference came from, so that it pickles.
+#[derive(Clone)]
+pub enum Source {
+    /// A scenario's `[reference]`, as TOML.
+    Spec(String),
+}
+
+/// A reference trajectory: `Reference(scenario)` is the scenario's
+/// `[reference]`.
+#[pyclass(name = "Reference", module = "wmr_mpc", frozen)]
+pub struct PyReference {
+    /// The trajectory.
+    pub inner: Arc<dyn Reference>,
+    /// What rebuilds it.
+    pub source: Source,
+}
+
+impl PyReference {
+    /// The trajectory of `spec`.
+    pub fn of_spec(spec: &ReferenceSpec) -> PyResult<Self> {
+        let inner: Arc<dyn Reference> = Arc::from(spec.build().map_err(to_py)?);
+        let text = toml::to_string(spec)
+            .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
+        Ok(PyReference {
+            inner,
+            source: Source::Spec(text),
+        })
+    }
+}
+
+#[pymethods]
+impl PyReference {
+    /// The reference of `scenario` (its `[reference]` table).
+    #[new]
+    fn new(scenario: &PyScenario) -> PyResult<Self> {
+        guard(|| Self::of_spec(&scenario.inner.reference))
+    }
+
+    /// Position, velocity and acceleration at time `t` (s): three arrays
+    /// of shape (2,).
+    fn sample<'py>(&self, py: Python<'py>, t: f64) -> PyResult<Bound<'py, PyTuple>> {
+        check_finite("t", &[t])?;
+        let s = guard(|| Ok(self.inner.sample(t)))?;
+        PyTuple::new(
+            py,
+            [
+                PyArray1::from_slice(py, s.position.as_slice()),
+                PyArray1::from_slice(py, s.velocity.as_slice()),
+                PyArray1::from_slice(py, s.acceleration.as_slice()),
+            ],
+        )
+    }
+
+    /// Positions at the times `t` (a 1-D array): shape (n, 2).
+    fn positions<'py>(&self, py: Python<'py>, t: Vec<f64>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        check_finite("t", &t)?;
+        let values = guard(|| {
+            Ok(t.iter()
+                .flat_map(|&ti| {
+                    let p = self.inner.sample(ti).position;
+                    [p[0], p[1]]
+                })
+                .collect::<Vec<f64>>())
+        })?;
+        Ok(PyArray1::from_vec(py, values).reshape([t.len(), 2])?)
+    }
+
+    fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
+        let py = slf.py();
+        let Source::Spec(text) = &slf.get().source;
+        let rebuild = py
+            .import("wmr_mpc._native")?
+            .getattr("_reference_from_toml")?;
+        PyTuple::new(py, [rebuild, PyTuple::new(py, [text.clone()])?.into_any()])
+    }
+
+    fn __repr__(&self) -> String {
+        let Source::Spec(text) = &self.source;
+        let kind = text
+            .lines()
+            .find_map(|l| l.strip_prefix("kind = "))
+            .unwrap_or("?");
+        format!("Reference(kind={kind})")
+    }
+}
+
+/// Rebuilds a pickled reference.
+#[pyfunction]
+pub fn _reference_from_toml(text: &str) -> PyResult<PyReference> {
+    guard(|| {
+        let spec: ReferenceSpec = toml::from_str(text)
+            .map_err(|e| pyo3::exceptions::PyValueError::new_err(e.to_string()))?;
+        PyReference::of_spec(&spec)
+    })
+}
