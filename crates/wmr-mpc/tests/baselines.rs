@@ -130,7 +130,7 @@ fn nominal(controller: Box<dyn Controller>) -> Metrics {
         m.max_error_last_5s,
         m.peak_torque,
         compute_us(&sim),
-        m.solve_us_p50
+        m.solve_us_p50.unwrap_or(f64::NAN)
     );
     assert!(m.completed, "{:?}", m.failure);
     m
@@ -580,7 +580,7 @@ fn summary_table() {
                 m.peak_torque,
                 m.saturated_steps,
                 compute_us(&sim),
-                m.solve_us_p50,
+                m.solve_us_p50.unwrap_or(f64::NAN),
                 m.qp_status
             );
         }

@@ -9,7 +9,10 @@
 //! (RK4 at `h / substeps`, with the motor lag and the disturbances of
 //! [`effects`]), record the step. The plant and the controller hold
 //! separate parameter sets. The controller never reads the true state; the
-//! records and the tracking error use it.
+//! records and the tracking error use it. A run stops early, with
+//! [`Outcome::NonFinite`], at the first step whose reference, tracking
+//! error, commanded or applied torque, or integrated state is NaN or
+//! infinite; the records end before that step.
 
 pub mod effects;
 pub mod log;
@@ -78,7 +81,10 @@ pub enum Outcome {
     NonFinite {
         /// Step index at which it happened.
         step: usize,
-        /// Which quantity (`"state"`, `"command"`, `"torque"`, `"reference"`).
+        /// Which quantity: `"reference"`, `"command"` (the tracker refused
+        /// a non-finite command), `"tracking error"`, `"commanded torque"`,
+        /// `"torque"` (after saturation) at the start of step `step`, or
+        /// `"state"` after integrating step `step - 1`.
         quantity: &'static str,
     },
 }
@@ -160,8 +166,17 @@ impl ClosedLoop {
                 qp: step.qp,
                 compute_us,
             };
-            if !tau.iter().all(|x| x.is_finite()) {
-                outcome = non_finite(k, "torque");
+            // The error first: finite positions far apart can overflow it.
+            let checks = [
+                ("tracking error", record.error()),
+                ("commanded torque", record.tau_cmd),
+                ("torque", tau),
+            ];
+            if let Some(&(quantity, _)) = checks
+                .iter()
+                .find(|(_, v)| !v.iter().all(|x| x.is_finite()))
+            {
+                outcome = non_finite(k, quantity);
                 break;
             }
             records.push(record);
@@ -209,5 +224,63 @@ impl ClosedLoop {
         };
         let (raw, tau) = self.plant.drive_torque(plant, &target);
         (raw, tau, DriveInput::WheelSpeed(target))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use std::sync::Arc;
+
+    use super::*;
+    use crate::control::{OutputMode, Tracker};
+    use crate::model::RobotModel;
+    use crate::reference::{RefSample, Reference};
+    use crate::scenario::{ControllerKind, Scenario};
+
+    /// A reference standing still at `(x, 0)`.
+    struct At(f64);
+
+    impl Reference for At {
+        fn sample(&self, _t: f64) -> RefSample {
+            RefSample {
+                position: Vector2::new(self.0, 0.0),
+                velocity: Vector2::zeros(),
+                acceleration: Vector2::zeros(),
+            }
+        }
+    }
+
+    /// The robot at `x_c` tracking [`At`]`(x_ref)` with `fl-mpc`, whose
+    /// bounded input keeps its command finite whatever the error.
+    fn run(x_c: f64, x_ref: f64) -> Simulation {
+        let s = Scenario {
+            duration: 0.5,
+            ..Scenario::default()
+        };
+        let controller = s.build_controller(ControllerKind::FlMpc).unwrap();
+        let model = RobotModel::new(s.robot).unwrap();
+        let reference: Arc<dyn Reference> = Arc::new(At(x_ref));
+        let mut tracker =
+            Tracker::new(controller, model, reference, OutputMode::Torque, 0.05).unwrap();
+        let mut closed_loop = s.closed_loop().unwrap();
+        closed_loop.initial = RobotState::at_rest(x_c, 0.0, 0.0);
+        closed_loop.run(&mut tracker)
+    }
+
+    #[test]
+    fn a_tracking_error_that_overflows_stops_the_run() {
+        // Both positions finite, their difference not.
+        let sim = run(1.5e308, -1.5e308);
+        assert_eq!(
+            sim.outcome,
+            Outcome::NonFinite {
+                step: 0,
+                quantity: "tracking error"
+            }
+        );
+        assert!(sim.records.is_empty());
+        // Far apart but finite: the run goes on.
+        let sim = run(1e6, -1e6);
+        assert_eq!(sim.records.len(), 10, "{:?}", sim.outcome);
     }
 }
