@@ -9,7 +9,6 @@
 
 use std::fmt::Write as _;
 use std::fs;
-use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -99,25 +98,8 @@ pub fn run_cell(scenario: &Scenario, kind: ControllerKind) -> Cell {
 }
 
 /// Runs `scenario` in closed loop with controller `kind`, catching a panic
-/// so that one bad cell or sample cannot end a whole compare or sweep.
-/// `Err` is the panic (`panicked: <message>`), `Ok(Err)` a scenario the
-/// library refused (its message).
-pub fn simulate_guarded(
-    scenario: &Scenario,
-    kind: ControllerKind,
-) -> std::result::Result<std::result::Result<Simulation, String>, String> {
-    catch_unwind(AssertUnwindSafe(|| {
-        scenario.simulate_with(kind).map_err(|e| e.to_string())
-    }))
-    .map_err(|panic| {
-        let msg = panic
-            .downcast_ref::<String>()
-            .cloned()
-            .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-            .unwrap_or_else(|| "unknown panic".into());
-        format!("panicked: {msg}")
-    })
-}
+/// (the library's [`wmr_mpc::sweep::simulate_guarded`]).
+pub use wmr_mpc::sweep::simulate_guarded;
 
 /// Parses the controller `name` given to the command-line option `flag`;
 /// the error names the option and the value.

@@ -30,6 +30,7 @@ pub fn to_py(e: wmr_mpc::Error) -> PyErr {
 
 /// The exception class of `e` with `message`.
 pub fn exception(e: &wmr_mpc::Error, message: String) -> PyErr {
+    let message = message.trim_end().to_string();
     match e {
         wmr_mpc::Error::Parse(text) if text.contains("invalid type") => {
             PyTypeError::new_err(message)

@@ -3,7 +3,8 @@
 //! The classes wrap the library's API ([`wmr_mpc`]): [`scenario`] the
 //! scenario files, [`simulate`] closed-loop runs and their logs,
 //! [`controller`] the robot-facing control loop, [`plant`] the simulated
-//! robot, [`reference`] reference trajectories. Python code in
+//! robot, [`reference`] reference trajectories, [`sweep`] Monte-Carlo
+//! sweeps. Python code in
 //! `python/wmr_mpc/` adds the sweep executors and the gymnasium
 //! environment. Bad input raises `ValueError` or `TypeError` naming the
 //! argument or the setting ([`convert`], [`errors`]); a panic of the Rust
@@ -16,6 +17,7 @@ pub mod plant;
 pub mod reference;
 pub mod scenario;
 pub mod simulate;
+pub mod sweep;
 
 use pyo3::prelude::*;
 
@@ -29,8 +31,12 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
     m.add_class::<plant::PyPlant>()?;
     m.add_class::<reference::PyReference>()?;
+    m.add_class::<sweep::PySweepResult>()?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(controller::_controller, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::_sweep_local, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::_sweep_runs, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::_sweep_check, m)?)?;
     m.add_function(wrap_pyfunction!(reference::_reference_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(errors::_panic_for_tests, m)?)?;
     m.add("InternalError", py.get_type::<errors::InternalError>())?;
@@ -43,6 +49,8 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
             .collect::<Vec<_>>(),
     )?;
     m.add("LOG_COLUMNS", wmr_mpc::sim::log::COLUMNS.to_vec())?;
+    m.add("SWEEP_METRICS", sweep::metric_columns())?;
+    m.add("MAX_RUNS", wmr_mpc::sweep::MAX_RUNS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -30,10 +30,16 @@ pub struct PyScenario {
 }
 
 impl PyScenario {
-    /// The resolved settings as a TOML table.
+    /// The resolved settings as a TOML table (what reads show).
     fn table(&self) -> toml::Table {
         // `to_toml` of a valid scenario always parses.
         toml::from_str(&self.inner.to_toml()).unwrap_or_default()
+    }
+
+    /// The settings as stated, derived defaults left unset (what writes
+    /// change): `plant.drive` follows `controller.output` unless stated.
+    fn stated_table(&self) -> toml::Table {
+        toml::Table::try_from(&self.inner).unwrap_or_default()
     }
 
     /// The value at the dotted `key`, `None` for an unset option; an
@@ -78,7 +84,7 @@ impl PyScenario {
     /// Applies `changes` (dotted key, value or `None` to unset) all at
     /// once; the scenario is unchanged if the library refuses the result.
     pub fn apply(&mut self, changes: &[(String, Option<toml::Value>)]) -> PyResult<()> {
-        let mut table = self.table();
+        let mut table = self.stated_table();
         for (key, value) in changes {
             check_known(&table, key)?;
             let parts: Vec<&str> = key.split('.').collect();
@@ -229,7 +235,7 @@ pub fn load_file(path: &str) -> PyResult<Scenario> {
 
 /// A view of one table of a scenario (`s.controller.mpc`): reads and
 /// writes go to the scenario.
-#[pyclass(name = "Section", module = "wmr_mpc")]
+#[pyclass(name = "Section", module = "wmr_mpc", frozen)]
 pub struct Section {
     scenario: Py<PyScenario>,
     path: String,
@@ -303,6 +309,15 @@ impl Section {
             Some(v) => toml_to_py(py, &v),
             None => Ok(PyDict::new(py).into_any()),
         }
+    }
+
+    /// Equal to a dict (or section) of the same settings.
+    fn __eq__(&self, py: Python<'_>, other: &Bound<'_, PyAny>) -> PyResult<bool> {
+        let other = match other.cast::<Section>() {
+            Ok(o) => o.get().to_dict(py)?,
+            Err(_) => other.clone(),
+        };
+        self.to_dict(py)?.eq(other)
     }
 
     fn __repr__(&self, py: Python<'_>) -> PyResult<String> {

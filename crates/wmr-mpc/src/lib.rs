@@ -41,6 +41,7 @@ pub mod qp;
 pub mod reference;
 pub mod scenario;
 pub mod sim;
+pub mod sweep;
 pub mod uncertainty;
 
 pub use error::{Error, Result};

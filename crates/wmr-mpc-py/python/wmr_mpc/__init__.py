@@ -19,7 +19,9 @@ axle midpoint, x forward, y left).
 from ._native import (
     CONTROLLERS,
     LOG_COLUMNS,
+    MAX_RUNS,
     PRESETS,
+    SWEEP_METRICS,
     Controller,
     InternalError,
     Plant,
@@ -27,14 +29,18 @@ from ._native import (
     Result,
     Scenario,
     Section,
+    SweepResult,
     __version__,
     simulate,
 )
+from ._sweep import sweep
 
 __all__ = [
     "CONTROLLERS",
     "LOG_COLUMNS",
+    "MAX_RUNS",
     "PRESETS",
+    "SWEEP_METRICS",
     "Controller",
     "InternalError",
     "Plant",
@@ -42,6 +48,8 @@ __all__ = [
     "Result",
     "Scenario",
     "Section",
+    "SweepResult",
     "__version__",
     "simulate",
+    "sweep",
 ]

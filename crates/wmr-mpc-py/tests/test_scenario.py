@@ -1,0 +1,156 @@
+"""``Scenario``: presets, TOML, attribute and dotted-key access, and the
+errors of bad scenarios, which must be the CLI's."""
+
+from __future__ import annotations
+
+import copy
+import math
+import pickle
+import tomllib
+
+import pytest
+
+import wmr_mpc
+from conftest import REPO
+
+
+def test_every_preset_is_its_shipped_file():
+    assert "paper-circle" in wmr_mpc.PRESETS
+    for name in wmr_mpc.PRESETS:
+        s = wmr_mpc.Scenario.preset(name)
+        assert s == wmr_mpc.Scenario.load(REPO / "scenarios" / f"{name}.toml")
+        assert s.name == name
+    assert wmr_mpc.Scenario() == wmr_mpc.Scenario.preset("paper-circle")
+
+
+def test_toml_round_trips_and_states_every_setting():
+    s = wmr_mpc.Scenario.preset("fast-circle-wheel")
+    text = s.to_toml()
+    assert wmr_mpc.Scenario.from_toml(text) == s
+    # Reading a setting gives the TOML's value, whichever way it is read.
+    table = tomllib.loads(text)
+    assert s.to_dict() == table
+    assert s.controller.mpc.horizon == table["controller"]["mpc"]["horizon"]
+    assert s["controller.mpc.horizon"] == s["controller"]["mpc"]["horizon"]
+    assert s.get("plant.torque_limit") == table["plant"]["torque_limit"]
+    assert s.controller.output_point.to_dict() == table["controller"]["output_point"]
+    assert "horizon" in s.controller.mpc.keys()
+    assert "controller.mpc.horizon" in s
+
+
+def test_writes_are_validated_and_atomic():
+    s = wmr_mpc.Scenario()
+    s.controller.mpc.horizon = 12
+    s["plant.substeps"] = 4
+    s.duration = 3
+    assert (s.controller.mpc.horizon, s.plant.substeps, s.duration) == (12, 4, 3.0)
+    assert tomllib.loads(s.to_toml())["controller"]["mpc"]["horizon"] == 12
+    before = s.copy()
+    with pytest.raises(ValueError, match=r"controller\.mpc\.horizon = 0: must be"):
+        s.controller.mpc.horizon = 0
+    with pytest.raises(TypeError, match=r"controller\.mpc\.horizon: invalid type: floating point `2\.5`"):
+        s.controller.mpc.horizon = 2.5
+    with pytest.raises(TypeError, match=r"duration: invalid type: string"):
+        s.duration = "long"
+    with pytest.raises(ValueError, match=r"controller\.mpc\.horizn: no such setting \(settings in controller\.mpc: horizon, dt"):
+        s.controller.mpc.horizn = 3
+    with pytest.raises(ValueError, match=r"controller\.kind: unknown variant `pid`"):
+        s.controller.kind = "pid"
+    with pytest.raises(ValueError, match=r"initial\.x_c = NaN: must be finite"):
+        s.initial.x_c = math.nan
+    with pytest.raises(TypeError, match="not object"):
+        s.duration = object()
+    assert s == before
+
+
+def test_update_changes_settings_that_must_change_together():
+    s = wmr_mpc.Scenario()
+    with pytest.raises(ValueError, match="plant.drive"):
+        s.update({"plant.drive": "velocity"})
+    # The output mode and its drive, together; the drive follows the output.
+    s.update({"controller.output": "twist"})
+    assert s.plant.drive == "velocity"
+    s.update({"controller.output": "torque", "duration": 4.0})
+    assert s.plant.drive == "torque" and s.duration == 4.0
+
+
+def test_options_read_as_none_and_none_unsets():
+    s = wmr_mpc.Scenario()
+    assert s.plant.motor_lag is None and s.uncertainty.m_c is None
+    assert s.get("plant.motor_lag", 0.0) == 0.0
+    s.plant.motor_lag = 0.05
+    s.uncertainty.m_c = {"uniform": [0.9, 1.1]}
+    assert s.plant.motor_lag == 0.05 and s.uncertainty.m_c == {"uniform": [0.9, 1.1]}
+    s.plant.motor_lag = None
+    assert s.plant.motor_lag is None
+    with pytest.raises(AttributeError, match="plant.motor_lagg: no such setting"):
+        s.plant.motor_lagg
+    with pytest.raises(KeyError, match="nope: no such setting"):
+        s["nope"]
+
+
+def test_numpy_values_are_accepted():
+    np = pytest.importorskip("numpy")
+    s = wmr_mpc.Scenario()
+    s.duration = np.float64(5.0)
+    s.controller.mpc.horizon = np.int64(8)
+    s.reference.center = np.array([1.0, 2.0])
+    assert (s.duration, s.controller.mpc.horizon, s.reference.center) == (5.0, 8, [1.0, 2.0])
+
+
+def test_from_dict_states_only_what_differs():
+    s = wmr_mpc.Scenario.from_dict({"name": "mine", "controller": {"mpc": {"horizon": 9}}})
+    assert s.name == "mine" and s.controller.mpc.horizon == 9
+    assert s.robot.to_dict() == wmr_mpc.Scenario().robot.to_dict()
+    with pytest.raises(ValueError, match=r"controller\.mpc: unknown field `horizn`"):
+        wmr_mpc.Scenario.from_dict({"controller": {"mpc": {"horizn": 9}}})
+
+
+def test_pickle_and_copy_go_through_toml():
+    s = wmr_mpc.Scenario.preset("lemniscate")
+    s.controller.mpc.horizon = 7
+    for other in (pickle.loads(pickle.dumps(s)), copy.copy(s), copy.deepcopy(s), s.copy()):
+        assert other == s and other is not s
+    assert s.__reduce__()[1] == (s.to_toml(),)
+    r = wmr_mpc.Reference(s)
+    assert pickle.loads(pickle.dumps(r)).sample(1.3)[0].tolist() == r.sample(1.3)[0].tolist()
+
+
+# Bad scenario files: the message is the CLI's, word for word.
+BAD_FILES = {
+    "syntax": "duration = \n",
+    "unknown-key": "[controller.mpc]\nhorizn = 3\n",
+    "wrong-type": "[controller.mpc]\nhorizon = \"ten\"\n",
+    "out-of-range": "[robot]\nm_c = -1.0\n",
+    "inconsistent": "duration = 0.01\n",
+    "unknown-controller": "[controller]\nkind = \"pid\"\n",
+    "singular-point": "[controller.output_point]\nx_r = -0.3\n",
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD_FILES))
+def test_bad_files_give_the_cli_message(case, run_cli, tmp_path):
+    path = tmp_path / f"{case}.toml"
+    path.write_text(BAD_FILES[case])
+    p = run_cli("run", path.name, "--out", "out", check=False)
+    assert p.returncode == 2
+    cli_message = p.stderr.strip().removeprefix("error: ")
+    with pytest.raises((ValueError, TypeError)) as e:
+        wmr_mpc.Scenario.load(tmp_path / path.name)
+    # Run from the same folder, the CLI names the file as we do.
+    assert str(e.value).replace(str(tmp_path) + "/", "") == cli_message
+    if case == "wrong-type":
+        assert e.type is TypeError
+    else:
+        assert e.type is ValueError
+    # from_toml gives the library's part of the message.
+    with pytest.raises(e.type) as e2:
+        wmr_mpc.Scenario.from_toml(BAD_FILES[case])
+    assert cli_message.endswith(str(e2.value))
+
+
+def test_missing_file_and_unknown_preset():
+    with pytest.raises(FileNotFoundError, match="cannot read scenario file nope.toml"):
+        wmr_mpc.Scenario.load("nope.toml")
+    with pytest.raises(ValueError, match="scenario = nope: is not a built-in scenario"):
+        wmr_mpc.Scenario.preset("nope")
