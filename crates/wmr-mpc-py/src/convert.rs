@@ -6,7 +6,7 @@
 use numpy::{PyArrayDyn, PyArrayMethods, PyUntypedArrayMethods};
 use pyo3::exceptions::{PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::{PyBool, PyComplex, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 /// `N` finite numbers from a 1-D numpy array or a sequence; `what` names
 /// the argument and its parts in errors (`"pose (x, y, yaw)"`).
@@ -111,7 +111,11 @@ fn sequence<'py>(name: &str, obj: &Bound<'py, PyAny>) -> PyResult<Vec<Bound<'py,
 
 /// One number (a float, an int or a numpy scalar; not a bool or a string).
 fn number(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
-    if obj.is_instance_of::<PyBool>() || obj.is_instance_of::<PyString>() {
+    // numpy's complex scalars convert to float, dropping the imaginary part.
+    if obj.is_instance_of::<PyBool>()
+        || obj.is_instance_of::<PyString>()
+        || obj.is_instance_of::<PyComplex>()
+    {
         return Err(not_a_number(name, obj));
     }
     obj.extract::<f64>().map_err(|_| not_a_number(name, obj))
