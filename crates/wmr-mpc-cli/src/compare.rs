@@ -115,14 +115,7 @@ pub fn simulate_guarded(
             .map(|(sim, _)| sim)
             .map_err(|e| format!("{e:#}"))
     }))
-    .map_err(|panic| {
-        let msg = panic
-            .downcast_ref::<String>()
-            .cloned()
-            .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
-            .unwrap_or_else(|| "unknown panic".into());
-        format!("panicked: {msg}")
-    })
+    .map_err(|panic| wmr_mpc::sweep::panic_message(panic.as_ref()))
 }
 
 /// Parses the controller `name` given to the command-line option `flag`;

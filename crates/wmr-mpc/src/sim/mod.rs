@@ -15,6 +15,7 @@
 //! infinite; the records end before that step.
 
 pub mod effects;
+pub mod log;
 mod plant;
 mod sensor;
 
