@@ -17,6 +17,7 @@ use wmr_mpc::scenario::{ControllerKind, Scenario};
 
 use crate::convert::{check_finite, vector};
 use crate::errors::{guard, to_py};
+use crate::path::PyPath;
 use crate::reference::PyReference;
 use crate::scenario::PyScenario;
 
@@ -100,10 +101,23 @@ fn step_dict<'py>(py: Python<'py>, s: &TrackerStep) -> PyResult<Bound<'py, PyDic
 
 #[pymethods]
 impl PyController {
+    /// The controller of `scenario` (or `controller`, a name of
+    /// `wmr_mpc.CONTROLLERS`) sending commands of `output` (`"torque"`,
+    /// `"wheel-speed"` or `"twist"`; default the scenario's
+    /// `controller.output`).
     #[new]
-    #[pyo3(signature = (scenario, controller = None))]
-    fn new(scenario: &PyScenario, controller: Option<&str>) -> PyResult<Self> {
+    #[pyo3(signature = (scenario, controller = None, *, output = None))]
+    fn new(
+        scenario: &PyScenario,
+        controller: Option<&str>,
+        output: Option<&str>,
+    ) -> PyResult<Self> {
         guard(|| {
+            let mut scenario = scenario.clone();
+            if let Some(mode) = output {
+                let value = toml::Value::String(mode.to_string());
+                scenario.apply(&[("controller.output".to_string(), Some(value))])?;
+            }
             let kind = kind_of(&scenario.inner, controller)?;
             let tracker = scenario.inner.tracker_for(kind).map_err(to_py)?;
             Ok(PyController {
@@ -208,14 +222,29 @@ impl PyController {
         Ok(Some(d))
     }
 
-    /// Replaces the reference (a new plan); takes effect at the next
-    /// `compute`. The controller keeps its warm start.
-    fn set_reference(&self, reference: &Bound<'_, PyReference>) {
+    /// Replaces the reference (a new plan: a `Reference` or a `Path`);
+    /// takes effect at the next `compute`. The controller keeps its warm
+    /// start.
+    fn set_reference(&self, reference: &Bound<'_, PyAny>) -> PyResult<()> {
+        let reference = reference.cast::<PyReference>().map_err(|_| {
+            PyTypeError::new_err(format!(
+                "reference must be a wmr_mpc.Path or a wmr_mpc.Reference, not {}",
+                reference
+                    .get_type()
+                    .name()
+                    .map_or_else(|_| "?".to_string(), |n| n.to_string())
+            ))
+        })?;
+        if let Ok(path) = reference.cast::<PyPath>() {
+            path.get()
+                .check_geometry(&self.scenario.robot, &self.scenario.controller.output_point)?;
+        }
         self.tracker().set_reference(reference.get().inner.clone());
         *self
             .reference
             .lock()
             .unwrap_or_else(|poisoned| poisoned.into_inner()) = Some(reference.clone().unbind());
+        Ok(())
     }
 
     /// The reference being followed.
@@ -269,7 +298,7 @@ pub fn _controller(
     controller: &str,
     reference: &Bound<'_, PyReference>,
 ) -> PyResult<PyController> {
-    let c = PyController::new(scenario, Some(controller))?;
-    c.set_reference(reference);
+    let c = PyController::new(scenario, Some(controller), None)?;
+    c.set_reference(reference.as_any())?;
     Ok(c)
 }

@@ -65,7 +65,7 @@ pub fn rows(name: &str, widths: &[usize], obj: &Bound<'_, PyAny>) -> PyResult<(u
             )));
         }
         let values: Vec<f64> = array.readonly().as_array().iter().copied().collect();
-        check_finite(name, &values).map(|()| (shape[1], values))
+        check_finite_rows(name, shape[1], &values).map(|()| (shape[1], values))
     } else {
         let items = sequence(name, obj)?;
         let mut width = None;
@@ -88,7 +88,21 @@ pub fn rows(name: &str, widths: &[usize], obj: &Bound<'_, PyAny>) -> PyResult<(u
                 "{name} must be an array of shape {expected}, got no rows"
             ))
         })?;
-        check_finite(name, &values).map(|()| (width, values))
+        check_finite_rows(name, width, &values).map(|()| (width, values))
+    }
+}
+
+/// Refuses NaN and infinities in rows of `width` values, naming the first
+/// one as `name[i][j]`.
+fn check_finite_rows(name: &str, width: usize, values: &[f64]) -> PyResult<()> {
+    match values.iter().position(|x| !x.is_finite()) {
+        None => Ok(()),
+        Some(k) => Err(PyValueError::new_err(format!(
+            "{name}[{}][{}] = {}: must be finite",
+            k / width,
+            k % width,
+            values[k]
+        ))),
     }
 }
 
@@ -110,9 +124,15 @@ fn sequence<'py>(name: &str, obj: &Bound<'py, PyAny>) -> PyResult<Vec<Bound<'py,
 }
 
 /// One number (a float, an int or a numpy scalar; not a bool or a string).
-fn number(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
+pub fn number(name: &str, obj: &Bound<'_, PyAny>) -> PyResult<f64> {
     // numpy's complex scalars convert to float, dropping the imaginary part.
+    // numpy's booleans (`numpy.bool_`) convert to float too.
+    let numpy_bool = obj
+        .get_type()
+        .name()
+        .is_ok_and(|n| n == "bool_" || n == "bool");
     if obj.is_instance_of::<PyBool>()
+        || numpy_bool
         || obj.is_instance_of::<PyString>()
         || obj.is_instance_of::<PyComplex>()
     {
@@ -216,6 +236,13 @@ pub fn toml_to_py<'py>(py: Python<'py>, v: &toml::Value) -> PyResult<Bound<'py, 
 /// form: the caller removes the key instead.
 pub fn py_to_toml(key: &str, obj: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
     use toml::Value;
+    // A path or a reference: its `[reference]` table.
+    if let Ok(p) = obj.cast::<crate::path::PyPath>() {
+        return p.get().reference_table();
+    }
+    if let Ok(r) = obj.cast::<crate::reference::PyReference>() {
+        return r.get().reference_table();
+    }
     if let Ok(b) = obj.cast::<PyBool>() {
         return Ok(Value::Boolean(b.is_true()));
     }

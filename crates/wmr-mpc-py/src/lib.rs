@@ -13,6 +13,7 @@
 pub mod controller;
 pub mod convert;
 pub mod errors;
+pub mod path;
 pub mod plant;
 pub mod reference;
 pub mod scenario;
@@ -31,6 +32,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<controller::PyController>()?;
     m.add_class::<plant::PyPlant>()?;
     m.add_class::<reference::PyReference>()?;
+    m.add_class::<path::PyPath>()?;
     m.add_class::<sweep::PySweepResult>()?;
     m.add_function(wrap_pyfunction!(simulate::simulate, m)?)?;
     m.add_function(wrap_pyfunction!(controller::_controller, m)?)?;
@@ -38,6 +40,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(sweep::_sweep_runs, m)?)?;
     m.add_function(wrap_pyfunction!(sweep::_sweep_check, m)?)?;
     m.add_function(wrap_pyfunction!(reference::_reference_from_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(path::_path, m)?)?;
     m.add_function(wrap_pyfunction!(errors::_panic_for_tests, m)?)?;
     m.add("InternalError", py.get_type::<errors::InternalError>())?;
     m.add("PRESETS", scenario::presets())?;
@@ -46,6 +49,13 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
         wmr_mpc::scenario::ControllerKind::ALL
             .iter()
             .map(|k| k.as_str())
+            .collect::<Vec<_>>(),
+    )?;
+    m.add(
+        "QP_STATUSES",
+        wmr_mpc::qp::QpStatus::ALL
+            .iter()
+            .map(|s| s.as_str())
             .collect::<Vec<_>>(),
     )?;
     m.add("LOG_COLUMNS", wmr_mpc::sim::log::COLUMNS.to_vec())?;

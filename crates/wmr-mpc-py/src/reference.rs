@@ -4,6 +4,7 @@
 use std::sync::Arc;
 
 use numpy::{PyArray1, PyArray2, PyArrayMethods};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::PyTuple;
 use wmr_mpc::reference::Reference;
@@ -19,11 +20,13 @@ pub enum Source {
     /// The scenario whose `[reference]` it is, as TOML (the reference
     /// depends on the robot and the output point too: a path's time law).
     Scenario(String),
+    /// A `wmr_mpc.Path` (the subclass pickles and prints itself).
+    Path,
 }
 
 /// A reference trajectory: `Reference(scenario)` is the scenario's
 /// `[reference]`.
-#[pyclass(name = "Reference", module = "wmr_mpc", frozen)]
+#[pyclass(name = "Reference", module = "wmr_mpc", frozen, subclass)]
 pub struct PyReference {
     /// The trajectory.
     pub inner: Arc<dyn Reference>,
@@ -39,6 +42,21 @@ impl PyReference {
             inner,
             source: Source::Scenario(scenario.to_toml()),
         })
+    }
+}
+
+impl PyReference {
+    /// The `[reference]` table of a scenario following this reference.
+    pub fn reference_table(&self) -> PyResult<toml::Value> {
+        let Source::Scenario(text) = &self.source else {
+            unreachable!("a Path gives its own table");
+        };
+        let table: toml::Table =
+            toml::from_str(text).map_err(|e| PyValueError::new_err(e.to_string()))?;
+        table
+            .get("reference")
+            .cloned()
+            .ok_or_else(|| PyValueError::new_err("reference: the scenario has no [reference]"))
     }
 }
 
@@ -76,12 +94,14 @@ impl PyReference {
                 })
                 .collect::<Vec<f64>>())
         })?;
-        Ok(PyArray1::from_vec(py, values).reshape([t.len(), 2])?)
+        PyArray1::from_vec(py, values).reshape([t.len(), 2])
     }
 
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
-        let Source::Scenario(text) = &slf.get().source;
+        let Source::Scenario(text) = &slf.get().source else {
+            unreachable!("a Path pickles itself");
+        };
         let rebuild = py
             .import("wmr_mpc._native")?
             .getattr("_reference_from_toml")?;
@@ -89,7 +109,9 @@ impl PyReference {
     }
 
     fn __repr__(&self) -> String {
-        let Source::Scenario(text) = &self.source;
+        let Source::Scenario(text) = &self.source else {
+            return "Path".to_string();
+        };
         let kind = text
             .split("[reference]")
             .nth(1)

@@ -30,6 +30,13 @@ pub struct PyScenario {
 }
 
 impl PyScenario {
+    /// A scenario from TOML text, the library's error as an exception.
+    pub fn from_toml_text(text: &str) -> PyResult<Self> {
+        Scenario::from_toml(text)
+            .map(|inner| PyScenario { inner })
+            .map_err(to_py)
+    }
+
     /// The resolved settings as a TOML table (what reads show).
     fn table(&self) -> toml::Table {
         // `to_toml` of a valid scenario always parses.
@@ -218,18 +225,23 @@ fn setting_error(text: &str) -> PyErr {
     }
 }
 
-/// Reads a scenario file as the CLI does; errors are those of the CLI.
+/// Reads a scenario file as the CLI does (with the path file it names,
+/// relative to it); errors are those of the CLI.
 pub fn load_file(path: &str) -> PyResult<Scenario> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        let message = format!("cannot read scenario file {path}: {e}");
-        match e.kind() {
-            std::io::ErrorKind::NotFound => pyo3::exceptions::PyFileNotFoundError::new_err(message),
-            _ => PyOSError::new_err(message),
+    let missing = !std::path::Path::new(path).exists();
+    Scenario::load(path).map_err(|e| match e {
+        wmr_mpc::Error::Io { path, reason } => {
+            let message = format!("cannot read scenario file {path}: {reason}");
+            if missing {
+                pyo3::exceptions::PyFileNotFoundError::new_err(message)
+            } else {
+                PyOSError::new_err(message)
+            }
         }
-    })?;
-    Scenario::from_toml(&text).map_err(|e| {
-        let message = format!("invalid scenario {path}: {e}");
-        exception(&e, message)
+        e => {
+            let message = format!("invalid scenario {path}: {e}");
+            exception(&e, message)
+        }
     })
 }
 

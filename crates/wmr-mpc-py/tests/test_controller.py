@@ -63,6 +63,14 @@ def test_output_modes_are_the_set_points_of_one_step():
         assert c.output == mode
         commands[mode] = c.compute(0.0, pose, wheels)
         step = c.last_step()
+    # The output mode as an argument: the same commands.
+    base = wmr_mpc.Scenario()
+    for mode, command in commands.items():
+        c = wmr_mpc.Controller(base, output=mode)
+        assert c.output == mode and c.scenario.controller.output == mode
+        assert np.array_equal(c.compute(0.0, pose, wheels), command)
+    with pytest.raises(ValueError, match="controller.output: unknown variant `wheel_speed`"):
+        wmr_mpc.Controller(base, output="wheel_speed")
     # Every mode's command is one form of the same step.
     assert np.array_equal(commands["torque"], step["torque"])
     assert np.array_equal(commands["wheel-speed"], step["wheel_speed"])

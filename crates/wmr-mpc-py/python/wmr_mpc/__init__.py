@@ -8,7 +8,8 @@ The Python face of the Rust library ``wmr-mpc`` (docs/python.md):
   (the columns of the CLI's ``log.csv``) and the metrics (``summary.json``).
 - :class:`Controller`: the robot's control loop, odometry in, command out.
 - :class:`Plant`: the simulated robot, stepped from Python.
-- :class:`Reference`: a reference trajectory.
+- :class:`Reference`: a reference trajectory; :class:`Path` one through
+  sampled points (a numpy array), timed or with a time law.
 - :func:`sweep`: the Monte-Carlo sweep of ``wmr-mpc sweep``, locally or on Ray.
 - ``wmr_mpc.gym.TrackingEnv``: a gymnasium environment on the plant.
 
@@ -21,9 +22,11 @@ from ._native import (
     LOG_COLUMNS,
     MAX_RUNS,
     PRESETS,
+    QP_STATUSES,
     SWEEP_METRICS,
     Controller,
     InternalError,
+    Path,
     Plant,
     Reference,
     Result,
@@ -40,9 +43,11 @@ __all__ = [
     "LOG_COLUMNS",
     "MAX_RUNS",
     "PRESETS",
+    "QP_STATUSES",
     "SWEEP_METRICS",
     "Controller",
     "InternalError",
+    "Path",
     "Plant",
     "Reference",
     "Result",
