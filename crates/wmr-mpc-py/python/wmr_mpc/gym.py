@@ -135,6 +135,7 @@ class TrackingEnv(gymnasium.Env):
                 [-reach] * (2 * preview),
             ]
         ).astype(np.float32)
+        self._low = low
         self.observation_space = spaces.Box(low=low, high=-low, dtype=np.float32)
         self.action_space = spaces.Box(low=-1.0, high=1.0, shape=(2,), dtype=np.float32)
         self._k = 0
@@ -160,7 +161,7 @@ class TrackingEnv(gymnasium.Env):
         if self.preview:
             times = t + self.preview_dt * np.arange(1, self.preview + 1)
             ahead = (self._reference.positions(times) - p) @ rot_t.T
-            parts.append(np.clip(ahead.ravel(), self.observation_space.low[5:], self.observation_space.high[5:]))
+            parts.append(np.clip(ahead.ravel(), self._low[5:], -self._low[5:]))
         return np.concatenate(parts).astype(np.float32)
 
     def _true_error(self) -> float:
