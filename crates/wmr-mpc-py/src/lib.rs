@@ -10,6 +10,7 @@
 //! argument or the setting ([`convert`], [`errors`]); a panic of the Rust
 //! code is caught and raised as `wmr_mpc.InternalError`.
 
+pub mod bench;
 pub mod controller;
 pub mod convert;
 pub mod errors;
@@ -42,6 +43,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(reference::_reference_from_toml, m)?)?;
     m.add_function(wrap_pyfunction!(path::_path, m)?)?;
     m.add_function(wrap_pyfunction!(errors::_panic_for_tests, m)?)?;
+    m.add_function(wrap_pyfunction!(bench::_bench_compute, m)?)?;
     m.add("InternalError", py.get_type::<errors::InternalError>())?;
     m.add("PRESETS", scenario::presets())?;
     m.add(

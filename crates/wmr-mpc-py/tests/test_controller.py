@@ -256,3 +256,14 @@ def test_pickled_plants_start_over():
     plant.step([1.0, 1.0])
     copy = pickle.loads(pickle.dumps(plant))
     assert copy.t == 0.0 and np.array_equal(copy.state, wmr_mpc.Plant(s).state)
+
+
+def test_the_benchmark_helper_times_the_rust_loop():
+    s = wmr_mpc.Scenario()
+    odometry = np.array([[0.05 * k, 2.2, 0.0, 1.5, 0.0, 0.0] for k in range(20)])
+    means = wmr_mpc._native._bench_compute(s, odometry, 3)
+    assert len(means) == 3 and all(m > 0 and math.isfinite(m) for m in means)
+    with pytest.raises(ValueError, match=r"odometry must be an array of shape \(n, 6\)"):
+        wmr_mpc._native._bench_compute(s, odometry[:, :5], 1)
+    with pytest.raises(ValueError, match="must not be empty"):
+        wmr_mpc._native._bench_compute(s, odometry, 0)

@@ -34,6 +34,7 @@ __all__ = [
     "Section",
     "SweepResult",
     "__version__",
+    "_bench_compute",
     "_controller",
     "_panic_for_tests",
     "_path",
@@ -251,3 +252,6 @@ def _sweep_local(
 def _sweep_runs(toml: str, seed: int, indices: list[int], controller: str | None = None) -> list[dict[str, Any]]: ...
 def _sweep_check(scenario: Scenario, runs: int, seed: int, controller: str | None = None) -> None: ...
 def _panic_for_tests(message: str) -> None: ...
+def _bench_compute(
+    scenario: Scenario, odometry: _Points, passes: int, controller: str | None = None
+) -> list[float]: ...
