@@ -55,6 +55,17 @@ def python_pass(controller: wmr_mpc.Controller, ts, poses, wheels) -> float:
     return (time.perf_counter_ns() - start) / len(ts)
 
 
+def report(lines, unit: str, scale: float, compare) -> None:
+    """Prints the median and the fastest of each line's samples; lines after
+    the first are compared with it by ``compare(median, fastest, first)``."""
+    base = None
+    for name, x in lines:
+        m, f = statistics.median(x), min(x)
+        extra = "" if base is None else compare(m, f, base)
+        base = base or (m, f)
+        print(f"  {name:40s} {m * scale:6.3f} {unit}, {f * scale:6.3f} {unit}{extra}")
+
+
 def compute_overhead(passes: int) -> None:
     s = wmr_mpc.Scenario()
     odometry = odometry_sequence(s)
@@ -69,13 +80,13 @@ def compute_overhead(passes: int) -> None:
         py_tuples.append(python_pass(controller, ts, *tuples))
     print(f"Controller.compute, fl-mpc N = 20, paper circle, {len(ts)} calls per pass, "
           f"{passes} passes (mean per call; median and fastest pass):")
-    r = (statistics.median(rust), min(rust))
-    for name, x in (("Rust Tracker::compute:", rust),
-                    ("Python, pose/wheel speeds numpy arrays:", py_arrays),
-                    ("Python, pose/wheel speeds tuples:", py_tuples)):
-        m, f = statistics.median(x), min(x)
-        extra = "" if x is rust else f"  (+{(m - r[0]) / 1e3:.3f} us, +{(f - r[1]) / 1e3:.3f} us)"
-        print(f"  {name:40s} {m / 1e3:6.3f} us, {f / 1e3:6.3f} us{extra}")
+    report(
+        [("Rust Tracker::compute:", rust),
+         ("Python, pose/wheel speeds numpy arrays:", py_arrays),
+         ("Python, pose/wheel speeds tuples:", py_tuples)],
+        "us", 1e-3,
+        lambda m, f, base: f"  (+{(m - base[0]) / 1e3:.3f} us, +{(f - base[1]) / 1e3:.3f} us)",
+    )
 
 
 def simulate_overhead(runs: int, cli: Path) -> None:
@@ -94,13 +105,13 @@ def simulate_overhead(runs: int, cli: Path) -> None:
             )
             cli_times.append(json.loads((out / "summary.json").read_text())["wall_time_s"])
     print(f"simulate, paper circle 30 s (600 steps), {runs} runs (median and fastest):")
-    c = (statistics.median(cli_times), min(cli_times))
-    for name, x in (("wmr-mpc run, wall_time_s (closed loop):", cli_times),
-                    ("Python simulate(), the whole call:", python),
-                    ("Python simulate(), result.wall_time_s:", inner)):
-        m, f = statistics.median(x), min(x)
-        ratio = "" if x is cli_times else f"  ({m / c[0]:.3f}x, {f / c[1]:.3f}x the CLI)"
-        print(f"  {name:40s} {m * 1e3:6.3f} ms, {f * 1e3:6.3f} ms{ratio}")
+    report(
+        [("wmr-mpc run, wall_time_s (closed loop):", cli_times),
+         ("Python simulate(), the whole call:", python),
+         ("Python simulate(), result.wall_time_s:", inner)],
+        "ms", 1e3,
+        lambda m, f, base: f"  ({m / base[0]:.3f}x, {f / base[1]:.3f}x the CLI)",
+    )
 
 
 def main() -> None:
