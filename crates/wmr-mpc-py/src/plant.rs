@@ -66,6 +66,21 @@ fn state_array<'py>(py: Python<'py>, s: &RobotState) -> Bound<'py, PyArray1<f64>
     PyArray1::from_slice(py, &[q[0], q[1], q[2], q[3], q[4], s.nu[0], s.nu[1]])
 }
 
+/// A noise seed: an integer in `0 ..= 2^64 - 1`.
+fn seed_of(obj: &Bound<'_, PyAny>) -> PyResult<u64> {
+    if !obj.is_instance_of::<pyo3::types::PyInt>() || obj.is_instance_of::<pyo3::types::PyBool>() {
+        return Err(pyo3::exceptions::PyTypeError::new_err(format!(
+            "seed = {}: must be an integer",
+            obj.repr()?
+        )));
+    }
+    obj.extract::<u64>().map_err(|_| {
+        pyo3::exceptions::PyValueError::new_err(format!(
+            "seed = {obj}: must be between 0 and 2^64 - 1"
+        ))
+    })
+}
+
 /// The simulated robot of `scenario`, at the scenario's initial state.
 #[pyclass(name = "Plant", module = "wmr_mpc", frozen)]
 pub struct PyPlant {
@@ -104,8 +119,9 @@ impl PyPlant {
         &self,
         py: Python<'py>,
         state: Option<&Bound<'py, PyAny>>,
-        seed: Option<u64>,
+        seed: Option<&Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let seed = seed.filter(|s| !s.is_none()).map(seed_of).transpose()?;
         let initial = match state {
             Some(s) => {
                 let v = vector::<7>(

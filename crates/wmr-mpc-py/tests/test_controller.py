@@ -223,6 +223,18 @@ def test_equal_torques_drive_straight_and_rest_stays_rest():
     assert plant.t == pytest.approx(40 * s.controller.mpc.dt)
 
 
+def test_bad_seeds_and_argument_types_name_the_argument():
+    plant = wmr_mpc.Plant(wmr_mpc.Scenario())
+    with pytest.raises(ValueError, match=r"seed = -1: must be between 0 and 2\^64 - 1"):
+        plant.reset(seed=-1)
+    with pytest.raises(TypeError, match=r"seed = 1.5: must be an integer"):
+        plant.reset(seed=1.5)
+    # PyO3 names the argument of a wrong type in a note (PEP 678).
+    with pytest.raises(TypeError) as e:
+        wmr_mpc.Controller(wmr_mpc.Scenario(), output=3)
+    assert "while processing 'output'" in getattr(e.value, "__notes__", [])
+
+
 def test_sensor_noise_is_seeded():
     s = wmr_mpc.Scenario()
     s.update({"plant.noise.x": 0.1, "plant.noise.phi": 0.05})
