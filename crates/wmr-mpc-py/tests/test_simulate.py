@@ -180,3 +180,15 @@ def test_simulate_releases_the_interpreter():
     turns = overlaps(lambda: wmr_mpc.simulate(s), 0.03)
     # Holding the interpreter, the main thread could not turn at all.
     assert turns > 100, turns
+
+
+def test_qp_statuses_are_the_libraries():
+    # The statuses of wmr_qp::QpStatus (crates/wmr-qp/src/problem.rs), from
+    # the most to the least trustworthy.
+    assert wmr_mpc.QP_STATUSES == [
+        "solved", "almost_solved", "inaccurate", "max_iterations",
+        "infeasible", "numerical_error", "invalid_data",
+    ]
+    r = wmr_mpc.simulate(wmr_mpc.Scenario.from_toml("duration = 2.0"))
+    assert set(r.metrics["qp_status"]) <= set(wmr_mpc.QP_STATUSES)
+    assert set(r.log["qp_status"]) <= set(wmr_mpc.QP_STATUSES) | {"none"}
