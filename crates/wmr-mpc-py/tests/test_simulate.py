@@ -176,7 +176,7 @@ def overlaps(work, seconds: float) -> int:
 
 def test_simulate_releases_the_interpreter():
     s = wmr_mpc.Scenario()
-    s.duration = 600.0  # 12,000 steps: about 0.1 s or more
+    s.duration = 3000.0  # 60,000 steps: about 0.2 s or more
     turns = overlaps(lambda: wmr_mpc.simulate(s), 0.03)
     # Holding the interpreter, the main thread could not turn at all.
     assert turns > 100, turns

@@ -166,5 +166,5 @@ def test_a_failed_run_is_a_row_with_its_reason(run_cli, tmp_path):
 def test_sweep_releases_the_interpreter():
     s = wmr_mpc.Scenario.preset("paper-circle-robust")
     s.duration = 20.0
-    turns = overlaps(lambda: wmr_mpc.sweep(s, 8, workers=1), 0.03)
+    turns = overlaps(lambda: wmr_mpc.sweep(s, 64, workers=1), 0.03)
     assert turns > 100, turns
