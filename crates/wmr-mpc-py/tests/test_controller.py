@@ -63,6 +63,14 @@ def test_output_modes_are_the_set_points_of_one_step():
         assert c.output == mode
         commands[mode] = c.compute(0.0, pose, wheels)
         step = c.last_step()
+    # The output mode as an argument: the same commands.
+    base = wmr_mpc.Scenario()
+    for mode, command in commands.items():
+        c = wmr_mpc.Controller(base, output=mode)
+        assert c.output == mode and c.scenario.controller.output == mode
+        assert np.array_equal(c.compute(0.0, pose, wheels), command)
+    with pytest.raises(ValueError, match="controller.output: unknown variant `wheel_speed`"):
+        wmr_mpc.Controller(base, output="wheel_speed")
     # Every mode's command is one form of the same step.
     assert np.array_equal(commands["torque"], step["torque"])
     assert np.array_equal(commands["wheel-speed"], step["wheel_speed"])
@@ -215,6 +223,18 @@ def test_equal_torques_drive_straight_and_rest_stays_rest():
     assert plant.t == pytest.approx(40 * s.controller.mpc.dt)
 
 
+def test_bad_seeds_and_argument_types_name_the_argument():
+    plant = wmr_mpc.Plant(wmr_mpc.Scenario())
+    with pytest.raises(ValueError, match=r"seed = -1: must be between 0 and 2\^64 - 1"):
+        plant.reset(seed=-1)
+    with pytest.raises(TypeError, match=r"seed = 1.5: must be an integer"):
+        plant.reset(seed=1.5)
+    # PyO3 names the argument of a wrong type in a note (PEP 678).
+    with pytest.raises(TypeError) as e:
+        wmr_mpc.Controller(wmr_mpc.Scenario(), output=3)
+    assert "while processing 'output'" in getattr(e.value, "__notes__", [])
+
+
 def test_sensor_noise_is_seeded():
     s = wmr_mpc.Scenario()
     s.update({"plant.noise.x": 0.1, "plant.noise.phi": 0.05})
@@ -248,3 +268,14 @@ def test_pickled_plants_start_over():
     plant.step([1.0, 1.0])
     copy = pickle.loads(pickle.dumps(plant))
     assert copy.t == 0.0 and np.array_equal(copy.state, wmr_mpc.Plant(s).state)
+
+
+def test_the_benchmark_helper_times_the_rust_loop():
+    s = wmr_mpc.Scenario()
+    odometry = np.array([[0.05 * k, 2.2, 0.0, 1.5, 0.0, 0.0] for k in range(20)])
+    means = wmr_mpc._native._bench_compute(s, odometry, 3)
+    assert len(means) == 3 and all(m > 0 and math.isfinite(m) for m in means)
+    with pytest.raises(ValueError, match=r"odometry must be an array of shape \(n, 6\)"):
+        wmr_mpc._native._bench_compute(s, odometry[:, :5], 1)
+    with pytest.raises(ValueError, match="must not be empty"):
+        wmr_mpc._native._bench_compute(s, odometry, 0)
