@@ -184,7 +184,7 @@ fn rerun(
         let closed_loop = scenario.closed_loop().ok()?;
         let mut capture = Capture::new(scenario.steps(), scenario.controller.mpc.dt, false);
         capture.frames = Some(plan.clone());
-        let sim = closed_loop.run_with(&mut tracker, |_, p| capture.observe(p));
+        let sim = closed_loop.run_with(&mut tracker, |view| capture.observe(view.prediction));
         Some((sim, capture))
     }))
     .ok()
@@ -555,7 +555,7 @@ mod tests {
         let sim = scenario
             .closed_loop()
             .unwrap()
-            .run_with(&mut tracker, |_, p| capture.observe(p));
+            .run_with(&mut tracker, |view| capture.observe(view.prediction));
         let dir = std::env::temp_dir().join(format!("wmr-mpc-anim-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let plan = capture.frames.clone().unwrap();

@@ -111,7 +111,7 @@ pub fn simulate_guarded(
     catch_unwind(AssertUnwindSafe(|| {
         let mut tracker = scenario.tracker_for(kind).map_err(|e| e.to_string())?;
         let closed_loop = scenario.closed_loop().map_err(|e| e.to_string())?;
-        crate::mcap::simulate(&closed_loop, &mut tracker, scenario, mcap, |_, _| {})
+        crate::mcap::simulate(&closed_loop, &mut tracker, scenario, mcap, |_| {})
             .map(|(sim, _)| sim)
             .map_err(|e| format!("{e:#}"))
     }))

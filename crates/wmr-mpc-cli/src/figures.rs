@@ -59,8 +59,9 @@ impl Capture {
 
 /// Writes `path` (xy path against the reference, the paper's Figure 2),
 /// `error` (tracking error over time), `torques` (torques and wheel speeds),
-/// `horizon` (the predictions of `capture`, if any) and, if `capture` plans
-/// frames, `animation.gif`.
+/// `horizon` (the predictions of `capture`, if any), `speed` (the time law
+/// of an untimed path reference) and, if `capture` plans frames,
+/// `animation.gif`.
 pub fn write_run_figures(
     dir: &Path,
     scenario: &Scenario,
@@ -195,6 +196,7 @@ pub fn write_run_figures(
         png,
     )?;
     write_horizon(dir, scenario, sim, capture, png)?;
+    write_speed_profile(dir, scenario, png)?;
     if let Some(frames) = &capture.frames {
         crate::animation::write_run(dir, scenario, sim, capture, frames)?;
     }
@@ -242,4 +244,65 @@ fn write_horizon(
         .collect();
     let title = format!("{}: predicted output over the horizon", scenario.name);
     write_grid(&title, &panels, 2, dir, "horizon", png)
+}
+
+/// `speed`, for an untimed path reference: its time law along the arc
+/// length, the speed limit `U(s)` (the smallest of the limits), the fastest
+/// (bang-bang) profile under it and the smoothed profile the reference
+/// follows. Not written for the other references.
+fn write_speed_profile(dir: &Path, scenario: &Scenario, png: bool) -> Result<()> {
+    let path = scenario.build_path()?;
+    let Some(profile) = path.as_ref().and_then(|p| p.profile()) else {
+        return Ok(());
+    };
+    let finite = |s: &[f64], v: &[f64]| -> (Vec<f64>, Vec<f64>) {
+        s.iter()
+            .zip(v)
+            .filter(|(a, b)| a.is_finite() && b.is_finite())
+            .map(|(a, b)| (*a, *b))
+            .unzip()
+    };
+    let (s_limit, limit) = finite(profile.limit_arc_length(), profile.speed_limit());
+    let (s_fast, fast) = finite(profile.fast_arc_length(), profile.fast_speed());
+    let span = profile.end_time() - profile.start_time();
+    let samples = profile.samples(span / 2000.0);
+    let (s_smooth, smooth): (Vec<f64>, Vec<f64>) =
+        samples.iter().map(|p| (p.arc_length, p.speed)).unzip();
+    let title = format!(
+        "{}: speed profile ({:.2} m in {:.2} s)",
+        scenario.name,
+        profile.length(),
+        span
+    );
+    write_figure(
+        &Figure {
+            title: &title,
+            x_label: "arc length s (m)",
+            y_label: "path speed (m/s)",
+            series: vec![
+                Series {
+                    label: "limit U(s)",
+                    x: &s_limit,
+                    y: &limit,
+                    style: LineKind::Dashed,
+                },
+                Series {
+                    label: "fastest profile",
+                    x: &s_fast,
+                    y: &fast,
+                    style: LineKind::Solid,
+                },
+                Series {
+                    label: "followed (smoothed)",
+                    x: &s_smooth,
+                    y: &smooth,
+                    style: LineKind::Solid,
+                },
+            ],
+            equal_aspect: false,
+        },
+        dir,
+        "speed",
+        png,
+    )
 }

@@ -68,9 +68,9 @@ pub fn run(
         &mut tracker,
         &scenario,
         mcap.as_deref(),
-        |_, p| {
+        |view| {
             progress.step();
-            capture.observe(p);
+            capture.observe(view.prediction);
         },
     )?;
     progress.finish();

@@ -72,6 +72,7 @@ fn run_writes_every_file_of_the_run_folder() {
             "{f} missing or empty"
         );
     }
+    assert!(!out.join("speed.svg").exists(), "a circle has no time law");
     let log = std::fs::read_to_string(out.join("log.csv")).unwrap();
     let header = log.lines().next().unwrap();
     for col in [
@@ -284,4 +285,36 @@ fn a_closed_pipe_on_standard_output_is_not_a_panic() {
     assert!(o.status.success(), "{err}");
     assert!(!err.contains("panicked"), "{err}");
     assert!(out.join("summary.json").is_file());
+}
+
+/// A run on an untimed path draws its time law (`speed.svg`); the figure
+/// holds the three curves.
+#[test]
+fn a_path_run_draws_its_speed_profile() {
+    let dir = temp("speed");
+    let out = dir.join("run");
+    let scenario = dir.join("path.toml");
+    std::fs::write(
+        &scenario,
+        "duration = 4.0\n[reference]\nkind = \"path\"\n\
+         points = [[2.2, 0.0], [2.2, 1.0], [1.5, 2.0], [0.0, 2.2]]\n",
+    )
+    .unwrap();
+    let o = run(&[
+        "run",
+        scenario.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let svg = std::fs::read_to_string(out.join("speed.svg")).unwrap();
+    for label in [
+        "limit U(s)",
+        "fastest profile",
+        "followed (smoothed)",
+        "arc length s (m)",
+    ] {
+        assert!(svg.contains(label), "{label} missing");
+    }
+    assert!(out.join("speed.png").exists());
 }

@@ -468,6 +468,23 @@ cases! {
     path_points_and_file: "both `points` and `file`",
         Toml("[reference]\nkind = \"path\"\nfile = \"path.csv\"\npoints = [[0.0, 0.0], [1.0, 0.0]]\n"),
         ["both `points` and `file`"];
+
+    // Replans (`[[reference.replan]]`): when, and what.
+    replan_without_at: "a replan without `at`",
+        Toml("[reference]\nkind = \"circle\"\n[[reference.replan]]\nkind = \"circle\"\nradius = 1.0\n"),
+        ["reference.replan[0] needs `at`"];
+    replan_after_the_end: "a replan after the end of the run",
+        Toml("duration = 5.0\n[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 8.0\nkind = \"circle\"\n"),
+        ["reference.replan[0].at = 8", "before the end of the run (5 s)"];
+    replan_out_of_order: "replans out of time order",
+        Toml("[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 10.0\nkind = \"circle\"\n[[reference.replan]]\nat = 5.0\nkind = \"circle\"\n"),
+        ["reference.replan[1].at = 5", "after 10 s"];
+    replan_bad_point: "an infinite point in a replan's path",
+        Toml("[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 5.0\nkind = \"path\"\npoints = [[0.0, 0.0], [inf, 1.0]]\n"),
+        ["reference.replan[0].points[1][0] = inf", "finite"];
+    replan_at_in_reference: "`at` in `[reference]` itself",
+        Toml("[reference]\nkind = \"circle\"\nat = 3.0\n"),
+        ["`at` belongs to a `[[reference.replan]]` entry"];
     path_neither_points_nor_file: "neither `points` nor `file`",
         Toml("[reference]\nkind = \"path\"\n"), ["needs `points", "or `file"];
 }

@@ -28,6 +28,22 @@
 //! let metrics = Metrics::of(&sim);
 //! assert!(metrics.completed);
 //! ```
+//!
+//! ## On a robot
+//!
+//! [`control::Tracker`] is the controller a robot's loop calls: odometry of
+//! `base_link` in ([`control::Odometry`]: the axle pose and the wheel speeds
+//! or the body twist), a wheel-torque, wheel-speed or twist command out
+//! ([`control::OutputMode`]), at the measured time; its reference can be a
+//! planner's path ([`reference::Path`]) and be replaced between two calls
+//! ([`control::Tracker::set_reference`]). The example
+//! `examples/external_loop.rs`, run here as a test, is such a loop around
+//! the library's plant standing in for the robot: a path from a CSV file, a
+//! period that jitters by up to 30 %, and the check that the tracking error
+//! stays under 1 cm over the last 5 s.
+//!
+
+#![doc = concat!("```\n", include_str!("../examples/external_loop.rs"), "```")]
 
 pub mod control;
 pub mod discrete;

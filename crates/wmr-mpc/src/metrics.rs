@@ -161,6 +161,10 @@ impl Metrics {
                     "{quantity} became NaN or infinite at step {step} (t = {:.4} s)",
                     *step as f64 * h
                 )),
+                Outcome::Replan { step, reason } => Some(format!(
+                    "the plan due at step {step} (t = {:.4} s) could not be built: {reason}",
+                    *step as f64 * h
+                )),
             },
             rmse: rms(&err),
             max_error: max(&err),

@@ -15,11 +15,12 @@ use crate::error::{finite, non_negative, number, position, positive, Error, Resu
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotParams, RobotState};
 use crate::mpc::{FlMpc, MpcSettings};
-use crate::reference::{Path, ReadFile, Reference, ReferenceSpec, Start};
+use crate::reference::RefSample;
+use crate::reference::{Path, ReadFile, Reference, ReferenceSettings, ReferenceSpec, Start};
 use crate::sim::effects::{validate_pulses, validate_slips};
 use crate::sim::{
-    ClosedLoop, Disturbances, Drive, ForcePulse, Mismatch, Plant, SensorNoise, Simulation,
-    WheelSlip,
+    ClosedLoop, Disturbances, Drive, ForcePulse, Mismatch, Plant, ScheduledPlan, SensorNoise,
+    Simulation, WheelSlip,
 };
 use crate::uncertainty::Uncertainty;
 
@@ -305,8 +306,9 @@ pub struct Scenario {
     pub plant: PlantSettings,
     /// The controller.
     pub controller: ControllerSettings,
-    /// The reference trajectory of the output point.
-    pub reference: ReferenceSpec,
+    /// The reference trajectory of the output point, and the plans that
+    /// replace it during the run (`[[reference.replan]]`).
+    pub reference: ReferenceSettings,
     /// The state at `t = 0`.
     pub initial: InitialState,
     /// What a Monte-Carlo sweep draws (`wmr-mpc sweep`). Default nothing.
@@ -321,7 +323,7 @@ impl Default for Scenario {
             robot: RobotParams::default(),
             plant: PlantSettings::default(),
             controller: ControllerSettings::default(),
-            reference: ReferenceSpec::default(),
+            reference: ReferenceSettings::default(),
             initial: InitialState::default(),
             uncertainty: Uncertainty::default(),
         }
@@ -593,7 +595,7 @@ impl Scenario {
                 ),
             });
         }
-        self.reference.validate()?;
+        self.reference.validate(self.duration)?;
         self.uncertainty.validate("uncertainty")?;
         // Every initial position a sweep can draw stays within the limit.
         let offsets = &self.uncertainty.initial;
@@ -721,6 +723,7 @@ impl Scenario {
     /// Builds the reference trajectory.
     pub fn build_reference(&self) -> Result<Box<dyn Reference>> {
         self.reference
+            .spec
             .build(&self.robot, self.controller.output_point)
     }
 
@@ -728,7 +731,7 @@ impl Scenario {
     /// its speed profile ([`Path::profile`]) for a figure; `None` for the
     /// analytic shapes.
     pub fn build_path(&self) -> Result<Option<Path>> {
-        match &self.reference {
+        match &self.reference.spec {
             ReferenceSpec::Path(p) => p
                 .build(&self.robot, self.controller.output_point, Start::default())
                 .map(Some),
@@ -778,6 +781,21 @@ impl Scenario {
             delay: self.plant.delay,
             dt: self.controller.mpc.dt,
             steps: self.steps(),
+            replans: self
+                .reference
+                .replan
+                .iter()
+                .map(|plan| {
+                    let (plan, robot) = (plan.clone(), self.robot);
+                    let point = self.controller.output_point;
+                    ScheduledPlan {
+                        at: plan.at,
+                        build: Box::new(move |t: f64, old: &RefSample| {
+                            plan.build(&robot, point, t, old)
+                        }),
+                    }
+                })
+                .collect(),
         })
     }
 

@@ -61,7 +61,8 @@ impl Case {
                 amplitude_x: 2.0,
                 amplitude_y: 2.0,
                 rate: 0.5,
-            },
+            }
+            .into(),
             ..Scenario::default()
         };
         scenario.plant.torque_limit = torque_limit;

@@ -118,7 +118,7 @@ fn file_resolves_relative_to_the_scenario_and_inlines() {
     )
     .unwrap();
     let s = Scenario::load(dir.join("plans/s.toml")).unwrap();
-    let ReferenceSpec::Path(p) = &s.reference else {
+    let ReferenceSpec::Path(p) = &s.reference.spec else {
         panic!("a path")
     };
     let PathSource::Points(table) = &p.source else {
@@ -186,7 +186,7 @@ fn inline_points_and_their_errors() {
     let s =
         Scenario::from_toml("[reference]\nkind = \"path\"\npoints = [[0.0, 0.0], [1.0, 0.0]]\n")
             .unwrap();
-    let ReferenceSpec::Path(p) = &s.reference else {
+    let ReferenceSpec::Path(p) = &s.reference.spec else {
         panic!()
     };
     assert!(p.limits.is_some());
@@ -194,7 +194,7 @@ fn inline_points_and_their_errors() {
         "[reference]\nkind = \"path\"\npoints = [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]]\n",
     )
     .unwrap();
-    let ReferenceSpec::Path(p) = &s.reference else {
+    let ReferenceSpec::Path(p) = &s.reference.spec else {
         panic!()
     };
     assert!(p.limits.is_none());

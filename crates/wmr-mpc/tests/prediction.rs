@@ -135,8 +135,8 @@ fn the_one_step_prediction_matches_the_plant() {
         let sim = scenario
             .closed_loop()
             .unwrap()
-            .run_with(&mut tracker, |_, plan| {
-                predicted.push(plan.expect("fl-mpc predicts").outputs[1])
+            .run_with(&mut tracker, |view| {
+                predicted.push(view.prediction.expect("fl-mpc predicts").outputs[1])
             });
         assert_eq!(predicted.len(), sim.records.len());
         let mut worst: f64 = 0.0;

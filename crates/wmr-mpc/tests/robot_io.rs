@@ -178,7 +178,8 @@ fn a_new_reference_is_followed_from_the_next_call() {
         radius: 1.5,
         rate: 0.8,
         phase: 1.0,
-    };
+    }
+    .into();
     let new_plan: Arc<dyn wmr_mpc::reference::Reference> =
         Arc::from(other.build_reference().unwrap());
     tracker.set_reference(new_plan);

@@ -24,7 +24,7 @@ use anyhow::{anyhow, Context, Result};
 use wmr_mpc::control::{DriveCommand, OutputMode, Prediction, Tracker};
 use wmr_mpc::reference::Reference;
 use wmr_mpc::scenario::Scenario;
-use wmr_mpc::sim::{ClosedLoop, Simulation, StepRecord};
+use wmr_mpc::sim::{ClosedLoop, Simulation, StepView};
 
 use super::cdr::CdrWriter;
 use super::frames::{self, Geometry};
@@ -112,7 +112,11 @@ pub struct Recorder {
     channel_state: BTreeMap<u16, (&'static str, u32)>,
     cdr: CdrWriter,
     geometry: Geometry,
-    reference: Box<dyn Reference>,
+    /// The address of the reference of the last step: a new one (a replan)
+    /// is published on `/reference/path`.
+    plan: usize,
+    /// The run's duration (s): how far a new plan is drawn.
+    duration: f64,
     /// The controller's output mode: what `/cmd` carries.
     output: OutputMode,
     /// Window grid without a prediction: (dt, horizon N).
@@ -194,7 +198,8 @@ impl Recorder {
             channel_state,
             cdr: CdrWriter::new(),
             geometry: Geometry::of(scenario)?,
-            reference: scenario.build_reference()?,
+            plan: 0,
+            duration: scenario.duration,
             output: scenario.controller.output,
             default_grid: (scenario.controller.mpc.dt, scenario.controller.mpc.horizon),
             poses: Vec::new(),
@@ -228,14 +233,25 @@ impl Recorder {
                 rotation: super::messages::Quat::IDENTITY,
             });
         self.write(self.ch.tf_static, 0, &TfMessage { transforms: &fixed })?;
-        let steps = scenario.steps().max(1);
-        let n = steps.min(MAX_PATH_POSES);
-        let h = scenario.duration / n as f64;
+        let reference = scenario.build_reference()?;
+        self.write_reference_path(reference.as_ref(), 0.0, scenario.steps())
+    }
+
+    /// `/reference/path`: `reference` from `t0` to the end of the run, at
+    /// most [`MAX_PATH_POSES`] poses over its `steps` steps.
+    fn write_reference_path(
+        &mut self,
+        reference: &dyn Reference,
+        t0: f64,
+        steps: usize,
+    ) -> Result<()> {
+        let n = steps.clamp(1, MAX_PATH_POSES);
+        let h = (self.duration - t0).max(0.0) / n as f64;
         let mut poses = std::mem::take(&mut self.poses);
         poses.clear();
         poses.extend((0..=n).map(|j| {
-            let t = j as f64 * h;
-            let s = self.reference.sample(t);
+            let t = t0 + j as f64 * h;
+            let s = reference.sample(t);
             TimedPose {
                 stamp: Time::from_nanos(nanos(t)),
                 pose: Pose::planar(s.position[0], s.position[1], s.heading()),
@@ -243,7 +259,7 @@ impl Recorder {
         }));
         let result = self.write_path(
             (self.ch.reference_path, self.ch.reference_path_points),
-            0,
+            nanos(t0),
             &poses,
         );
         self.poses = poses;
@@ -251,10 +267,11 @@ impl Recorder {
     }
 
     /// Writes one control step; a write error is kept for [`Self::finish`].
-    pub fn record(&mut self, record: &StepRecord, prediction: Option<Prediction<'_>>) {
+    pub fn record(&mut self, view: StepView<'_>) {
+        let record = view.record;
         if self.error.is_none() {
             let start = Instant::now();
-            if let Err(e) = self.try_record(record, prediction) {
+            if let Err(e) = self.try_record(view) {
                 let at = format!("writing {} at t = {} s", self.path.display(), record.t);
                 self.error = Some(e.context(at));
             }
@@ -262,7 +279,16 @@ impl Recorder {
         }
     }
 
-    fn try_record(&mut self, r: &StepRecord, prediction: Option<Prediction<'_>>) -> Result<()> {
+    fn try_record(&mut self, view: StepView<'_>) -> Result<()> {
+        let (r, prediction) = (view.record, view.prediction);
+        let plan = view.reference as *const dyn Reference as *const u8 as usize;
+        if self.plan != 0 && plan != self.plan {
+            let steps = ((self.duration - r.t) / self.default_grid.0)
+                .ceil()
+                .max(1.0) as usize;
+            self.write_reference_path(view.reference, r.t, steps)?;
+        }
+        self.plan = plan;
         let ns = nanos(r.t);
         let stamp = Time::from_nanos(ns);
         let odom = Header {
@@ -339,7 +365,7 @@ impl Recorder {
             error: [e[0], e[1]],
         };
         self.write(self.ch.status, ns, &status)?;
-        self.write_horizon(ns, r.t, prediction)
+        self.write_horizon(ns, r.t, prediction, view.reference)
     }
 
     /// `/cmd`: the step's command in the output mode.
@@ -368,7 +394,13 @@ impl Recorder {
     }
 
     /// The reference window and the prediction over the horizon.
-    fn write_horizon(&mut self, ns: u64, t: f64, prediction: Option<Prediction<'_>>) -> Result<()> {
+    fn write_horizon(
+        &mut self,
+        ns: u64,
+        t: f64,
+        prediction: Option<Prediction<'_>>,
+        reference: &dyn Reference,
+    ) -> Result<()> {
         let (t0, dt, n) = match &prediction {
             Some(p) => (p.t0, p.dt, p.outputs.len().saturating_sub(1)),
             None => (t, self.default_grid.0, self.default_grid.1),
@@ -377,7 +409,7 @@ impl Recorder {
         poses.clear();
         poses.extend((0..=n).map(|i| {
             let ti = t0 + i as f64 * dt;
-            let s = self.reference.sample(ti);
+            let s = reference.sample(ti);
             TimedPose {
                 stamp: Time::from_nanos(nanos(ti)),
                 pose: Pose::planar(s.position[0], s.position[1], s.heading()),
@@ -492,17 +524,17 @@ pub fn simulate(
     tracker: &mut Tracker,
     scenario: &Scenario,
     path: Option<&Path>,
-    mut observe: impl FnMut(&StepRecord, Option<Prediction<'_>>),
+    mut observe: impl FnMut(StepView<'_>),
 ) -> Result<(Simulation, Option<Written>)> {
     let mut recorder = match path {
         Some(p) => Some(Recorder::create(p, scenario, tracker.controller().name())?),
         None => None,
     };
-    let sim = closed_loop.run_with(tracker, |record, prediction| {
+    let sim = closed_loop.run_with(tracker, |view| {
         if let Some(r) = recorder.as_mut() {
-            r.record(record, prediction);
+            r.record(view);
         }
-        observe(record, prediction);
+        observe(view);
     });
     let written = recorder.map(Recorder::finish).transpose()?;
     Ok((sim, written))
@@ -551,8 +583,7 @@ mod tests {
             let path = temp_file(mode.as_str());
             let mut tracker = s.tracker().unwrap();
             let closed_loop = s.closed_loop().unwrap();
-            let (sim, _) =
-                simulate(&closed_loop, &mut tracker, &s, Some(&path), |_, _| {}).unwrap();
+            let (sim, _) = simulate(&closed_loop, &mut tracker, &s, Some(&path), |_| {}).unwrap();
             let bytes = std::fs::read(&path).unwrap();
             std::fs::remove_file(&path).ok();
             let summary = ::mcap::Summary::read(&bytes).unwrap().unwrap();
@@ -606,7 +637,7 @@ mod tests {
         let s = short_scenario();
         let closed_loop = s.closed_loop().unwrap();
         let mut tracker = s.tracker().unwrap();
-        let err = simulate(&closed_loop, &mut tracker, &s, Some(full), |_, _| {}).unwrap_err();
+        let err = simulate(&closed_loop, &mut tracker, &s, Some(full), |_| {}).unwrap_err();
         let msg = format!("{err:#}");
         assert!(msg.contains("/dev/full"), "{msg}");
     }

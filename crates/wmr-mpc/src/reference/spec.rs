@@ -122,8 +122,12 @@ enum RawKind {
 /// have and fills in the defaults.
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawReference {
+pub(super) struct RawReference {
     kind: RawKind,
+    /// `[[reference.replan]]` entries only: when the plan takes over (s).
+    pub(super) at: Option<f64>,
+    /// `[[reference.replan]]`: the plans that replace this one.
+    pub(super) replan: Option<Vec<RawReference>>,
     #[serde(default, deserialize_with = "crate::fixed_array::exact_option")]
     center: Option<[f64; 2]>,
     radius: Option<f64>,
@@ -173,6 +177,14 @@ impl TryFrom<RawReference> for ReferenceSpec {
     type Error = String;
 
     fn try_from(raw: RawReference) -> std::result::Result<Self, String> {
+        if raw.at.is_some() {
+            return Err(
+                "`at` belongs to a `[[reference.replan]]` entry, not to `[reference]`".into(),
+            );
+        }
+        if raw.replan.is_some() {
+            return Err("a `[[reference.replan]]` entry cannot hold replans of its own".into());
+        }
         let (name, keys): (&str, &[&str]) = match raw.kind {
             RawKind::Circle => ("circle", &["center", "radius", "rate", "phase"]),
             RawKind::FigureEight => (
@@ -408,6 +420,18 @@ impl ReferenceSpec {
     /// `robot` controlled at `point`: a path's wheel-speed limit needs the
     /// geometry (the analytic shapes do not use it).
     pub fn build(&self, robot: &RobotParams, point: OutputPoint) -> Result<Box<dyn Reference>> {
+        self.build_from(robot, point, Start::default())
+    }
+
+    /// [`build`](Self::build) with the time law of an untimed path starting
+    /// at `start` (a plan that takes over during a run); the other kinds
+    /// ignore `start` (their time is the run's).
+    pub fn build_from(
+        &self,
+        robot: &RobotParams,
+        point: OutputPoint,
+        start: Start,
+    ) -> Result<Box<dyn Reference>> {
         self.validate()?;
         let v = |a: [f64; 2]| Vector2::new(a[0], a[1]);
         Ok(match *self {
@@ -458,7 +482,7 @@ impl ReferenceSpec {
                 corner_radius,
                 speed,
             }),
-            ReferenceSpec::Path(ref p) => Box::new(p.build(robot, point, Start::default())?),
+            ReferenceSpec::Path(ref p) => Box::new(p.build(robot, point, start)?),
         })
     }
 

@@ -25,10 +25,14 @@ pub use sensor::Sensor;
 
 use nalgebra::Vector2;
 
+use std::sync::Arc;
+
 use crate::control::odometry::wheel_speeds_of_twist;
 use crate::control::{DriveCommand, Prediction, QpReport, Setpoints, Tracker};
+use crate::error::Result;
 use crate::feedback::FeedbackLinearization;
 use crate::model::RobotState;
+use crate::reference::{RefSample, Reference};
 
 /// Everything recorded about one control step (state at the start of the step).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -87,6 +91,37 @@ pub enum Outcome {
         /// `"state"` after integrating step `step - 1`.
         quantity: &'static str,
     },
+    /// Stopped early: a plan that was to take over could not be built.
+    Replan {
+        /// Step index at which it was to take over.
+        step: usize,
+        /// Why it could not.
+        reason: String,
+    },
+}
+
+/// Builds a new reference when it takes over: from the step's time and the
+/// old reference's sample then (see [`crate::reference::Replan::build`]).
+pub type PlanBuilder = dyn Fn(f64, &RefSample) -> Result<Box<dyn Reference>> + Send + Sync;
+
+/// A plan that replaces the tracker's reference during the run.
+pub struct ScheduledPlan {
+    /// It takes over at the first step whose time is at or after `at` (s),
+    /// within `1e-9` of a period.
+    pub at: f64,
+    /// Builds it.
+    pub build: Box<PlanBuilder>,
+}
+
+/// What an observer of the closed loop sees after each step.
+#[derive(Clone, Copy)]
+pub struct StepView<'a> {
+    /// The step's record.
+    pub record: &'a StepRecord,
+    /// The controller's plan of the step ([`Tracker::prediction`]).
+    pub prediction: Option<Prediction<'a>>,
+    /// The reference the step followed (it changes at replans).
+    pub reference: &'a dyn Reference,
 }
 
 /// Result of a closed-loop run.
@@ -118,25 +153,42 @@ pub struct ClosedLoop {
     pub dt: f64,
     /// Number of control steps.
     pub steps: usize,
+    /// Plans that replace the tracker's reference during the run, in time
+    /// order ([`Tracker::set_reference`]).
+    pub replans: Vec<ScheduledPlan>,
 }
 
 impl ClosedLoop {
     /// Runs `tracker` in the loop; calls `observe` after each step with
-    /// the step's record and the controller's plan of that step
-    /// ([`Tracker::prediction`]), e.g. to stream a log or keep the plans
-    /// of chosen steps.
+    /// the step's record, the controller's plan of that step and the
+    /// reference it followed ([`StepView`]), e.g. to stream a log or keep
+    /// the plans of chosen steps.
     pub fn run_with(
         &self,
         tracker: &mut Tracker,
-        mut observe: impl FnMut(&StepRecord, Option<Prediction<'_>>),
+        mut observe: impl FnMut(StepView<'_>),
     ) -> Simulation {
         let mut records = Vec::with_capacity(self.steps);
         let mut sensor = Sensor::new(self.noise, self.delay, *self.plant.model().params());
         let mut plant = self.plant.initial_state(self.initial);
         let mut outcome = Outcome::Completed;
         let non_finite = |step, quantity| Outcome::NonFinite { step, quantity };
-        for k in 0..self.steps {
+        let mut replans = self.replans.iter().peekable();
+        'steps: for k in 0..self.steps {
             let t = k as f64 * self.dt;
+            while let Some(plan) = replans.next_if(|p| t >= p.at - 1e-9 * self.dt) {
+                let old = tracker.reference().sample(t);
+                match (plan.build)(t, &old) {
+                    Ok(new) => tracker.set_reference(Arc::from(new)),
+                    Err(e) => {
+                        outcome = Outcome::Replan {
+                            step: k,
+                            reason: e.to_string(),
+                        };
+                        break 'steps;
+                    }
+                }
+            }
             let reference = tracker.reference().sample(t).position;
             if !reference.iter().all(|x| x.is_finite()) {
                 outcome = non_finite(k, "reference");
@@ -180,7 +232,11 @@ impl ClosedLoop {
                 break;
             }
             records.push(record);
-            observe(&record, tracker.prediction());
+            observe(StepView {
+                record: &record,
+                prediction: tracker.prediction(),
+                reference: tracker.reference().as_ref(),
+            });
             plant = self.plant.step(t, &plant, &input, self.dt);
             if !plant.robot.is_finite() {
                 outcome = non_finite(k + 1, "state");
@@ -196,7 +252,7 @@ impl ClosedLoop {
 
     /// Runs `tracker` in the loop.
     pub fn run(&self, tracker: &mut Tracker) -> Simulation {
-        self.run_with(tracker, |_, _| {})
+        self.run_with(tracker, |_| {})
     }
 
     /// What the drive makes of `command`: the torques asked of the motors,
