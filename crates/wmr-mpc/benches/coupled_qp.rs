@@ -33,7 +33,7 @@ struct Recording {
 }
 
 fn record(name: &'static str) -> Recording {
-    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
     let scenario = Scenario::from_toml(&std::fs::read_to_string(path).unwrap()).unwrap();
     let settings = scenario.controller.mpc;
     let model = RobotModel::new(scenario.robot).unwrap();

@@ -151,6 +151,7 @@ pub(crate) fn position(field: &str, value: f64) -> Result<()> {
 }
 
 /// Checks that `value` is a positive length of at most [`MAX_POSITION`].
+#[cfg_attr(not(feature = "scenario"), allow(dead_code))]
 pub(crate) fn length(field: &str, value: f64) -> Result<()> {
     if value.is_finite() && value > 0.0 && value <= MAX_POSITION {
         Ok(())

@@ -25,7 +25,6 @@
 //! `T_v = S'MS Phi^-1`, which is what wheel-level limits need.
 
 use nalgebra::{Matrix2, Matrix2x5, Vector2};
-use serde::{Deserialize, Serialize};
 
 use crate::error::{finite, Error, Result};
 use crate::model::{RobotModel, RobotState};
@@ -38,8 +37,9 @@ pub const MIN_AXLE_DISTANCE: f64 = 1e-3;
 ///
 /// Default `x_r = 0.2 m, y_r = 0`: 0.2 m ahead of the centre of mass, so with
 /// the default `d = 0.3 m` the point is 0.5 m ahead of the wheel axle.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct OutputPoint {
     /// Forward offset from `P_c` (m). Default 0.2.
     pub x_r: f64,

@@ -43,21 +43,26 @@
 //! stays under 1 cm over the last 5 s.
 //!
 
-#![doc = concat!("```\n", include_str!("../examples/external_loop.rs"), "```")]
+#![cfg_attr(feature = "scenario", doc = concat!("```\n", include_str!("../examples/external_loop.rs"), "```"))]
 
 pub mod control;
 pub mod discrete;
 pub mod error;
 pub mod feedback;
+#[cfg(feature = "serde")]
 mod fixed_array;
+#[cfg(feature = "scenario")]
 pub mod metrics;
 pub mod model;
 pub mod mpc;
 pub mod qp;
 pub mod reference;
+#[cfg(feature = "scenario")]
 pub mod scenario;
 pub mod sim;
+#[cfg(feature = "scenario")]
 pub mod sweep;
+#[cfg(feature = "scenario")]
 pub mod uncertainty;
 
 pub use error::{Error, Result};

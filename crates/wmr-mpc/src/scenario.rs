@@ -358,19 +358,19 @@ pub const PRESETS: &[&str] = &[
 /// The text of a shipped scenario file, embedded at build time.
 fn shipped_text(name: &str) -> Option<&'static str> {
     Some(match name {
-        "paper-circle" => include_str!("../../../scenarios/paper-circle.toml"),
-        "figure-eight" => include_str!("../../../scenarios/figure-eight.toml"),
-        "line-offset" => include_str!("../../../scenarios/line-offset.toml"),
-        "fast-circle" => include_str!("../../../scenarios/fast-circle.toml"),
-        "lemniscate" => include_str!("../../../scenarios/lemniscate.toml"),
-        "rounded-square" => include_str!("../../../scenarios/rounded-square.toml"),
-        "paper-circle-robust" => include_str!("../../../scenarios/paper-circle-robust.toml"),
-        "fast-circle-wheel" => include_str!("../../../scenarios/fast-circle-wheel.toml"),
-        "rounded-square-wheel" => include_str!("../../../scenarios/rounded-square-wheel.toml"),
+        "paper-circle" => include_str!("../scenarios/paper-circle.toml"),
+        "figure-eight" => include_str!("../scenarios/figure-eight.toml"),
+        "line-offset" => include_str!("../scenarios/line-offset.toml"),
+        "fast-circle" => include_str!("../scenarios/fast-circle.toml"),
+        "lemniscate" => include_str!("../scenarios/lemniscate.toml"),
+        "rounded-square" => include_str!("../scenarios/rounded-square.toml"),
+        "paper-circle-robust" => include_str!("../scenarios/paper-circle-robust.toml"),
+        "fast-circle-wheel" => include_str!("../scenarios/fast-circle-wheel.toml"),
+        "rounded-square-wheel" => include_str!("../scenarios/rounded-square-wheel.toml"),
         "paper-circle-robust-plain" => {
-            include_str!("../../../scenarios/paper-circle-robust-plain.toml")
+            include_str!("../scenarios/paper-circle-robust-plain.toml")
         }
-        "path-waypoints" => include_str!("../../../scenarios/path-waypoints.toml"),
+        "path-waypoints" => include_str!("../scenarios/path-waypoints.toml"),
         _ => return None,
     })
 }
@@ -378,7 +378,7 @@ fn shipped_text(name: &str) -> Option<&'static str> {
 /// The text of a data file next to the shipped scenarios (a path's `file`).
 fn shipped_file(name: &str) -> Option<&'static str> {
     Some(match name {
-        "path-waypoints.csv" => include_str!("../../../scenarios/path-waypoints.csv"),
+        "path-waypoints.csv" => include_str!("../scenarios/path-waypoints.csv"),
         _ => return None,
     })
 }

@@ -169,10 +169,7 @@ fn the_profile_of_a_scenario_path() {
 /// from the embedded copy).
 #[test]
 fn preset_and_file_agree() {
-    let dir = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/path-waypoints.toml"
-    );
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/path-waypoints.toml");
     assert_eq!(
         Scenario::load(dir).unwrap(),
         Scenario::preset("path-waypoints").unwrap()

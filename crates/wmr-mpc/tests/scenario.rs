@@ -5,7 +5,7 @@ use wmr_mpc::scenario::Scenario;
 use wmr_mpc::Error;
 
 fn shipped(name: &str) -> String {
-    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
     std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{path}: {e}"))
 }
 
@@ -21,7 +21,7 @@ fn every_preset_is_valid_and_named_after_its_file() {
     for name in wmr_mpc::scenario::PRESETS {
         let s = Scenario::preset(name).unwrap();
         assert_eq!(&s.name, name);
-        let file = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+        let file = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
         assert_eq!(s, Scenario::load(file).unwrap());
         assert!(
             s.plant.torque_limit.is_some() || *name == "paper-circle",

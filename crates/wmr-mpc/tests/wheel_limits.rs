@@ -25,7 +25,7 @@ use wmr_mpc::sim::{Plant, Simulation};
 use wmr_qp_testkit::verify::residual as kkt_residual;
 
 fn shipped(name: &str) -> Scenario {
-    let path = format!("{}/../../scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
+    let path = format!("{}/scenarios/{name}.toml", env!("CARGO_MANIFEST_DIR"));
     Scenario::from_toml(&std::fs::read_to_string(&path).unwrap()).unwrap()
 }
 

@@ -16,14 +16,14 @@
 //! the law, so the set-point carries the planned output acceleration `v`.
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 use super::odometry::twist_of_wheel_speeds;
 use crate::model::{RobotModel, RobotState};
 
 /// Which command the controller outputs (`[controller] output`).
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum OutputMode {
     /// Wheel torques (N m), the paper's. Default.
     #[default]

@@ -24,7 +24,6 @@
 //! `(16, 6)` 0.855, `(16, 8)` 0.940.
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 use super::{Command, Controller};
 use crate::error::{positive, Result};
@@ -36,8 +35,9 @@ use crate::reference::Reference;
 ///
 /// Defaults: `k_p = 32 1/s^2`, `k_d = 12 1/s` (damping ratio 1.06, natural
 /// frequency 5.7 rad/s), `a_max = 3 m/s^2` (the MPC's default bound).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct FlPdSettings {
     /// Position gain `k_p` (1/s^2). Default 32.
     pub kp: f64,

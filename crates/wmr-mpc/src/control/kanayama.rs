@@ -40,7 +40,6 @@
 //! `(16, 10, 8, 10)` 0.596.
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 use super::inner_loop::InnerLoop;
 use super::kinematic::{axle_pose, robot_frame_error, ReferencePose, ReferenceRobot};
@@ -54,8 +53,9 @@ use crate::reference::Reference;
 ///
 /// Defaults: `k_x = 8 1/s`, `k_y = 5 1/m^2`, `k_t = 4 1/m`, reference pose
 /// `feasible`, wheel-speed gain `20 1/s`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct KanayamaSettings {
     /// Gain on the along-track error `k_x` (1/s). Default 8.
     pub k_x: f64,

@@ -39,7 +39,6 @@
 //!   Kept for comparison.
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 use crate::feedback::OutputPoint;
 use crate::model::{RobotModel, RobotState};
@@ -52,8 +51,9 @@ const MAX_STEPS_PER_ADVANCE: f64 = 100_000.0;
 
 /// How the kinematic controllers turn the output point's reference into a
 /// pose reference (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum ReferencePose {
     /// Heading of a reference robot whose output point follows `y*` exactly
     /// (integrated zero dynamics). Default.

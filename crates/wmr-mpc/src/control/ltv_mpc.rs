@@ -52,7 +52,6 @@
 use std::time::Instant;
 
 use nalgebra::{DMatrix, DVector, Vector2};
-use serde::{Deserialize, Serialize};
 
 use super::inner_loop::InnerLoop;
 use super::kinematic::{axle_pose, wrap_angle, PoseRef, ReferencePose, ReferenceRobot};
@@ -71,8 +70,9 @@ pub const LTV_MAX_HORIZON: usize = 200;
 /// Defaults: `N = 40`, `dt = 0.05 s`, `Q = diag(1, 1, 0.5)`, `R = diag(0.1, 0.1)`,
 /// `v_max = 4 m/s`, `omega_max = 4 rad/s`, `a_max = 4 m/s^2`,
 /// `alpha_max = 8 rad/s^2`, reference pose `feasible`, wheel-speed gain `30 1/s`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct LtvMpcSettings {
     /// Prediction horizon `N` (steps). Default 40.
     pub horizon: usize,
@@ -80,10 +80,16 @@ pub struct LtvMpcSettings {
     /// control period. Default 0.05.
     pub dt: f64,
     /// State weights `(q_x, q_y, q_phi)` (1/m^2, 1/m^2, 1/rad^2). Default `[1, 1, 0.5]`.
-    #[serde(deserialize_with = "crate::fixed_array::exact")]
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::fixed_array::exact")
+    )]
     pub q: [f64; 3],
     /// Input weights `(r_v, r_omega)` (s^2/m^2, s^2/rad^2). Default `[0.1, 0.1]`.
-    #[serde(deserialize_with = "crate::fixed_array::exact")]
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::fixed_array::exact")
+    )]
     pub r: [f64; 2],
     /// Bound on the forward speed `|v|` (m/s). Default 4.
     pub v_max: f64,

@@ -15,7 +15,9 @@ pub mod fl_pd;
 pub mod inner_loop;
 pub mod kanayama;
 pub mod kinematic;
+#[cfg(feature = "clarabel")]
 pub mod ltv_mpc;
+#[cfg(feature = "nmpc")]
 pub mod nmpc;
 pub mod odometry;
 pub mod pure_pursuit;
@@ -26,7 +28,9 @@ pub use fl_pd::{FlPd, FlPdSettings};
 pub use inner_loop::InnerLoop;
 pub use kanayama::{Kanayama, KanayamaSettings};
 pub use kinematic::ReferencePose;
+#[cfg(feature = "clarabel")]
 pub use ltv_mpc::{LtvMpc, LtvMpcSettings};
+#[cfg(feature = "nmpc")]
 pub use nmpc::{Nmpc, NmpcSettings};
 pub use odometry::{Motion, Odometry, Pose2};
 pub use pure_pursuit::{PurePursuit, PurePursuitSettings};

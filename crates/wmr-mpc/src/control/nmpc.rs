@@ -62,7 +62,6 @@ use optimization_engine::constraints::Rectangle;
 use optimization_engine::core::ExitStatus;
 use optimization_engine::panoc::{PANOCCache, PANOCOptimizer};
 use optimization_engine::{FunctionCallResult, Problem};
-use serde::{Deserialize, Serialize};
 
 use super::inner_loop::InnerLoop;
 use super::kinematic::{axle_pose, Pose, PoseRef, ReferencePose, ReferenceRobot};
@@ -83,8 +82,9 @@ pub const NMPC_MAX_HORIZON: usize = 200;
 /// `terminal_position = 100`, `terminal_heading = 50`, `v_max = 4 m/s`,
 /// `omega_max = 4 rad/s`, PANOC tolerance `1e-6`, at most 100 iterations,
 /// L-BFGS memory 10, reference pose `feasible`, wheel-speed gain `15 1/s`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct NmpcSettings {
     /// Prediction horizon `N` (steps). Default 10.
     pub horizon: usize,
@@ -95,7 +95,10 @@ pub struct NmpcSettings {
     /// Stage weight on the heading error term `2 (1 - cos e_phi)`. Default 0.5.
     pub q_heading: f64,
     /// Weights on the squared input deviations `(v - v*, omega - omega*)`. Default `[0.1, 0.1]`.
-    #[serde(deserialize_with = "crate::fixed_array::exact")]
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::fixed_array::exact")
+    )]
     pub r: [f64; 2],
     /// Terminal weight on the squared position error (1/m^2). Default 100.
     pub terminal_position: f64,

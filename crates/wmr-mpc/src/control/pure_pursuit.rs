@@ -41,7 +41,6 @@
 //! next `(0.05, 0.4, 4, 10)` 1.354.
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 use super::inner_loop::InnerLoop;
 use super::kinematic::{axle_pose, PoseRef, ReferencePose, ReferenceRobot};
@@ -60,8 +59,9 @@ const SEARCH_SPAN: f64 = 10.0;
 ///
 /// Defaults: `lookahead = 0.05 m`, `lookahead_time = 0.4 s`, `k_s = 4 1/s`,
 /// `v_max = 4 m/s`, reference pose `feasible`, wheel-speed gain `5 1/s`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct PurePursuitSettings {
     /// Constant part of the look-ahead distance (m). Default 0.05.
     pub lookahead: f64,

@@ -1,14 +1,13 @@
 //! Physical parameters of the differential-drive robot.
 
-use serde::{Deserialize, Serialize};
-
 use crate::error::{positive, Error, Result};
 
 /// How the mass coupling between translation and rotation is modelled: the
 /// coefficient `kappa` in `M13 = kappa sin(phi)`, `M23 = -kappa cos(phi)` and
 /// in the velocity terms `V = [kappa phi'^2 cos(phi), kappa phi'^2 sin(phi), 0, 0, 0]`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Coupling {
     /// `kappa = 2 m_w d`: derived from the kinetic energy with `(x_c, y_c)` at
     /// the platform's centre of mass, as the constraints (2) define it. Default.
@@ -26,8 +25,9 @@ pub enum Coupling {
 /// (the robot of Fierro & Lewis (1997) and the many papers that reuse it):
 /// `b = 0.75, d = 0.3, r = 0.15, m_c = 30, m_w = 1, I_c = 15.625,
 /// I_w = 0.005, I_m = 0.0025`, coupling [`Coupling::Derived`].
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct RobotParams {
     /// Platform mass without wheels and motors `m_c` (kg). Default 30.
     pub m_c: f64,

@@ -12,8 +12,7 @@ use super::prediction::Condensed;
 use super::settings::{Formulation, Interval, MpcSettings, SolverKind};
 use crate::error::Result;
 use crate::qp::{
-    ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver,
-    SoftPenalty, SolveInfo,
+    DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver, SoftPenalty, SolveInfo,
 };
 
 /// Position, velocity and acceleration of the reference on one axis at one
@@ -99,9 +98,7 @@ impl AxisQp {
                     ..DualActiveSetSettings::default()
                 },
             )?),
-            SolverKind::Clarabel => {
-                Box::new(ClarabelQp::new(&problem, ClarabelSettings::default())?)
-            }
+            SolverKind::Clarabel => crate::qp::clarabel_solver(&problem)?,
         };
         Ok(AxisQp {
             n,

@@ -93,8 +93,7 @@ use crate::error::Result;
 use crate::feedback::FeedbackLinearization;
 use crate::model::RobotState;
 use crate::qp::{
-    ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver,
-    QpStatus, SoftPenalty, SolveInfo,
+    DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver, QpStatus, SoftPenalty, SolveInfo,
 };
 use crate::reference::RefSample;
 
@@ -213,9 +212,7 @@ impl CoupledQp {
                     ..DualActiveSetSettings::default()
                 },
             )?),
-            SolverKind::Clarabel => {
-                Box::new(ClarabelQp::new(&problem, ClarabelSettings::default())?)
-            }
+            SolverKind::Clarabel => crate::qp::clarabel_solver(&problem)?,
         };
         Ok(CoupledQp {
             n,

@@ -37,15 +37,15 @@
 //! heading changes of the horizon.
 
 use nalgebra::{Matrix2, Vector2, Vector5};
-use serde::{Deserialize, Serialize};
 
 use crate::error::{non_negative, positive, Error, Result};
 use crate::feedback::FeedbackLinearization;
 use crate::model::RobotState;
 
 /// How the MPC bounds its inputs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum ConstraintMode {
     /// The paper's: one QP per axis with the box `|v_i| <= a_max` (and the
     /// optional output boxes). Default.
@@ -61,8 +61,9 @@ pub enum ConstraintMode {
 /// optional (default none); a limit `x` means `|quantity| <= x`.
 ///
 /// Defaults: no limit, `heading_tolerance = 0.01` rad.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct Limits {
     /// Wheel torque `|tau_i|` (N m). Hard at the current step (exact there),
     /// soft along the horizon. Default none.

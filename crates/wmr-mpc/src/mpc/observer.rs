@@ -29,7 +29,6 @@
 //! cancelled.
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 use crate::error::{positive, Error, Result};
 use crate::model::{RobotModel, RobotState};
@@ -40,8 +39,9 @@ const SUBSTEPS: usize = 4;
 
 /// Settings of the observer. Defaults: bandwidth 10 rad/s, no delay,
 /// disturbance estimated.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct ObserverSettings {
     /// Bandwidth of the wheel-speed and disturbance estimate (rad/s): both
     /// poles at `exp(-bandwidth h)`. Default 10.

@@ -1,14 +1,13 @@
 //! Settings of the feedback-linearization MPC.
 
-use serde::{Deserialize, Serialize};
-
 use super::limits::{ConstraintMode, Limits};
 use super::observer::ObserverSettings;
 use crate::error::{non_negative, positive, Error, Result};
 
 /// Which cost the MPC minimizes (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Formulation {
     /// MPC on the error system `e = y - y*`, input `u~ = v - y*''`, the
     /// reference known over the horizon. Default.
@@ -20,8 +19,9 @@ pub enum Formulation {
 }
 
 /// QP backend used by the MPC.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum SolverKind {
     /// The project's dense dual active-set solver: exact, warm-started,
     /// allocation-free. Default.
@@ -35,14 +35,21 @@ pub enum SolverKind {
 pub type Interval = [f64; 2];
 
 /// Box bounds on the two output axes.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields))]
 pub struct AxisBounds {
     /// Bounds on the x axis `[min, max]`.
-    #[serde(deserialize_with = "crate::fixed_array::exact")]
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::fixed_array::exact")
+    )]
     pub x: Interval,
     /// Bounds on the y axis `[min, max]`.
-    #[serde(deserialize_with = "crate::fixed_array::exact")]
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::fixed_array::exact")
+    )]
     pub y: Interval,
 }
 
@@ -77,8 +84,9 @@ impl AxisBounds {
 /// formulation, `|v| <= 3 m/s^2` per axis, no output bounds, soft-row penalty
 /// `1e4 s + 1/2 10 s^2`, the dual active-set solver, `constraint_mode =
 /// "box"` with no wheel limits.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct MpcSettings {
     /// Prediction horizon `N` (steps). Default 20.
     pub horizon: usize,

@@ -12,21 +12,27 @@ pub mod hermite;
 pub mod jet;
 mod lookup;
 pub mod path;
+#[cfg(feature = "scenario")]
 mod path_spec;
 mod path_table;
 mod piecewise;
+#[cfg(feature = "scenario")]
 mod replan;
 mod shapes;
+#[cfg(feature = "scenario")]
 mod spec;
 pub mod spline;
 mod suite;
 pub mod time_law;
 
 pub use path::Path;
+#[cfg(feature = "scenario")]
 pub use path_spec::{PathLimits, PathSource, PathSpec, ReadFile};
 pub use path_table::{Column, PathTable};
+#[cfg(feature = "scenario")]
 pub use replan::{ReferenceSettings, Replan};
 pub use shapes::{Circle, FigureEight, Line};
+#[cfg(feature = "scenario")]
 pub use spec::ReferenceSpec;
 pub use suite::{Lemniscate, RoundedSquare, TwoCircles};
 pub use time_law::{ProfilePoint, SpeedLimits, SpeedProfile, Start, WheelSpeedLimit};

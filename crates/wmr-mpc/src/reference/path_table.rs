@@ -6,15 +6,18 @@
 //! geometric (`x, y`, optionally `speed`, a per-point speed cap). Columns
 //! may come in any order.
 
-use serde::{Deserialize, Serialize};
+// Without `scenario` there is no CSV reader and no scenario keys: their
+// locators and checks are unused.
+#![cfg_attr(not(feature = "scenario"), allow(dead_code))]
 
 use super::path::Path;
 use super::time_law::{SpeedLimits, Start};
 use crate::error::{number, position, Error, Result};
 
 /// A column of a path table.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "lowercase"))]
 pub enum Column {
     /// Time (s): the table is timed.
     T,
@@ -281,6 +284,7 @@ impl PathTable {
     /// blank lines and lines starting with `#` are skipped, fields are
     /// trimmed. `file` names the file in errors, which give the row, the
     /// line and the column of a bad value.
+    #[cfg(feature = "scenario")]
     pub fn from_csv(text: &str, file: &str) -> Result<PathTable> {
         let mut reader = csv::ReaderBuilder::new()
             .has_headers(true)

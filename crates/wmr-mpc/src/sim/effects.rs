@@ -37,7 +37,6 @@
 //! velocity barely changes).
 
 use nalgebra::{Matrix2, Vector2, Vector5};
-use serde::{Deserialize, Serialize};
 
 use crate::error::{non_negative, positive, within, Error, Result, MAX_PUSH};
 use crate::model::{Matrix5x2, RobotModel, RobotParams, RobotState};
@@ -46,8 +45,9 @@ use crate::model::{Matrix5x2, RobotModel, RobotParams, RobotState};
 /// (`[plant.params]` if given, else `[robot]`). Every factor defaults to 1
 /// (no mismatch); `m_c = 1.3` makes the plant's platform 30 % heavier than
 /// the base value. The mass coupling model is not scaled.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct Mismatch {
     /// Factor on `m_c`. Default 1.
     pub m_c: f64,
@@ -129,8 +129,9 @@ impl Mismatch {
 
 /// Gaussian measurement noise (standard deviations; zero means exact).
 /// Default: no noise, seed 0.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize, Default)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct SensorNoise {
     /// Standard deviation of the measured `x_c` (m). Default 0.
     pub x: f64,
@@ -168,8 +169,9 @@ impl SensorNoise {
 }
 
 /// The frame a pulse's force is given in.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Frame {
     /// The world frame. Default.
     #[default]
@@ -181,8 +183,9 @@ pub enum Frame {
 /// An external force and yaw torque on the platform over an interval
 /// `[start, start + duration)`. Defaults: start 0, duration 0.1 s, no force,
 /// world frame, no torque.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct ForcePulse {
     /// Start time (s). Default 0.
     pub start: f64,
@@ -190,7 +193,10 @@ pub struct ForcePulse {
     pub duration: f64,
     /// Force `(F_x, F_y)` at the centre of mass (N), each within
     /// +-[`MAX_PUSH`]. Default `[0, 0]`.
-    #[serde(deserialize_with = "crate::fixed_array::exact")]
+    #[cfg_attr(
+        feature = "serde",
+        serde(deserialize_with = "crate::fixed_array::exact")
+    )]
     pub force: [f64; 2],
     /// Frame of `force`. Default `world`.
     pub frame: Frame,
@@ -243,8 +249,9 @@ impl ForcePulse {
 }
 
 /// Which wheel.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum Wheel {
     /// The right wheel (`theta_r`). Default.
     #[default]
@@ -256,8 +263,9 @@ pub enum Wheel {
 /// Slip of one wheel over `[start, start + duration)`: the ground sees
 /// `(1 - slip) r theta'` (module docs). Defaults: right wheel, start 0,
 /// duration 1 s, slip 0.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct WheelSlip {
     /// The slipping wheel. Default `right`.
     pub wheel: Wheel,
