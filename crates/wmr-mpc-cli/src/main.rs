@@ -10,6 +10,7 @@ mod bench;
 mod compare;
 mod console;
 mod figures;
+mod journal;
 mod mcap;
 mod out_dir;
 mod output;
@@ -17,6 +18,7 @@ mod plot;
 mod pool;
 mod run;
 mod sweep;
+mod tune;
 
 use std::path::PathBuf;
 use std::process::ExitCode;
@@ -84,13 +86,14 @@ enum Command {
     /// histograms.
     Sweep {
         /// Scenario file (TOML) or the name of a built-in scenario.
-        scenario: String,
-        /// Number of runs (1 to 1000000).
-        #[arg(long, default_value_t = 100)]
-        runs: u64,
-        /// Seed: run i draws from (seed, i) only.
-        #[arg(long, default_value_t = 0)]
-        seed: u64,
+        #[arg(required_unless_present = "resume")]
+        scenario: Option<String>,
+        /// Number of runs (1 to 1000000); default 100.
+        #[arg(long)]
+        runs: Option<u64>,
+        /// Seed: run i draws from (seed, i) only; default 0.
+        #[arg(long)]
+        seed: Option<u64>,
         /// Worker threads (at most 256, and no more than the runs are
         /// used); default one per core.
         #[arg(long)]
@@ -106,8 +109,45 @@ enum Command {
         #[arg(long)]
         no_png: bool,
         /// Keep each run's folder `run-<index>/` (config.toml, run.mcap, log.csv).
+        /// Such a sweep cannot be resumed.
         #[arg(long)]
         keep: bool,
+        /// Continue the killed sweep whose output folder is DIR (its
+        /// arguments come from DIR's job.toml).
+        #[arg(long, value_name = "DIR")]
+        resume: Option<PathBuf>,
+    },
+    /// Tune a controller's declared parameters on closed-loop runs:
+    /// best.toml, trials.csv, a table and a figure (docs/tuning.md).
+    Tune {
+        /// Controller name (e.g. kanayama, fl-mpc-wheel).
+        #[arg(long)]
+        controller: Option<String>,
+        /// Tuning scenarios (files or built-in names); default
+        /// paper-circle,figure-eight.
+        #[arg(long, num_args = 1.., value_delimiter = ',')]
+        scenarios: Vec<String>,
+        /// Range of a parameter, NAME=LOW:HIGH[:linear|log] (repeatable).
+        #[arg(long = "param")]
+        params: Vec<String>,
+        /// Largest number of trials (1 to 100000); default 200.
+        #[arg(long)]
+        budget: Option<usize>,
+        /// Criterion penalty per clipped-torque step (m s); default 0.01.
+        #[arg(long)]
+        clip_penalty: Option<f64>,
+        /// Worker threads (at most 256); default one per core.
+        #[arg(long)]
+        jobs: Option<usize>,
+        /// Output folder; default `runs/tune-<controller>`.
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Continue the killed tune whose output folder is DIR.
+        #[arg(long, value_name = "DIR")]
+        resume: Option<PathBuf>,
+        /// Do not write a PNG copy of the figure (SVG only).
+        #[arg(long)]
+        no_png: bool,
     },
     /// Time the QP backends on recorded per-axis QPs of fl-mpc and print
     /// one table (median, p99, ratio to the dual active-set solver, error).
@@ -185,6 +225,7 @@ fn main() -> ExitCode {
             out,
             no_png,
             keep,
+            resume,
         } => sweep::sweep(sweep::SweepArgs {
             scenario,
             runs,
@@ -194,6 +235,28 @@ fn main() -> ExitCode {
             out,
             png: !no_png,
             keep,
+            resume,
+        }),
+        Command::Tune {
+            controller,
+            scenarios,
+            params,
+            budget,
+            clip_penalty,
+            jobs,
+            out,
+            resume,
+            no_png,
+        } => tune::tune(tune::TuneArgs {
+            controller,
+            scenarios,
+            params,
+            budget,
+            clip_penalty,
+            jobs,
+            out,
+            resume,
+            png: !no_png,
         }),
         Command::Bench { quick, out } => bench::bench(quick, out),
     };

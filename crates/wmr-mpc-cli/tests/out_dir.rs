@@ -5,9 +5,7 @@
 
 mod common;
 
-use std::io::{BufRead, BufReader};
 use std::path::Path;
-use std::process::{Child, Stdio};
 
 use common::*;
 
@@ -207,33 +205,6 @@ fn parents_made_for_a_command_that_fails_are_removed_again() {
     assert_eq!(o.status.code(), Some(2));
     std::fs::remove_file(&resume).unwrap();
     assert_eq!(snapshot(&dir), before, "x/y left behind");
-}
-
-/// A child paused at `phase`, after its pause line on standard error.
-fn paused(cwd: &Path, args: &[&str], phase: &str, resume: Option<&Path>) -> Child {
-    let mut cmd = bin(cwd);
-    cmd.args(args)
-        .env("WMR_MPC_TEST_PAUSE_AT", phase)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped());
-    if let Some(r) = resume {
-        cmd.env("WMR_MPC_TEST_RESUME", r);
-    }
-    let mut child = cmd.spawn().unwrap();
-    let mut err = BufReader::new(child.stderr.take().unwrap());
-    let mut line = String::new();
-    loop {
-        line.clear();
-        if err.read_line(&mut line).unwrap() == 0 {
-            panic!("{args:?} ended before pausing at {phase}");
-        }
-        if line.contains(&format!("paused at {phase}")) {
-            break;
-        }
-    }
-    // Keep reading standard error so that the child never blocks on it.
-    std::thread::spawn(move || std::io::copy(&mut err, &mut std::io::sink()));
-    child
 }
 
 #[test]

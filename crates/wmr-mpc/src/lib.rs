@@ -42,6 +42,7 @@ pub mod reference;
 pub mod scenario;
 pub mod sim;
 pub mod sweep;
+pub mod tuning;
 pub mod uncertainty;
 
 pub use error::{Error, Result};

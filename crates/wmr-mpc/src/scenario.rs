@@ -118,6 +118,11 @@ pub enum ControllerKind {
     /// The same controller with weights tuned on the bench's criterion
     /// (`[controller.mpc_tuned]`, default [`MpcSettings::tuned`]).
     FlMpcTuned,
+    /// The paper's controller with the plant's exact wheel limits: one
+    /// coupled QP (`constraint_mode = "wheel"`) whose torque rows are the
+    /// plant's `torque_limit` and motor envelope (`wheel_speed_limit`),
+    /// weights `[controller.mpc_wheel]` ([`WheelWeights`]).
+    FlMpcWheel,
     /// Feedback linearization plus PD and feedforward (Coelho & Nunes 2005).
     FlPd,
     /// Kanayama et al. (1990) kinematic tracking law.
@@ -135,6 +140,7 @@ impl ControllerKind {
     pub const ALL: &'static [ControllerKind] = &[
         ControllerKind::FlMpc,
         ControllerKind::FlMpcTuned,
+        ControllerKind::FlMpcWheel,
         ControllerKind::FlPd,
         ControllerKind::Kanayama,
         ControllerKind::LtvMpc,
@@ -147,6 +153,7 @@ impl ControllerKind {
         match self {
             ControllerKind::FlMpc => "fl-mpc",
             ControllerKind::FlMpcTuned => "fl-mpc-tuned",
+            ControllerKind::FlMpcWheel => "fl-mpc-wheel",
             ControllerKind::FlPd => "fl-pd",
             ControllerKind::Kanayama => "kanayama",
             ControllerKind::LtvMpc => "ltv-mpc",
@@ -187,9 +194,9 @@ impl std::str::FromStr for ControllerKind {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TunedWeights {
-    /// Weight on the squared position error. Default 3000.
+    /// Weight on the squared position error. Default 897.7.
     pub q_pos: f64,
-    /// Weight on the squared velocity error. Default 30.
+    /// Weight on the squared velocity error. Default 0.0149.
     pub q_vel: f64,
     /// Weight on the squared input. Default 1.
     pub r: f64,
@@ -218,6 +225,43 @@ impl TunedWeights {
     }
 }
 
+/// The weights of `fl-mpc-wheel`: the paper's controller in wheel mode
+/// with the plant's limits ([`ControllerSettings::wheel_mpc`]); every other
+/// setting is taken from `[controller.mpc]`.
+///
+/// The defaults were found by `wmr-mpc tune --controller fl-mpc-wheel`
+/// (docs/tuning.md gives the command and the criterion).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WheelWeights {
+    /// Weight on the squared position error. Default 18434.
+    pub q_pos: f64,
+    /// Weight on the squared velocity error. Default 0.0893.
+    pub q_vel: f64,
+    /// Weight on the squared input. Default 1.
+    pub r: f64,
+}
+
+impl Default for WheelWeights {
+    fn default() -> Self {
+        WheelWeights {
+            // wmr-mpc tune --controller fl-mpc-wheel --budget 200 (best.toml)
+            q_pos: 18434.229924091105,
+            q_vel: 0.08925186172992408,
+            r: 1.0,
+        }
+    }
+}
+
+impl WheelWeights {
+    /// Checks every value; `prefix` is the settings path used in messages.
+    pub fn validate(&self, prefix: &str) -> Result<()> {
+        non_negative(&format!("{prefix}.q_pos"), self.q_pos)?;
+        non_negative(&format!("{prefix}.q_vel"), self.q_vel)?;
+        positive(&format!("{prefix}.r"), self.r)
+    }
+}
+
 /// The controller and its settings.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -234,6 +278,9 @@ pub struct ControllerSettings {
     pub mpc: MpcSettings,
     /// Weights of `fl-mpc-tuned` (its other settings are those of `mpc`).
     pub mpc_tuned: TunedWeights,
+    /// Weights of `fl-mpc-wheel` (its other settings are those of `mpc`,
+    /// its limits the plant's).
+    pub mpc_wheel: WheelWeights,
     /// Settings of `fl-pd`.
     pub fl_pd: FlPdSettings,
     /// Settings of `kanayama`.
@@ -555,6 +602,7 @@ impl Scenario {
         non_negative("controller.mpc_tuned.q_pos", tuned.q_pos)?;
         non_negative("controller.mpc_tuned.q_vel", tuned.q_vel)?;
         positive("controller.mpc_tuned.r", tuned.r)?;
+        self.controller.mpc_wheel.validate("controller.mpc_wheel")?;
         self.controller.fl_pd.validate("controller.fl_pd")?;
         self.controller.kanayama.validate("controller.kanayama")?;
         self.controller.ltv_mpc.validate("controller.ltv_mpc")?;
@@ -708,6 +756,7 @@ impl Scenario {
             ControllerKind::FlMpcTuned => {
                 Box::new(FlMpc::new(model, point, c.mpc_tuned.apply(&c.mpc))?)
             }
+            ControllerKind::FlMpcWheel => Box::new(FlMpc::new(model, point, self.wheel_mpc()?)?),
             ControllerKind::FlPd => Box::new(FlPd::new(model, point, c.fl_pd)?),
             ControllerKind::Kanayama => Box::new(Kanayama::new(model, point, c.kanayama)?),
             ControllerKind::LtvMpc => Box::new(LtvMpc::new(model, point, c.ltv_mpc)?),
@@ -716,6 +765,40 @@ impl Scenario {
                 Box::new(PurePursuit::new(model, point, c.pure_pursuit)?)
             }
         })
+    }
+
+    /// The MPC settings of `fl-mpc-wheel`: `[controller.mpc]` with the
+    /// weights of `[controller.mpc_wheel]`, `constraint_mode = "wheel"`
+    /// and the limits `tau_max = plant.torque_limit`, `no_load_speed =
+    /// plant.wheel_speed_limit` (when finite; any other limit of
+    /// `[controller.mpc.limits]` is kept). A plant without a finite torque
+    /// limit is refused: wheel mode needs a limit to be exact about.
+    pub fn wheel_mpc(&self) -> Result<MpcSettings> {
+        let finite = |x: Option<f64>| x.filter(|v| v.is_finite());
+        let Some(tau_max) = finite(self.plant.torque_limit) else {
+            return Err(Error::Inconsistent {
+                fields: "controller.kind, plant.torque_limit".into(),
+                reason: "fl-mpc-wheel takes its limits from the plant: it needs a finite \
+                         plant.torque_limit"
+                    .into(),
+            });
+        };
+        let w = &self.controller.mpc_wheel;
+        let mpc = &self.controller.mpc;
+        let s = MpcSettings {
+            q_pos: w.q_pos,
+            q_vel: w.q_vel,
+            r: w.r,
+            constraint_mode: crate::mpc::ConstraintMode::Wheel,
+            limits: crate::mpc::Limits {
+                tau_max: Some(tau_max),
+                no_load_speed: finite(self.plant.wheel_speed_limit),
+                ..mpc.limits
+            },
+            ..*mpc
+        };
+        s.validate("controller.mpc_wheel")?;
+        Ok(s)
     }
 
     /// Builds the reference trajectory.

@@ -65,7 +65,15 @@
 //! aborts after 60 s. The phases, in order: `staged` (end of [`prepare`]),
 //! `written` (start of [`Staging::commit`]), `checked` (a marked folder is
 //! to be replaced), `aside` (after step 1), `renamed` (after step 2),
-//! `deleting` (during step 3, after the first file). Not for any other use.
+//! `deleting` (during step 3, after the first file); and `record-N`, after
+//! the N-th record a job appended to its journal ([`crate::journal`]). Not
+//! for any other use.
+//!
+//! # Resuming
+//!
+//! [`prepare_carrying`] copies files (a killed job's journal) into the new
+//! staging folder before the leftovers are cleaned up, and [`left_behind`]
+//! lists the staging folders of an output that ended processes left.
 
 mod file;
 mod marker;
@@ -86,7 +94,7 @@ use crate::console::errln;
 use crate::UserError;
 
 /// The test hook (module docs): pauses at `phase` if asked to.
-fn pause_point(phase: &str) {
+pub fn pause_point(phase: &str) {
     if !matches!(std::env::var_os("WMR_MPC_TEST_PAUSE_AT"), Some(v) if v == phase) {
         return;
     }
@@ -146,6 +154,12 @@ fn places() -> Result<(PathBuf, Option<PathBuf>)> {
 /// Decides on the output folder `out` of `command` and prepares its
 /// staging folder (module docs). Errors are [`UserError`]s naming `out`.
 pub fn prepare(out: &Path, command: &'static str) -> Result<Staging> {
+    prepare_carrying(out, command, &[])
+}
+
+/// [`prepare`], copying the files `carry` into the staging folder (same
+/// names) before the temporary folders of killed runs are cleaned up.
+pub fn prepare_carrying(out: &Path, command: &'static str, carry: &[PathBuf]) -> Result<Staging> {
     let (cwd, home) = places()?;
     let resolved = path::resolve(out, &cwd, home.as_deref())?;
     if let State::Foreign(why) = state(&resolved.path()) {
@@ -166,9 +180,17 @@ pub fn prepare(out: &Path, command: &'static str) -> Result<Staging> {
         created: Vec::new(),
         done: false,
     };
-    staging.create(command)?;
+    staging.create(command, carry)?;
     pause_point("staged");
     Ok(staging)
+}
+
+/// The staging folders of output folder `out` that ended processes left
+/// (marked by this tool), for a resume to read.
+pub fn left_behind(out: &Path) -> Result<Vec<PathBuf>> {
+    let (cwd, home) = places()?;
+    let resolved = path::resolve(out, &cwd, home.as_deref())?;
+    Ok(stale::left_staging(&resolved.parent, &resolved.name))
 }
 
 /// The staging folder of an output folder: write into [`path`](Self::path),
@@ -192,7 +214,7 @@ impl Staging {
         &self.dir
     }
 
-    fn create(&mut self, command: &str) -> Result<()> {
+    fn create(&mut self, command: &str, carry: &[PathBuf]) -> Result<()> {
         for dir in self.resolved.missing.clone() {
             match fs::create_dir(&dir) {
                 Ok(()) => self.created.push(dir),
@@ -207,7 +229,6 @@ impl Staging {
                 }
             }
         }
-        stale::clean(&self.resolved.parent);
         fs::create_dir(&self.dir)
             .and_then(|()| marker::write(&self.dir, command))
             .map_err(|e| {
@@ -216,8 +237,21 @@ impl Staging {
                     self.dir.display(),
                     self.shown.display()
                 ))
-                .into()
-            })
+            })?;
+        for file in carry {
+            let Some(name) = file.file_name() else {
+                continue;
+            };
+            fs::copy(file, self.dir.join(name)).map_err(|e| {
+                UserError(format!(
+                    "cannot copy {} into {}: {e}",
+                    file.display(),
+                    self.dir.display()
+                ))
+            })?;
+        }
+        stale::clean(&self.resolved.parent);
+        Ok(())
     }
 
     /// Puts the staging folder in place of the output folder (module docs).

@@ -80,6 +80,29 @@ fn alive(pid: u32) -> Option<bool> {
         .then(|| Path::new(&format!("/proc/{pid}")).exists())
 }
 
+/// The staging folders of output `name` in `parent` whose process has
+/// ended, marked by this tool, sorted by name.
+pub(super) fn left_staging(parent: &Path, name: &str) -> Vec<std::path::PathBuf> {
+    let Ok(entries) = fs::read_dir(parent) else {
+        return Vec::new();
+    };
+    let mut found: Vec<_> = entries
+        .flatten()
+        .filter(|e| {
+            let n = e.file_name();
+            n.to_str().and_then(parse).is_some_and(|t| {
+                t.name == name
+                    && t.role == Role::Staging
+                    && t.pid != std::process::id()
+                    && alive(t.pid) == Some(false)
+            }) && marker::is_marked(&e.path())
+        })
+        .map(|e| e.path())
+        .collect();
+    found.sort();
+    found
+}
+
 /// Handles the temporary folders in `parent` that ended processes left
 /// (module docs), with a note on standard error for each.
 pub(super) fn clean(parent: &Path) {

@@ -4,8 +4,9 @@
 #![allow(dead_code)] // each test file uses a part
 
 use std::collections::BTreeMap;
+use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
 
 /// A fresh, physical temporary folder for one test.
 pub fn temp(tag: &str) -> PathBuf {
@@ -129,4 +130,31 @@ pub fn mark(dir: &Path) {
         r#"{"tool":"wmr-mpc","format":1,"command":"run","version":"0.0.0"}"#,
     )
     .unwrap();
+}
+
+/// A child paused at `phase`, after its pause line on standard error.
+pub fn paused(cwd: &Path, args: &[&str], phase: &str, resume: Option<&Path>) -> Child {
+    let mut cmd = bin(cwd);
+    cmd.args(args)
+        .env("WMR_MPC_TEST_PAUSE_AT", phase)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped());
+    if let Some(r) = resume {
+        cmd.env("WMR_MPC_TEST_RESUME", r);
+    }
+    let mut child = cmd.spawn().unwrap();
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut line = String::new();
+    loop {
+        line.clear();
+        if err.read_line(&mut line).unwrap() == 0 {
+            panic!("{args:?} ended before pausing at {phase}");
+        }
+        if line.contains(&format!("paused at {phase}")) {
+            break;
+        }
+    }
+    // Keep reading standard error so that the child never blocks on it.
+    std::thread::spawn(move || std::io::copy(&mut err, &mut std::io::sink()));
+    child
 }

@@ -34,14 +34,16 @@ use crate::reference::Reference;
 
 /// Settings of [`FlPd`].
 ///
-/// Defaults: `k_p = 32 1/s^2`, `k_d = 12 1/s` (damping ratio 1.06, natural
-/// frequency 5.7 rad/s), `a_max = 3 m/s^2` (the MPC's default bound).
+/// Defaults: `k_p = 22.86 1/s^2`, `k_d = 8.18 1/s` (damping ratio 0.86,
+/// natural frequency 4.8 rad/s), `a_max = 3 m/s^2` (the MPC's default
+/// bound). The gains were found by `wmr-mpc tune --controller fl-pd --budget 200` (tuning scenarios paper-circle and
+/// figure-eight; docs/tuning.md).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct FlPdSettings {
-    /// Position gain `k_p` (1/s^2). Default 32.
+    /// Position gain `k_p` (1/s^2). Default 22.86.
     pub kp: f64,
-    /// Velocity gain `k_d` (1/s). Default 12.
+    /// Velocity gain `k_d` (1/s). Default 8.18.
     pub kd: f64,
     /// Bound on each component of the output acceleration `|v_i|` (m/s^2).
     /// Default 3.
@@ -51,8 +53,9 @@ pub struct FlPdSettings {
 impl Default for FlPdSettings {
     fn default() -> Self {
         FlPdSettings {
-            kp: 32.0,
-            kd: 12.0,
+            // wmr-mpc tune --controller fl-pd --budget 200 (best.toml)
+            kp: 22.859239505687967,
+            kd: 8.177811712228602,
             a_max: 3.0,
         }
     }

@@ -52,32 +52,35 @@ use crate::reference::Reference;
 
 /// Settings of [`Kanayama`].
 ///
-/// Defaults: `k_x = 8 1/s`, `k_y = 5 1/m^2`, `k_t = 4 1/m`, reference pose
-/// `feasible`, wheel-speed gain `20 1/s`.
+/// Defaults: `k_x = 6.44 1/s`, `k_y = 9.65 1/m^2`, `k_t = 6.16 1/m`,
+/// reference pose `feasible`, wheel-speed gain `4.75 1/s`. The gains were
+/// found by `wmr-mpc tune --controller kanayama --budget 200` (tuning scenarios paper-circle and
+/// figure-eight; docs/tuning.md).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct KanayamaSettings {
-    /// Gain on the along-track error `k_x` (1/s). Default 8.
+    /// Gain on the along-track error `k_x` (1/s). Default 6.44.
     pub k_x: f64,
-    /// Gain on the cross-track error `k_y` (1/m^2). Default 5.
+    /// Gain on the cross-track error `k_y` (1/m^2). Default 9.65.
     pub k_y: f64,
-    /// Gain on the heading error `k_t` (1/m). Default 4.
+    /// Gain on the heading error `k_t` (1/m). Default 6.16.
     pub k_theta: f64,
     /// How the pose reference is built from the output point's reference.
     /// Default `feasible`.
     pub reference_pose: ReferencePose,
-    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 20.
+    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 4.75.
     pub wheel_gain: f64,
 }
 
 impl Default for KanayamaSettings {
     fn default() -> Self {
         KanayamaSettings {
-            k_x: 8.0,
-            k_y: 5.0,
-            k_theta: 4.0,
+            // wmr-mpc tune --controller kanayama --budget 200 (best.toml)
+            k_x: 6.440885081736173,
+            k_y: 9.648001805217616,
+            k_theta: 6.1580601357471565,
             reference_pose: ReferencePose::Feasible,
-            wheel_gain: 20.0,
+            wheel_gain: 4.753639909420361,
         }
     }
 }

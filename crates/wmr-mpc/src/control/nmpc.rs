@@ -78,15 +78,18 @@ pub const NMPC_MAX_HORIZON: usize = 200;
 
 /// Settings of [`Nmpc`].
 ///
-/// Defaults: `N = 10`, `dt = 0.05 s`, stage weights `q_position = 1`,
+/// Defaults: `N = 7`, `dt = 0.05 s`, stage weights `q_position = 1`,
 /// `q_heading = 0.5`, `r = [0.1, 0.1]`, terminal weights
-/// `terminal_position = 100`, `terminal_heading = 50`, `v_max = 4 m/s`,
+/// `terminal_position = 3088`, `terminal_heading = 37.2`, `v_max = 4 m/s`,
 /// `omega_max = 4 rad/s`, PANOC tolerance `1e-6`, at most 100 iterations,
-/// L-BFGS memory 10, reference pose `feasible`, wheel-speed gain `15 1/s`.
+/// L-BFGS memory 10, reference pose `feasible`, wheel-speed gain
+/// `12.8 1/s`. The horizon, terminal weights and wheel-speed gain were
+/// found by `wmr-mpc tune --controller nmpc --budget 200` (tuning scenarios paper-circle and
+/// figure-eight; docs/tuning.md).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct NmpcSettings {
-    /// Prediction horizon `N` (steps). Default 10.
+    /// Prediction horizon `N` (steps). Default 7.
     pub horizon: usize,
     /// Prediction step `T` (s). Default 0.05.
     pub dt: f64,
@@ -97,9 +100,9 @@ pub struct NmpcSettings {
     /// Weights on the squared input deviations `(v - v*, omega - omega*)`. Default `[0.1, 0.1]`.
     #[serde(deserialize_with = "crate::fixed_array::exact")]
     pub r: [f64; 2],
-    /// Terminal weight on the squared position error (1/m^2). Default 100.
+    /// Terminal weight on the squared position error (1/m^2). Default 3088.
     pub terminal_position: f64,
-    /// Terminal weight on the heading term. Default 50.
+    /// Terminal weight on the heading term. Default 37.2.
     pub terminal_heading: f64,
     /// Bound on the forward speed `|v|` (m/s). Default 4.
     pub v_max: f64,
@@ -114,27 +117,29 @@ pub struct NmpcSettings {
     /// How the pose reference is built from the output point's reference.
     /// Default `feasible`.
     pub reference_pose: ReferencePose,
-    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 15.
+    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 12.8.
     pub wheel_gain: f64,
 }
 
 impl Default for NmpcSettings {
     fn default() -> Self {
         NmpcSettings {
-            horizon: 10,
+            // wmr-mpc tune --controller nmpc --budget 200 (best.toml):
+            // horizon, terminal_position, terminal_heading, wheel_gain.
+            horizon: 7,
             dt: 0.05,
             q_position: 1.0,
             q_heading: 0.5,
             r: [0.1, 0.1],
-            terminal_position: 100.0,
-            terminal_heading: 50.0,
+            terminal_position: 3087.549653256454,
+            terminal_heading: 37.15467580068847,
             v_max: 4.0,
             omega_max: 4.0,
             tolerance: 1e-6,
             max_iterations: 100,
             lbfgs_memory: 10,
             reference_pose: ReferencePose::Feasible,
-            wheel_gain: 15.0,
+            wheel_gain: 12.836599563010534,
         }
     }
 }

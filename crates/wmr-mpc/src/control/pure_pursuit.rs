@@ -58,35 +58,39 @@ const SEARCH_SPAN: f64 = 10.0;
 
 /// Settings of [`PurePursuit`].
 ///
-/// Defaults: `lookahead = 0.05 m`, `lookahead_time = 0.4 s`, `k_s = 4 1/s`,
-/// `v_max = 4 m/s`, reference pose `feasible`, wheel-speed gain `5 1/s`.
+/// Defaults: `lookahead = 0.0571 m`, `lookahead_time = 0.375 s`,
+/// `k_s = 3.86 1/s`, `v_max = 4 m/s`, reference pose `feasible`,
+/// wheel-speed gain `21.8 1/s`. Look-ahead, `k_s` and wheel-speed gain were
+/// found by `wmr-mpc tune --controller pure-pursuit --budget 200` (tuning scenarios paper-circle and
+/// figure-eight; docs/tuning.md).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PurePursuitSettings {
-    /// Constant part of the look-ahead distance (m). Default 0.05.
+    /// Constant part of the look-ahead distance (m). Default 0.0571.
     pub lookahead: f64,
     /// Look-ahead time: the look-ahead distance grows by this times the
-    /// reference speed (s). Default 0.4.
+    /// reference speed (s). Default 0.375.
     pub lookahead_time: f64,
-    /// Gain `k_s` of the speed correction on the along-path lag (1/s). Default 4.
+    /// Gain `k_s` of the speed correction on the along-path lag (1/s). Default 3.86.
     pub k_s: f64,
     /// Largest forward speed (m/s). Default 4.
     pub v_max: f64,
     /// How the path is built from the output point's reference. Default `feasible`.
     pub reference_pose: ReferencePose,
-    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 5.
+    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 21.8.
     pub wheel_gain: f64,
 }
 
 impl Default for PurePursuitSettings {
     fn default() -> Self {
         PurePursuitSettings {
-            lookahead: 0.05,
-            lookahead_time: 0.4,
-            k_s: 4.0,
+            // wmr-mpc tune --controller pure-pursuit --budget 200 (best.toml)
+            lookahead: 0.057117779806563636,
+            lookahead_time: 0.3748957765921558,
+            k_s: 3.859703342553003,
             v_max: 4.0,
             reference_pose: ReferencePose::Feasible,
-            wheel_gain: 5.0,
+            wheel_gain: 21.783348206491993,
         }
     }
 }

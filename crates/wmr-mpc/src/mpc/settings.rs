@@ -148,15 +148,16 @@ impl Default for MpcSettings {
 
 impl MpcSettings {
     /// The paper's controller with weights tuned on the bench's criterion
-    /// (summed IAE of the paper circle and a figure-eight with a 20 N m torque
-    /// limit, the criterion every baseline was tuned on; grid search
-    /// `tune_fl_mpc` in `tests/baselines.rs`): `q_pos = 3000, q_vel = 30`,
-    /// everything else as [`MpcSettings::default`]. Larger weights gain less
-    /// than 2 %: the bound `a_max` then decides the transient.
+    /// (the criterion every controller was tuned on: docs/tuning.md), found
+    /// by `wmr-mpc tune --controller fl-mpc-tuned --budget 200`:
+    /// `q_pos = 897.7, q_vel = 0.0149`, everything else as
+    /// [`MpcSettings::default`]. Stiffer weights gain less than 1 % (the
+    /// bound `a_max` then decides the transient), so the softest setting
+    /// within 1 % of the best is the one shipped.
     pub fn tuned() -> Self {
         MpcSettings {
-            q_pos: 3000.0,
-            q_vel: 30.0,
+            q_pos: 897.6871324473142,
+            q_vel: 0.014888107849779173,
             ..MpcSettings::default()
         }
     }

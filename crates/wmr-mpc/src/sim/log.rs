@@ -176,8 +176,10 @@ mod tests {
 
     #[test]
     fn rows_hold_the_record_in_column_order() {
-        let mut scenario = Scenario::default();
-        scenario.duration = 0.25;
+        let scenario = Scenario {
+            duration: 0.25,
+            ..Scenario::default()
+        };
         let sim = scenario.simulate().unwrap();
         let r = &sim.records[3];
         let row = row(r);

@@ -8,9 +8,16 @@
 //! `runs.csv` (one row per run: drawn values and metrics, no timings, so
 //! it is identical for any `--jobs`), `summary.json`, `config.toml` (the
 //! resolved base scenario), `worst.toml` (the worst run's scenario,
-//! repeatable with `wmr-mpc run`) and histograms of the errors. It is
-//! written to a temporary folder and renamed at the end.
+//! repeatable with `wmr-mpc run`), `job.toml` and histograms of the
+//! errors. It is written to a temporary folder and renamed at the end.
+//!
+//! Each finished run is appended to `runs.csv` at once (flushed), and
+//! `--resume DIR` continues a killed sweep from there ([`crate::journal`],
+//! [`resume`]); `runs.csv` is rewritten in run order at the end.
 
+mod resume;
+
+use std::collections::HashMap;
 use std::fmt::Write as _;
 use std::fs;
 use std::path::{Path, PathBuf};
@@ -23,18 +30,19 @@ use wmr_mpc::scenario::{ControllerKind, Scenario};
 use wmr_mpc::sweep::{Row, Summary};
 
 use crate::console::{errln, out, outln};
+use crate::journal::{self, Journal};
 use crate::plot::histogram::{write_histogram, Histogram, Sample};
 use crate::run::load_scenario;
 use crate::{Finished, UserError};
 
 /// The arguments of `wmr-mpc sweep`.
 pub struct SweepArgs {
-    /// Scenario file or built-in name.
-    pub scenario: String,
-    /// Number of runs.
-    pub runs: u64,
-    /// Seed of the sweep.
-    pub seed: u64,
+    /// Scenario file or built-in name (required unless resuming).
+    pub scenario: Option<String>,
+    /// Number of runs (default 100).
+    pub runs: Option<u64>,
+    /// Seed of the sweep (default 0).
+    pub seed: Option<u64>,
     /// Worker threads (default: one per core).
     pub jobs: Option<usize>,
     /// Controller name (default: the scenario's).
@@ -45,6 +53,66 @@ pub struct SweepArgs {
     pub png: bool,
     /// Keep each run's folder (`run-<index>/`: config.toml, run.mcap, log.csv).
     pub keep: bool,
+    /// A killed sweep's output folder to continue.
+    pub resume: Option<PathBuf>,
+}
+
+/// The journal's name.
+const RUNS: &str = "runs.csv";
+
+/// The job, its output folder and the files a resume carries over.
+fn job_of(args: &SweepArgs) -> Result<(resume::SweepJob, PathBuf, Vec<PathBuf>)> {
+    if let Some(dir) = &args.resume {
+        let given = args.scenario.is_some()
+            || args.runs.is_some()
+            || args.seed.is_some()
+            || args.controller.is_some()
+            || args.out.is_some()
+            || args.keep;
+        if given {
+            return Err(UserError(
+                "--resume takes the sweep's arguments from its job.toml: give only --jobs and \
+                 --no-png with it"
+                    .into(),
+            )
+            .into());
+        }
+        let found = journal::find(dir, RUNS, "sweep")?;
+        let job = resume::SweepJob::from_table(&journal::parse_job(&found, "sweep")?)?;
+        return Ok((job, dir.clone(), found.carry));
+    }
+    let Some(scenario) = &args.scenario else {
+        return Err(UserError("a scenario is required (or --resume DIR)".into()).into());
+    };
+    let base = load_scenario(Some(scenario))?;
+    let kind = match &args.controller {
+        Some(name) => crate::compare::parse_controller("--controller", name)?,
+        None => base.controller.kind,
+    };
+    let runs = args.runs.unwrap_or(100);
+    if runs == 0 || runs > MAX_RUNS {
+        return Err(UserError(format!("--runs = {runs}: must be between 1 and {MAX_RUNS}")).into());
+    }
+    let seed = args.seed.unwrap_or(0);
+    if seed > i64::MAX as u64 {
+        return Err(UserError(format!("--seed = {seed}: must be at most 2^63 - 1")).into());
+    }
+    base.uncertainty
+        .success
+        .check_duration("uncertainty.success", base.duration)
+        .map_err(|e| UserError(format!("invalid scenario {scenario}: {e}")))?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-sweep", base.name)));
+    let job = resume::SweepJob {
+        base,
+        kind,
+        runs,
+        seed,
+        keep: args.keep,
+    };
+    Ok((job, out, Vec::new()))
 }
 
 /// Largest accepted `--runs`: the library's [`wmr_mpc::sweep::MAX_RUNS`].
@@ -81,59 +149,66 @@ fn run_one(
 
 /// Runs the command.
 pub fn sweep(args: SweepArgs) -> Result<Finished> {
-    let base = load_scenario(Some(&args.scenario))?;
-    let kind = match &args.controller {
-        Some(name) => crate::compare::parse_controller("--controller", name)?,
-        None => base.controller.kind,
-    };
-    if args.runs == 0 || args.runs > MAX_RUNS {
-        return Err(UserError(format!(
-            "--runs = {}: must be between 1 and {MAX_RUNS}",
-            args.runs
-        ))
-        .into());
-    }
-    if args.seed > i64::MAX as u64 {
-        return Err(UserError(format!("--seed = {}: must be at most 2^63 - 1", args.seed)).into());
-    }
-    let jobs = crate::pool::threads(args.jobs, args.runs as usize)?;
-    base.uncertainty
-        .success
-        .check_duration("uncertainty.success", base.duration)
-        .map_err(|e| UserError(format!("invalid scenario {}: {e}", args.scenario)))?;
+    let (job, out, carry) = job_of(&args)?;
+    let (base, kind) = (&job.base, job.kind);
+    let jobs = crate::pool::threads(args.jobs, job.runs as usize)?;
     if base.uncertainty.is_empty() {
         errln!(
             "note: scenario {} declares no [uncertainty]: every run differs only in its noise seed",
             base.name
         );
     }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("runs").join(format!("{}-sweep", base.name)));
-    let staging = crate::out_dir::prepare(&out, "sweep")?;
+    let staging = crate::out_dir::prepare_carrying(&out, "sweep", &carry)?;
+    let header: Vec<String> = wmr_mpc::sweep::header(&base.uncertainty)
+        .into_iter()
+        .map(String::from)
+        .collect();
+    let drawn = base.uncertainty.names().len();
+    let mut done: HashMap<u64, Row> = HashMap::new();
+    if carry.is_empty() {
+        journal::write_job(staging.path(), &job.to_toml())?;
+    } else {
+        for (i, rec) in journal::read(&staging.path().join(RUNS), &header)?
+            .iter()
+            .enumerate()
+        {
+            let row = resume::parse(rec, drawn)
+                .filter(|r| r.index < job.runs)
+                .ok_or_else(|| UserError(format!("runs.csv: record {} is malformed", i + 1)))?;
+            done.insert(row.index, row);
+        }
+    }
+    let journal = Journal::open(staging.path(), RUNS, &header)?;
     let pool = crate::pool::build(jobs)?;
-    let bar = ProgressBar::new(args.runs);
+    let bar = ProgressBar::new(job.runs);
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} runs, {elapsed} (eta {eta})")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
+    bar.inc(done.len() as u64);
     let keep = args.keep.then(|| staging.path());
     let start = Instant::now();
-    let rows: Vec<Row> = pool.install(|| {
-        (0..args.runs)
-            .into_par_iter()
+    let todo: Vec<u64> = (0..job.runs).filter(|i| !done.contains_key(i)).collect();
+    let fresh: Vec<Result<Row>> = pool.install(|| {
+        todo.into_par_iter()
             .map(|i| {
-                let row = run_one(&base, kind, args.seed, i, keep);
+                let row = run_one(base, kind, job.seed, i, keep);
+                journal.append(&resume::record(&row))?;
                 bar.inc(1);
-                row
+                Ok(row)
             })
             .collect()
     });
     bar.finish_and_clear();
+    for row in fresh {
+        let row = row?;
+        done.insert(row.index, row);
+    }
+    let mut rows: Vec<Row> = done.into_values().collect();
+    rows.sort_by_key(|r| r.index);
     let wall = start.elapsed().as_secs_f64();
-    let summary = wmr_mpc::sweep::summarize(&base, kind, args.seed, jobs, &rows, wall);
-    write_folder(staging.path(), &base, &rows, &summary, args.png)?;
+    let summary = wmr_mpc::sweep::summarize(base, kind, job.seed, jobs, &rows, wall);
+    write_folder(staging.path(), base, &rows, &summary, args.png)?;
     staging.commit()?;
     out!("{}", table(&summary, kind));
     outln!("wrote {}", out.display());
