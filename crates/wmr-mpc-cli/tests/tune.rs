@@ -94,15 +94,10 @@ fn bad_input_is_refused_with_exit_code_2() {
         (vec!["--scenarios", "nope.toml"], "nope.toml"),
     ];
     for (extra, needle) in cases {
-        let mut args = vec![
-            "tune",
-            "--controller",
-            "kanayama",
-            "--scenarios",
-            "a.toml",
-            "--out",
-            "o",
-        ];
+        let mut args = vec!["tune", "--scenarios", "a.toml", "--out", "o"];
+        if !extra.contains(&"--controller") {
+            args.extend(["--controller", "kanayama"]);
+        }
         args.extend(extra.iter());
         let o = run(&dir, &args);
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", text(&o));

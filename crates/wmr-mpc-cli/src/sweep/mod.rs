@@ -97,6 +97,7 @@ fn job_of(args: &SweepArgs) -> Result<(resume::SweepJob, PathBuf, Vec<PathBuf>)>
     if seed > i64::MAX as u64 {
         return Err(UserError(format!("--seed = {seed}: must be at most 2^63 - 1")).into());
     }
+    crate::pool::threads(args.jobs, runs as usize)?;
     base.uncertainty
         .success
         .check_duration("uncertainty.success", base.duration)
