@@ -99,6 +99,27 @@ impl Journal {
     }
 }
 
+/// Rewrites the journal `name` in `dir` with `header` and `records` (in
+/// run order): written next to it and renamed over it, so a kill during
+/// the rewrite leaves the journal as it was.
+pub fn rewrite(
+    dir: &Path,
+    name: &str,
+    header: &[String],
+    records: impl Iterator<Item = Vec<String>>,
+) -> Result<()> {
+    let path = dir.join(name);
+    let temp = dir.join(format!("{name}.tmp"));
+    let mut w = csv::Writer::from_path(&temp)?;
+    w.write_record(header)?;
+    for r in records {
+        w.write_record(&r)?;
+    }
+    w.flush()
+        .and_then(|()| fs::rename(&temp, &path))
+        .with_context(|| format!("writing {}", path.display()))
+}
+
 /// One CSV line.
 fn line(record: &[String]) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());

@@ -287,14 +287,11 @@ fn write_folder(
 }
 
 fn write_csv(dir: &Path, base: &Scenario, rows: &[Row]) -> Result<()> {
-    let path = dir.join("runs.csv");
-    let mut w = csv::Writer::from_path(&path)?;
-    w.write_record(wmr_mpc::sweep::header(&base.uncertainty))?;
-    for r in rows {
-        w.write_record(r.cells().iter().map(|c| c.to_string()))?;
-    }
-    w.flush()
-        .with_context(|| format!("writing {}", path.display()))
+    let header: Vec<String> = wmr_mpc::sweep::header(&base.uncertainty)
+        .into_iter()
+        .map(String::from)
+        .collect();
+    journal::rewrite(dir, RUNS, &header, rows.iter().map(resume::record))
 }
 
 /// The printed summary: a Markdown table.

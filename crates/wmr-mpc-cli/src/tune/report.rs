@@ -68,14 +68,12 @@ pub fn write_folder(dir: &Path, s: &Summary, png: bool) -> Result<()> {
         100.0 * wmr_mpc::tuning::TIE
     );
     fs::write(dir.join("best.toml"), text).context("writing best.toml")?;
-    let path = dir.join("trials.csv");
-    let mut w = csv::Writer::from_path(&path)?;
-    w.write_record(header(job))?;
-    for t in s.trials {
-        w.write_record(t.record())?;
-    }
-    w.flush()
-        .with_context(|| format!("writing {}", path.display()))?;
+    crate::journal::rewrite(
+        dir,
+        "trials.csv",
+        &header(job),
+        s.trials.iter().map(Trial::record),
+    )?;
     figure(dir, s, png)
 }
 
