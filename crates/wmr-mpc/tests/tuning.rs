@@ -10,8 +10,9 @@
 //!   Nelder-Mead refinement started at the defaults finds nothing more than
 //!   1 % better (they are a local optimum of the criterion, up to the
 //!   "cheapest wins" tie).
-//! - The whole search, as the command runs it (ignored, a few minutes in
-//!   release: `cargo test -p wmr-mpc --release --test tuning -- --ignored`):
+//! - The whole search, as the command runs it (ignored, 31 s in release on
+//!   the 2-core development machine:
+//!   `cargo test -p wmr-mpc --release --test tuning -- --ignored`):
 //!   its chosen trial scores the shipped criterion within 1 % and has the
 //!   shipped values.
 
@@ -110,7 +111,7 @@ fn a_refinement_from_the_defaults_gains_less_than_one_percent() {
 /// The command's whole search for every controller of [`SHIPPED`]:
 /// `wmr-mpc tune --controller NAME --budget 200`.
 #[test]
-#[ignore = "the full searches: minutes in release"]
+#[ignore = "the full searches: about 30 s in release"]
 fn tune_reproduces_the_shipped_defaults() {
     let scenarios = scenarios();
     for &(kind, shipped) in SHIPPED {
