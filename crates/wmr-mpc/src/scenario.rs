@@ -15,11 +15,12 @@ use crate::error::{finite, non_negative, number, position, positive, Error, Resu
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotParams, RobotState};
 use crate::mpc::{FlMpc, MpcSettings};
-use crate::reference::{Path, ReadFile, Reference, ReferenceSpec, Start};
+use crate::reference::RefSample;
+use crate::reference::{Path, ReadFile, Reference, ReferenceSettings, ReferenceSpec, Start};
 use crate::sim::effects::{validate_pulses, validate_slips};
 use crate::sim::{
-    ClosedLoop, Disturbances, Drive, ForcePulse, Mismatch, Plant, SensorNoise, Simulation,
-    WheelSlip,
+    ClosedLoop, Disturbances, Drive, ForcePulse, Mismatch, Plant, ScheduledPlan, SensorNoise,
+    Simulation, WheelSlip,
 };
 use crate::uncertainty::Uncertainty;
 
@@ -352,8 +353,9 @@ pub struct Scenario {
     pub plant: PlantSettings,
     /// The controller.
     pub controller: ControllerSettings,
-    /// The reference trajectory of the output point.
-    pub reference: ReferenceSpec,
+    /// The reference trajectory of the output point, and the plans that
+    /// replace it during the run (`[[reference.replan]]`).
+    pub reference: ReferenceSettings,
     /// The state at `t = 0`.
     pub initial: InitialState,
     /// What a Monte-Carlo sweep draws (`wmr-mpc sweep`). Default nothing.
@@ -368,7 +370,7 @@ impl Default for Scenario {
             robot: RobotParams::default(),
             plant: PlantSettings::default(),
             controller: ControllerSettings::default(),
-            reference: ReferenceSpec::default(),
+            reference: ReferenceSettings::default(),
             initial: InitialState::default(),
             uncertainty: Uncertainty::default(),
         }
@@ -403,19 +405,19 @@ pub const PRESETS: &[&str] = &[
 /// The text of a shipped scenario file, embedded at build time.
 fn shipped_text(name: &str) -> Option<&'static str> {
     Some(match name {
-        "paper-circle" => include_str!("../../../scenarios/paper-circle.toml"),
-        "figure-eight" => include_str!("../../../scenarios/figure-eight.toml"),
-        "line-offset" => include_str!("../../../scenarios/line-offset.toml"),
-        "fast-circle" => include_str!("../../../scenarios/fast-circle.toml"),
-        "lemniscate" => include_str!("../../../scenarios/lemniscate.toml"),
-        "rounded-square" => include_str!("../../../scenarios/rounded-square.toml"),
-        "paper-circle-robust" => include_str!("../../../scenarios/paper-circle-robust.toml"),
-        "fast-circle-wheel" => include_str!("../../../scenarios/fast-circle-wheel.toml"),
-        "rounded-square-wheel" => include_str!("../../../scenarios/rounded-square-wheel.toml"),
+        "paper-circle" => include_str!("../scenarios/paper-circle.toml"),
+        "figure-eight" => include_str!("../scenarios/figure-eight.toml"),
+        "line-offset" => include_str!("../scenarios/line-offset.toml"),
+        "fast-circle" => include_str!("../scenarios/fast-circle.toml"),
+        "lemniscate" => include_str!("../scenarios/lemniscate.toml"),
+        "rounded-square" => include_str!("../scenarios/rounded-square.toml"),
+        "paper-circle-robust" => include_str!("../scenarios/paper-circle-robust.toml"),
+        "fast-circle-wheel" => include_str!("../scenarios/fast-circle-wheel.toml"),
+        "rounded-square-wheel" => include_str!("../scenarios/rounded-square-wheel.toml"),
         "paper-circle-robust-plain" => {
-            include_str!("../../../scenarios/paper-circle-robust-plain.toml")
+            include_str!("../scenarios/paper-circle-robust-plain.toml")
         }
-        "path-waypoints" => include_str!("../../../scenarios/path-waypoints.toml"),
+        "path-waypoints" => include_str!("../scenarios/path-waypoints.toml"),
         _ => return None,
     })
 }
@@ -423,7 +425,7 @@ fn shipped_text(name: &str) -> Option<&'static str> {
 /// The text of a data file next to the shipped scenarios (a path's `file`).
 fn shipped_file(name: &str) -> Option<&'static str> {
     Some(match name {
-        "path-waypoints.csv" => include_str!("../../../scenarios/path-waypoints.csv"),
+        "path-waypoints.csv" => include_str!("../scenarios/path-waypoints.csv"),
         _ => return None,
     })
 }
@@ -641,7 +643,7 @@ impl Scenario {
                 ),
             });
         }
-        self.reference.validate()?;
+        self.reference.validate(self.duration)?;
         self.uncertainty.validate("uncertainty")?;
         // Every initial position a sweep can draw stays within the limit.
         let offsets = &self.uncertainty.initial;
@@ -804,6 +806,7 @@ impl Scenario {
     /// Builds the reference trajectory.
     pub fn build_reference(&self) -> Result<Box<dyn Reference>> {
         self.reference
+            .spec
             .build(&self.robot, self.controller.output_point)
     }
 
@@ -811,7 +814,7 @@ impl Scenario {
     /// its speed profile ([`Path::profile`]) for a figure; `None` for the
     /// analytic shapes.
     pub fn build_path(&self) -> Result<Option<Path>> {
-        match &self.reference {
+        match &self.reference.spec {
             ReferenceSpec::Path(p) => p
                 .build(&self.robot, self.controller.output_point, Start::default())
                 .map(Some),
@@ -861,6 +864,21 @@ impl Scenario {
             delay: self.plant.delay,
             dt: self.controller.mpc.dt,
             steps: self.steps(),
+            replans: self
+                .reference
+                .replan
+                .iter()
+                .map(|plan| {
+                    let (plan, robot) = (plan.clone(), self.robot);
+                    let point = self.controller.output_point;
+                    ScheduledPlan {
+                        at: plan.at,
+                        build: Box::new(move |t: f64, old: &RefSample| {
+                            plan.build(&robot, point, t, old)
+                        }),
+                    }
+                })
+                .collect(),
         })
     }
 

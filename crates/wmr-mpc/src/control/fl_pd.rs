@@ -24,7 +24,6 @@
 //! `(16, 6)` 0.855, `(16, 8)` 0.940.
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 use super::{Command, Controller};
 use crate::error::{positive, Result};
@@ -38,8 +37,9 @@ use crate::reference::Reference;
 /// natural frequency 4.8 rad/s), `a_max = 3 m/s^2` (the MPC's default
 /// bound). The gains were found by `wmr-mpc tune --controller fl-pd --budget 200` (tuning scenarios paper-circle and
 /// figure-eight; docs/tuning.md).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct FlPdSettings {
     /// Position gain `k_p` (1/s^2). Default 22.86.
     pub kp: f64,

@@ -40,7 +40,6 @@
 //! `(16, 10, 8, 10)` 0.596.
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 use super::inner_loop::InnerLoop;
 use super::kinematic::{axle_pose, robot_frame_error, ReferencePose, ReferenceRobot};
@@ -56,8 +55,9 @@ use crate::reference::Reference;
 /// reference pose `feasible`, wheel-speed gain `4.75 1/s`. The gains were
 /// found by `wmr-mpc tune --controller kanayama --budget 200` (tuning scenarios paper-circle and
 /// figure-eight; docs/tuning.md).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct KanayamaSettings {
     /// Gain on the along-track error `k_x` (1/s). Default 6.44.
     pub k_x: f64,

@@ -41,7 +41,6 @@
 //! next `(0.05, 0.4, 4, 10)` 1.354.
 
 use nalgebra::Vector2;
-use serde::{Deserialize, Serialize};
 
 use super::inner_loop::InnerLoop;
 use super::kinematic::{axle_pose, PoseRef, ReferencePose, ReferenceRobot};
@@ -63,8 +62,9 @@ const SEARCH_SPAN: f64 = 10.0;
 /// wheel-speed gain `21.8 1/s`. Look-ahead, `k_s` and wheel-speed gain were
 /// found by `wmr-mpc tune --controller pure-pursuit --budget 200` (tuning scenarios paper-circle and
 /// figure-eight; docs/tuning.md).
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct PurePursuitSettings {
     /// Constant part of the look-ahead distance (m). Default 0.0571.
     pub lookahead: f64,
