@@ -95,7 +95,12 @@ pub fn run(space: &SearchSpace, scenario: &Scenario, values: &[f64]) -> RunScore
         Ok(s) => s,
         Err(e) => return RunScore::failed(format!("refused: {e}")),
     };
-    match catch_unwind(AssertUnwindSafe(|| s.simulate())) {
+    score(|| s.simulate())
+}
+
+/// Scores the run `simulate` makes; a refusal or a panic is a failed run.
+fn score(simulate: impl FnOnce() -> crate::Result<crate::sim::Simulation>) -> RunScore {
+    match catch_unwind(AssertUnwindSafe(simulate)) {
         Err(panic) => RunScore::failed(panic_message(panic.as_ref())),
         Ok(Err(e)) => RunScore::failed(format!("refused: {e}")),
         Ok(Ok(sim)) => {
@@ -111,5 +116,23 @@ pub fn run(space: &SearchSpace, scenario: &Scenario, values: &[f64]) -> RunScore
                 failure: None,
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_panic_is_a_failed_run_not_the_end_of_the_search() {
+        let r = score(|| panic!("boom in a trial"));
+        assert_eq!(r.failure.as_deref(), Some("panicked: boom in a trial"));
+        assert_eq!(Criterion::default().term(&r), 1000.0);
+        let s = Scenario {
+            duration: 0.5,
+            ..Scenario::default()
+        };
+        let ok = score(|| s.simulate());
+        assert!(ok.failure.is_none() && ok.iae > 0.0, "{ok:?}");
     }
 }
