@@ -63,6 +63,8 @@ pub mod sim;
 #[cfg(feature = "scenario")]
 pub mod sweep;
 #[cfg(feature = "scenario")]
+pub mod tuning;
+#[cfg(feature = "scenario")]
 pub mod uncertainty;
 
 pub use error::{Error, Result};
