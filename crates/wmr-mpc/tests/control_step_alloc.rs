@@ -120,3 +120,32 @@ fn tracker_step_does_not_allocate_in_any_mode_or_output() {
         }
     }
 }
+
+/// `ltv-mpc` on its default backend (the dual active-set solver, `H`
+/// updated every step) allocates nothing per step either, along the
+/// measured states of its own closed loop on the figure-eight.
+#[test]
+fn ltv_mpc_step_does_not_allocate() {
+    use wmr_mpc::control::{LtvMpc, LtvSolver};
+    use wmr_mpc::scenario::ControllerKind;
+    let mut scenario = Scenario::preset("figure-eight").unwrap();
+    scenario.controller.kind = ControllerKind::LtvMpc;
+    scenario.duration = 10.0;
+    let settings = scenario.controller.ltv_mpc;
+    assert_eq!(settings.solver, LtvSolver::DualActiveSet);
+    let sim = scenario.simulate().unwrap();
+    let reference = scenario.build_reference().unwrap();
+    let model = RobotModel::new(scenario.robot).unwrap();
+    let mut c = LtvMpc::new(model, scenario.controller.output_point, settings).unwrap();
+    let first = &sim.records[0];
+    c.compute(first.t, &first.measured, reference.as_ref());
+    let mut active = 0;
+    for r in &sim.records[1..] {
+        let (command, count) = allocations(|| c.compute(r.t, &r.measured, reference.as_ref()));
+        assert_eq!(count, 0, "t = {}: {count} allocations", r.t);
+        let qp = command.qp.expect("ltv-mpc reports its QP");
+        assert!(qp.status.is_solved(), "t = {}: {qp:?}", r.t);
+        active += usize::from(qp.active_rows > 0);
+    }
+    assert!(active > 0, "no step with an active row");
+}

@@ -101,20 +101,7 @@ impl QpProblem {
         }
         check_matrix("H", &self.h)?;
         check_matrix("G", &self.g)?;
-        let scale = self.h.amax().max(1.0);
-        for i in 0..n {
-            for j in 0..i {
-                let (lower, upper) = (self.h[(i, j)], self.h[(j, i)]);
-                if (lower - upper).abs() > 1e-12 * scale {
-                    return Err(QpError::NotSymmetric {
-                        row: i,
-                        col: j,
-                        lower,
-                        upper,
-                    });
-                }
-            }
-        }
+        check_symmetric(&self.h)?;
         for (row, p) in self.soft.iter().enumerate() {
             if let Some(p) = p {
                 let linear_ok = p.linear > 0.0 && p.linear.is_finite();
@@ -182,6 +169,26 @@ impl QpProblem {
         }
         Ok(())
     }
+}
+
+/// Checks that `h` is symmetric to `1e-12` of its largest entry (at
+/// least 1): [`QpError::NotSymmetric`] names the first pair that is not.
+pub fn check_symmetric(h: &DMatrix<f64>) -> Result<(), QpError> {
+    let scale = h.amax().max(1.0);
+    for i in 0..h.nrows() {
+        for j in 0..i {
+            let (lower, upper) = (h[(i, j)], h[(j, i)]);
+            if (lower - upper).abs() > 1e-12 * scale {
+                return Err(QpError::NotSymmetric {
+                    row: i,
+                    col: j,
+                    lower,
+                    upper,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// [`QpError::NotFinite`] for the first NaN or infinite entry of `matrix`

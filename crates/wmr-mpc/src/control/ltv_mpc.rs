@@ -28,13 +28,29 @@
 //! `u_0 = u~_0 + u_r,0` goes to the inner loop with the feedforward
 //! `(u_1 - u_0) / T` from the plan.
 //!
-//! **Solver.** `H` and `Bbar` change every step, and the crate's
-//! [`QpSolver`] trait takes `H` at set-up, so a new [`ClarabelQp`] is built
-//! every step from the updated [`QpProblem`] (the matrices live in buffers
-//! allocated once; the backend's set-up and solve allocate). On a status
-//! other than `Solved` the backend's fallback solution is used, clipped to
-//! the first step's rows (a fresh backend falls back to `u~ = 0`, i.e. the
-//! reference input).
+//! **Condensing in O(N^2).** With `Bbar_{k,j} = A_k ... A_{j+1} B_j` the
+//! block of state `x~_{k+1}` and input `u~_j` (`k >= j`) and
+//! `S_i = sum_{k >= i} (A_k ... A_{i+1})' Q (A_k ... A_{i+1})`, i.e.
+//! `S_{N-1} = Q`, `S_i = Q + A_{i+1}' S_{i+1} A_{i+1}`, the blocks of `H`
+//! are `H_ij = B_i' S_i Bbar_{i,j} (+ R if i = j)` for `i >= j` (and
+//! `H_ji = H_ij'`), and with the free response `c_k = A_k c_{k-1}`,
+//! `c_{-1} = x~_0`, and `z_{N-1} = Q c_{N-1}`, `z_j = Q c_j + A_{j+1}' z_{j+1}`
+//! the linear cost is `f_j = B_j' z_j`: O(N^2) work instead of the O(N^3)
+//! product `Bbar' Qbar Bbar`.
+//!
+//! **Solver** ([`LtvSolver`]). `G` (box and increment rows) is constant;
+//! `H`, `f` and the bounds change every step. The default,
+//! [`LtvSolver::DualActiveSet`], sets the project's dual active-set solver
+//! up once at construction and gives it the new `H` every step
+//! ([`DualActiveSet::update_hessian`]: no allocation), warm-started from
+//! the previous working set. [`LtvSolver::Clarabel`] builds a Clarabel
+//! problem from scratch every step at its default tolerance `1e-13` (it
+//! allocates; kept as the accuracy reference). On a status other than
+//! `Solved` (including a refused `H`) the backend's fallback solution is
+//! used, clipped to the first step's rows, as `fl-mpc` does, and the step
+//! counts as a fallback step (`Metrics::qp_fallback_steps`); a refused `H`
+//! falls back to `u~ = 0` (the reference input). The reported solve time
+//! is the `H` update plus the solve (Clarabel: its set-up plus the solve).
 //!
 //! **Tuning.** `Q = diag(1, 1, 0.5)`, `R = 0.1 I` are the values of a public
 //! reproduction of Kuhne et al. and stay fixed, as do the speed and
@@ -60,7 +76,10 @@ use super::{Command, Controller, QpReport};
 use crate::error::{non_negative, positive, Error, Result};
 use crate::feedback::{FeedbackLinearization, OutputPoint};
 use crate::model::{RobotModel, RobotState};
-use crate::qp::{ClarabelQp, ClarabelSettings, QpProblem, QpSolver, QpStatus};
+use crate::qp::{
+    ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpProblem, QpSolver,
+    QpStatus,
+};
 use crate::reference::Reference;
 
 /// Largest accepted horizon of [`LtvMpc`].
@@ -70,7 +89,8 @@ pub const LTV_MAX_HORIZON: usize = 200;
 ///
 /// Defaults: `N = 40`, `dt = 0.05 s`, `Q = diag(1, 1, 0.5)`, `R = diag(0.1, 0.1)`,
 /// `v_max = 4 m/s`, `omega_max = 4 rad/s`, `a_max = 4 m/s^2`,
-/// `alpha_max = 8 rad/s^2`, reference pose `feasible`, wheel-speed gain `30 1/s`.
+/// `alpha_max = 8 rad/s^2`, reference pose `feasible`, wheel-speed gain `30 1/s`,
+/// solver `dual-active-set`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct LtvMpcSettings {
@@ -99,6 +119,20 @@ pub struct LtvMpcSettings {
     pub reference_pose: ReferencePose,
     /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 30.
     pub wheel_gain: f64,
+    /// The QP backend (module docs). Default `dual-active-set`.
+    pub solver: LtvSolver,
+}
+
+/// The QP backend of [`LtvMpc`] (see the module docs).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum LtvSolver {
+    /// The project's dual active-set solver, set up once, `H` updated every
+    /// step, warm-started (the default).
+    #[default]
+    DualActiveSet,
+    /// Clarabel, set up every step at tolerance `1e-13` (allocates).
+    Clarabel,
 }
 
 impl Default for LtvMpcSettings {
@@ -114,6 +148,7 @@ impl Default for LtvMpcSettings {
             alpha_max: 8.0,
             reference_pose: ReferencePose::Feasible,
             wheel_gain: 30.0,
+            solver: LtvSolver::DualActiveSet,
         }
     }
 }
@@ -152,18 +187,21 @@ pub struct LtvMpc {
     inner: InnerLoop,
     /// Reference over the horizon, `N + 1` entries.
     refs: Vec<PoseRef>,
-    /// `Abar` (3N x 3) and `Bbar` (3N x 2N).
-    a_bar: DMatrix<f64>,
+    /// `Bbar` (3N x 2N; blocks above the diagonal stay zero).
     b_bar: DMatrix<f64>,
-    /// `Qbar Bbar` (3N x 2N).
-    qb: DMatrix<f64>,
-    /// `Abar x~_0` (3N).
-    free: DVector<f64>,
+    /// Per stage `(a02, a12, sin phi*, cos phi*)` of `A_k`, `B_k`.
+    lin: Vec<(f64, f64, f64, f64)>,
+    /// `S_i` (module docs), free response `c_k` and `z_k`, one per stage.
+    s_mat: Vec<[[f64; 3]; 3]>,
+    free: Vec<[f64; 3]>,
+    z: Vec<[f64; 3]>,
     /// Hessian and rows (the rows are constant: box then increments).
     problem: QpProblem,
     f: DVector<f64>,
     lo: Vec<f64>,
     hi: Vec<f64>,
+    /// The dual active-set backend, set up once (`None` for Clarabel).
+    qp: Option<DualActiveSet>,
     /// The previous command `u_{-1}`.
     previous: Option<Vector2<f64>>,
 }
@@ -193,23 +231,34 @@ impl LtvMpc {
             v: 0.0,
             omega: 0.0,
         };
+        let problem = QpProblem {
+            h: DMatrix::identity(m, m),
+            g,
+            soft: vec![None; 2 * m],
+        };
+        let qp = match settings.solver {
+            LtvSolver::DualActiveSet => Some(
+                DualActiveSet::new(&problem, DualActiveSetSettings::default()).map_err(|e| {
+                    Error::invalid("controller.ltv_mpc", "QP set-up", e.to_string())
+                })?,
+            ),
+            LtvSolver::Clarabel => None,
+        };
         Ok(LtvMpc {
             settings,
             reference_robot: robot,
             inner: InnerLoop::new(model, settings.wheel_gain, "controller.ltv_mpc.wheel_gain")?,
             refs: vec![zero_ref; n + 1],
-            a_bar: DMatrix::zeros(3 * n, 3),
             b_bar: DMatrix::zeros(3 * n, m),
-            qb: DMatrix::zeros(3 * n, m),
-            free: DVector::zeros(3 * n),
-            problem: QpProblem {
-                h: DMatrix::identity(m, m),
-                g,
-                soft: vec![None; 2 * m],
-            },
+            lin: vec![(0.0, 0.0, 0.0, 1.0); n],
+            s_mat: vec![[[0.0; 3]; 3]; n],
+            free: vec![[0.0; 3]; n],
+            z: vec![[0.0; 3]; n],
+            problem,
             f: DVector::zeros(m),
             lo: vec![0.0; 2 * m],
             hi: vec![0.0; 2 * m],
+            qp,
             previous: None,
         })
     }
@@ -225,62 +274,95 @@ impl LtvMpc {
     }
 
     /// Writes the condensed QP for the error `x~_0` and the reference over
-    /// the horizon, and the bounds for the previous command `u_prev`.
+    /// the horizon (module docs, O(N^2)), and the bounds for the previous
+    /// command `u_prev`.
     fn build(&mut self, x0: [f64; 3], u_prev: Vector2<f64>) {
         let s = self.settings;
         let (n, t) = (s.horizon, s.dt);
         let m = 2 * n;
-        self.b_bar.fill(0.0);
-        for k in 0..n {
-            let r = &self.refs[k];
+        let q = s.q;
+        // A_k = I + e_0 a02 e_2' + e_1 a12 e_2'; B_k = [cs t 0; sn t 0; 0 t].
+        for (lin, r) in self.lin.iter_mut().zip(&self.refs) {
             let (sn, cs) = r.pose.phi.sin_cos();
-            let (a02, a12) = (-r.v * sn * t, r.v * cs * t);
-            // Abar row block k = A_k * (row block k-1, or I).
-            for c in 0..3 {
-                let prev = |i: usize| {
-                    if k == 0 {
-                        f64::from(u8::from(i == c))
-                    } else {
-                        self.a_bar[(3 * (k - 1) + i, c)]
-                    }
-                };
-                let (p0, p1, p2) = (prev(0), prev(1), prev(2));
-                self.a_bar[(3 * k, c)] = p0 + a02 * p2;
-                self.a_bar[(3 * k + 1, c)] = p1 + a12 * p2;
-                self.a_bar[(3 * k + 2, c)] = p2;
-            }
-            for c in 0..2 * k {
-                let (p0, p1, p2) = (
-                    self.b_bar[(3 * (k - 1), c)],
-                    self.b_bar[(3 * (k - 1) + 1, c)],
-                    self.b_bar[(3 * (k - 1) + 2, c)],
-                );
-                self.b_bar[(3 * k, c)] = p0 + a02 * p2;
-                self.b_bar[(3 * k + 1, c)] = p1 + a12 * p2;
-                self.b_bar[(3 * k + 2, c)] = p2;
+            *lin = (-r.v * sn * t, r.v * cs * t, sn, cs);
+        }
+        let lin = &self.lin;
+        // Bbar (block row k = state k+1) and the free response.
+        let mut c = x0;
+        for k in 0..n {
+            let (a02, a12, sn, cs) = lin[k];
+            for col in 0..2 * k {
+                let p2 = self.b_bar[(3 * (k - 1) + 2, col)];
+                self.b_bar[(3 * k, col)] = self.b_bar[(3 * (k - 1), col)] + a02 * p2;
+                self.b_bar[(3 * k + 1, col)] = self.b_bar[(3 * (k - 1) + 1, col)] + a12 * p2;
+                self.b_bar[(3 * k + 2, col)] = p2;
             }
             self.b_bar[(3 * k, 2 * k)] = cs * t;
             self.b_bar[(3 * k + 1, 2 * k)] = sn * t;
             self.b_bar[(3 * k + 2, 2 * k + 1)] = t;
+            c = [c[0] + a02 * c[2], c[1] + a12 * c[2], c[2]];
+            self.free[k] = c;
         }
-        self.qb.copy_from(&self.b_bar);
-        for i in 0..3 * n {
-            self.qb.row_mut(i).scale_mut(s.q[i % 3]);
-            self.free[i] = (0..3).map(|c| self.a_bar[(i, c)] * x0[c]).sum();
+        // S_i and z_i, backwards: S = Q + A' S_next A, z = Q c + A' z_next.
+        for i in (0..n).rev() {
+            let mut sm = [[0.0; 3]; 3];
+            let mut z = [0.0; 3];
+            for r in 0..3 {
+                sm[r][r] = q[r];
+                z[r] = q[r] * self.free[i][r];
+            }
+            if i + 1 < n {
+                let (a02, a12, _, _) = lin[i + 1];
+                let s_next = self.s_mat[i + 1];
+                let zn = self.z[i + 1];
+                // A' X A for A = I + (a02 e_0 + a12 e_1) e_2': only row and
+                // column 2 change.
+                let mut x = s_next;
+                for r in 0..3 {
+                    x[r][2] += a02 * s_next[r][0] + a12 * s_next[r][1];
+                }
+                for col in 0..3 {
+                    x[2][col] += a02 * x[0][col] + a12 * x[1][col];
+                }
+                for r in 0..3 {
+                    for col in 0..3 {
+                        sm[r][col] += x[r][col];
+                    }
+                    z[r] += zn[r];
+                }
+                z[2] += a02 * zn[0] + a12 * zn[1];
+            }
+            self.s_mat[i] = sm;
+            self.z[i] = z;
         }
-        self.problem.h.gemm_tr(1.0, &self.b_bar, &self.qb, 0.0);
-        for i in 0..m {
-            self.problem.h[(i, i)] += s.r[i % 2];
-        }
-        // Exact symmetry for the backend's check.
-        for i in 0..m {
-            for j in 0..i {
-                let a = 0.5 * (self.problem.h[(i, j)] + self.problem.h[(j, i)]);
-                self.problem.h[(i, j)] = a;
-                self.problem.h[(j, i)] = a;
+        // H_ij = (S_i B_i)' Bbar_{i,j} for i >= j, f_j = B_j' z_j.
+        for i in 0..n {
+            let (_, _, sn, cs) = lin[i];
+            let sm = &self.s_mat[i];
+            // Columns of S_i B_i.
+            let sb = [
+                [
+                    (sm[0][0] * cs + sm[0][1] * sn) * t,
+                    (sm[1][0] * cs + sm[1][1] * sn) * t,
+                    (sm[2][0] * cs + sm[2][1] * sn) * t,
+                ],
+                [sm[0][2] * t, sm[1][2] * t, sm[2][2] * t],
+            ];
+            let zi = self.z[i];
+            self.f[2 * i] = (zi[0] * cs + zi[1] * sn) * t;
+            self.f[2 * i + 1] = zi[2] * t;
+            for a in 0..2 {
+                let row = 2 * i + a;
+                for col in 0..=row {
+                    let v = sb[a][0] * self.b_bar[(3 * i, col)]
+                        + sb[a][1] * self.b_bar[(3 * i + 1, col)]
+                        + sb[a][2] * self.b_bar[(3 * i + 2, col)];
+                    self.problem.h[(row, col)] = v;
+                    self.problem.h[(col, row)] = v;
+                }
+                self.problem.h[(row, row)] += s.r[a];
             }
         }
-        self.f.gemv_tr(1.0, &self.qb, &self.free, 0.0);
         let bound = [s.v_max, s.omega_max];
         let step = [s.a_max * t, s.alpha_max * t];
         for k in 0..n {
@@ -333,17 +415,29 @@ impl LtvMpc {
         self.build(x0, u_prev);
         let start = Instant::now();
         let mut sol = [0.0; 4];
-        let (status, iterations, active_rows) =
-            match ClarabelQp::new(&self.problem, ClarabelSettings::default()) {
-                Ok(mut qp) => {
+        let mut take = |x: &[f64]| {
+            for (d, x) in sol.iter_mut().zip(x) {
+                *d = if x.is_finite() { *x } else { 0.0 };
+            }
+        };
+        let (status, iterations, active_rows) = match &mut self.qp {
+            Some(qp) => match qp.update_hessian(&self.problem.h) {
+                Ok(()) => {
                     let info = qp.solve(self.f.as_slice(), &self.lo, &self.hi);
-                    for (d, x) in sol.iter_mut().zip(qp.solution()) {
-                        *d = if x.is_finite() { *x } else { 0.0 };
-                    }
+                    take(qp.solution());
                     (info.status, info.iterations, info.active_rows)
                 }
                 Err(_) => (QpStatus::NumericalError, 0, 0),
-            };
+            },
+            None => match ClarabelQp::new(&self.problem, ClarabelSettings::default()) {
+                Ok(mut qp) => {
+                    let info = qp.solve(self.f.as_slice(), &self.lo, &self.hi);
+                    take(qp.solution());
+                    (info.status, info.iterations, info.active_rows)
+                }
+                Err(_) => (QpStatus::NumericalError, 0, 0),
+            },
+        };
         let solve_us = start.elapsed().as_secs_f64() * 1e6;
         let m = 2 * s.horizon;
         let r0 = Vector2::new(self.refs[0].v, self.refs[0].omega);
@@ -388,6 +482,9 @@ impl Controller for LtvMpc {
         self.reference_robot.reset();
         self.inner.reset();
         self.previous = None;
+        if let Some(qp) = &mut self.qp {
+            qp.reset();
+        }
     }
 
     fn compute(&mut self, t: f64, state: &RobotState, reference: &dyn Reference) -> Command {

@@ -26,7 +26,7 @@ pub use fl_pd::{FlPd, FlPdSettings};
 pub use inner_loop::InnerLoop;
 pub use kanayama::{Kanayama, KanayamaSettings};
 pub use kinematic::ReferencePose;
-pub use ltv_mpc::{LtvMpc, LtvMpcSettings};
+pub use ltv_mpc::{LtvMpc, LtvMpcSettings, LtvSolver};
 pub use nmpc::{Nmpc, NmpcSettings};
 pub use odometry::{Motion, Odometry, Pose2};
 pub use pure_pursuit::{PurePursuit, PurePursuitSettings};

@@ -69,6 +69,11 @@ impl BoundsPath {
         }
     }
 
+    /// Forgets the cached factor of `H_FF` (after `H` changed).
+    pub(super) fn invalidate_factor(&mut self) {
+        self.factor_valid = false;
+    }
+
     /// Records row `i` (`raw`, its nonzeros in `span`).
     pub(super) fn set_row(&mut self, i: usize, raw: &[f64], span: (usize, usize), hard: bool) {
         let (a, b) = span;

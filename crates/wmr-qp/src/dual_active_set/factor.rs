@@ -31,6 +31,47 @@ impl CholeskyFactor {
         Self { n, l: flat, first }
     }
 
+    /// Factors `h = L L'` into this factor's buffers (same n), refusing a
+    /// pivot below `pivot_tolerance` of its diagonal as in the set-up:
+    /// `Err((row, L_ii^2 / H_ii))`, the factor then holds garbage. No
+    /// allocation.
+    pub(super) fn refactor(
+        &mut self,
+        h: &nalgebra::DMatrix<f64>,
+        pivot_tolerance: f64,
+    ) -> Result<(), (usize, f64)> {
+        let n = self.n;
+        for r in 0..n {
+            for c in 0..=r {
+                let s = h[(r, c)] - dot(&self.l[r * n..r * n + c], &self.l[c * n..c * n + c]);
+                if c < r {
+                    self.l[r * n + c] = s / self.l[c * n + c];
+                } else {
+                    let relative = s / h[(r, r)];
+                    let d = s.sqrt();
+                    if !(relative >= pivot_tolerance && d.is_finite()) {
+                        return Err((r, relative));
+                    }
+                    self.l[r * n + r] = d;
+                }
+            }
+            self.first[r] = (0..r).find(|&c| self.l[r * n + c] != 0.0).unwrap_or(r);
+        }
+        Ok(())
+    }
+
+    /// Overwrites `x` with `L^{-1} e_c` (`x[..c]` must be zero on entry and
+    /// stays zero), skipping the zero leading part.
+    pub(super) fn solve_lower_unit_from(&self, c: usize, x: &mut [f64]) {
+        let n = self.n;
+        x[c] = 1.0 / self.l[c * n + c];
+        for r in c + 1..n {
+            let a = self.first[r].max(c);
+            let s = dot(&self.l[r * n + a..r * n + r], &x[a..r]);
+            x[r] = -s / self.l[r * n + r];
+        }
+    }
+
     /// Overwrites `x` with `L^{-1} x`.
     pub(super) fn solve_lower(&self, x: &mut [f64]) {
         let n = self.n;

@@ -127,6 +127,7 @@ use crate::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
 mod bounds_path;
 mod factor;
+mod hessian;
 mod row_matrix;
 mod settings;
 #[cfg(test)]
@@ -189,6 +190,10 @@ pub struct DualActiveSet {
     m: usize,
     settings: DualActiveSetSettings,
     chol: CholeskyFactor,
+    /// Where [`Self::update_hessian`] factors a new `H` before it replaces `chol`.
+    chol_spare: CholeskyFactor,
+    /// `L^{-1}` column by column (n x n), formed by [`Self::update_hessian`].
+    l_inv: Vec<f64>,
     kind: Vec<Kind>,
     rho1: Vec<f64>,
     rho2: Vec<f64>,
@@ -364,6 +369,8 @@ impl DualActiveSet {
             n,
             m,
             settings,
+            chol_spare: chol.clone(),
+            l_inv: vec![0.0; n * n],
             chol,
             h_inv,
             h_inv_span,
@@ -457,7 +464,10 @@ impl DualActiveSet {
     /// for c flagged rows, no allocation.
     fn compute_rows(&mut self, g: &DMatrix<f64>) {
         let (n, m) = (self.n, self.m);
-        for i in (0..m).filter(|&i| self.mark[i]) {
+        for i in 0..m {
+            if !self.mark[i] {
+                continue;
+            }
             let raw = &mut self.g_raw[i * n..(i + 1) * n];
             for (c, x) in raw.iter_mut().enumerate() {
                 *x = g[(i, c)];
@@ -486,24 +496,9 @@ impl DualActiveSet {
                 zc.fill(0.0);
                 self.gh.clear_row(i);
             }
-            let (a, b) = self.span[i];
-            let hard = self.kind[i] == Kind::Hard && self.norm[i] > 0.0;
-            self.bounds
-                .set_row(i, &self.g_raw[i * n..(i + 1) * n], (a, b), hard);
-            let nu = self.norm[i];
-            self.r1_base[i] = if nu > 0.0 { self.rho1[i] * nu } else { 0.0 };
-            self.rho2h[i] = self.rho2[i] * nu * nu;
-            self.cq[i] = if self.rho2h[i] > 0.0 {
-                1.0 / self.rho2h[i]
-            } else {
-                0.0
-            };
+            self.scale_row(i);
         }
-        self.gh.update_runs();
-        self.zero_rows.clear();
-        for i in (0..m).filter(|&i| self.norm[i] == 0.0) {
-            self.zero_rows.push(i);
-        }
+        self.rows_changed();
         for i in 0..m {
             for j in i..m {
                 if self.mark[i] || self.mark[j] {
@@ -514,6 +509,34 @@ impl DualActiveSet {
             }
         }
         self.mark.fill(false);
+    }
+
+    /// What follows from row `i`'s `nu_i`: its row in the bounds path and
+    /// its normalised penalties.
+    fn scale_row(&mut self, i: usize) {
+        let n = self.n;
+        let nu = self.norm[i];
+        let hard = self.kind[i] == Kind::Hard && nu > 0.0;
+        self.bounds
+            .set_row(i, &self.g_raw[i * n..(i + 1) * n], self.span[i], hard);
+        self.r1_base[i] = if nu > 0.0 { self.rho1[i] * nu } else { 0.0 };
+        self.rho2h[i] = self.rho2[i] * nu * nu;
+        self.cq[i] = if self.rho2h[i] > 0.0 {
+            1.0 / self.rho2h[i]
+        } else {
+            0.0
+        };
+    }
+
+    /// After rows changed: the runs of `Gh` and the list of zero rows.
+    fn rows_changed(&mut self) {
+        self.gh.update_runs();
+        self.zero_rows.clear();
+        for i in 0..self.m {
+            if self.norm[i] == 0.0 {
+                self.zero_rows.push(i);
+            }
+        }
     }
 
     /// Checks the per-step data and forms the unconstrained minimiser, the

@@ -122,6 +122,21 @@ impl Check {
         self.grad[c]
     }
 
+    /// Takes a new `H` (same shape) without the a-priori bound of the
+    /// unconstrained point's residual: that residual is then always formed
+    /// (`unconstrained_residual`). No allocation.
+    pub(super) fn set_hessian(&mut self, h: &DMatrix<f64>) {
+        let n = h.nrows();
+        self.problem.h.copy_from(h);
+        for r in 0..n {
+            for c in 0..n {
+                self.h[r * n + c] = h[(r, c)];
+            }
+            self.h_l1[r] = self.h[r * n..(r + 1) * n].iter().map(|x| x.abs()).sum();
+        }
+        self.residual_bound.fill(f64::INFINITY);
+    }
+
     /// Takes the rows of `g` (same shape). No allocation.
     pub(super) fn set_rows(&mut self, g: &DMatrix<f64>) {
         self.problem.g.copy_from(g);
