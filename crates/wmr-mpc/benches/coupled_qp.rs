@@ -84,9 +84,9 @@ fn timed_step(rec: &mut Recording, k: usize) -> (f64, f64, SolveInfo) {
     (us(start, mid), us(mid, end), info)
 }
 
+/// The library's quantile ([`wmr_mpc::metrics::percentile`]), NaN if empty.
 fn percentile(v: &mut [f64], p: f64) -> f64 {
-    v.sort_by(f64::total_cmp);
-    v[((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1]
+    wmr_mpc::metrics::percentile(v, p).unwrap_or(f64::NAN)
 }
 
 /// Times single steps over five passes (after one warm-up pass) and prints

@@ -97,16 +97,24 @@ pub struct Metrics {
     pub compute_us_p99: Option<f64>,
 }
 
-/// Percentile `p` in `[0, 1]` of `values` (nearest rank on a sorted copy);
-/// `None` if empty.
+/// The `p`-quantile of `values`, `p` in `[0, 1]` (clamped; NaN counts as
+/// 0), by the nearest-rank definition: the `k`-th smallest value with
+/// `k = max(1, ceil(p n))`, so that at least a share `p` of the values
+/// lie at or below it (the median of 4 values is the 2nd, p99 of 100 the
+/// 99th, the maximum is `p = 1`). `p n` is rounded to 9 digits before the
+/// ceiling, so that `0.99 * 100` counts as 99 whatever its last bit.
+/// Values are ordered by `f64::total_cmp` (NaN last). `None` if empty.
+/// The project's one quantile: metrics, sweeps, `wmr-mpc bench` and the
+/// benches use it.
 pub fn percentile(values: &[f64], p: f64) -> Option<f64> {
     if values.is_empty() {
         return None;
     }
     let mut v = values.to_vec();
     v.sort_by(f64::total_cmp);
-    let idx = ((p * v.len() as f64).ceil() as usize).clamp(1, v.len()) - 1;
-    Some(v[idx])
+    let p = if p.is_nan() { 0.0 } else { p.clamp(0.0, 1.0) };
+    let rank = ((p * v.len() as f64 * 1e9).round() / 1e9).ceil() as usize;
+    Some(v[rank.clamp(1, v.len()) - 1])
 }
 
 impl Metrics {
@@ -296,9 +304,45 @@ mod tests {
     #[test]
     fn percentile_of_nothing_is_none() {
         assert_eq!(percentile(&[], 0.5), None);
-        // Nearest rank: the ceil(p n)-th smallest.
-        assert_eq!(percentile(&[3.0, 1.0, 2.0, 4.0], 0.5), Some(2.0));
-        assert_eq!(percentile(&[3.0, 1.0, 2.0, 4.0], 1.0), Some(4.0));
+    }
+
+    /// Nearest rank, against values worked out by hand: the `ceil(p n)`-th
+    /// smallest (at least the first).
+    #[test]
+    fn percentile_is_the_nearest_rank() {
+        let four = [3.0, 1.0, 2.0, 4.0];
+        for (p, want) in [
+            (0.0, 1.0),
+            (0.25, 1.0),
+            (0.26, 2.0),
+            (0.5, 2.0),
+            (0.75, 3.0),
+            (0.76, 4.0),
+            (1.0, 4.0),
+            (-1.0, 1.0),
+            (2.0, 4.0),
+            (f64::NAN, 1.0),
+        ] {
+            assert_eq!(percentile(&four, p), Some(want), "p = {p}");
+        }
+        // 1..=100 shuffled: the p-quantile is 100 p for p in 1 % steps.
+        let hundred: Vec<f64> = (0..100).map(|i| ((i * 37) % 100 + 1) as f64).collect();
+        for (p, want) in [
+            (0.5, 50.0),
+            (0.9, 90.0),
+            (0.95, 95.0),
+            (0.99, 99.0),
+            (0.999, 100.0),
+        ] {
+            assert_eq!(percentile(&hundred, p), Some(want), "p = {p}");
+        }
+        // Ten values: p99 is the largest, the median the 5th.
+        let ten: Vec<f64> = (1..=10).map(f64::from).collect();
+        assert_eq!(percentile(&ten, 0.99), Some(10.0));
+        assert_eq!(percentile(&ten, 0.5), Some(5.0));
+        assert_eq!(percentile(&ten, 0.51), Some(6.0));
+        assert_eq!(percentile(&[7.0], 0.01), Some(7.0));
+        assert_eq!(percentile(&[2.0, f64::NAN, 1.0], 0.5), Some(2.0));
     }
 
     #[test]

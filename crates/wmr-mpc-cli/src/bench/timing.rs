@@ -3,6 +3,7 @@
 
 use std::time::Instant;
 
+use wmr_mpc::metrics::percentile;
 use wmr_mpc::qp::{
     kkt_residual, ClarabelQp, ClarabelSettings, DualActiveSet, DualActiveSetSettings, QpError,
     QpProblem, QpSolver, QpStatus,
@@ -92,20 +93,15 @@ impl Measured {
         format!("{total} ({})", parts.join(", "))
     }
 
-    /// The `p`-quantile of the per-instance times (nearest rank), in us.
+    /// The `p`-quantile of the per-instance times ([`percentile`]), in us.
     pub fn quantile_us(&self, p: f64) -> f64 {
         quantile(&self.times_ns, p) * 1e-3
     }
 }
 
-/// The `p`-quantile (nearest rank) of `values`.
+/// The `p`-quantile of `values` ([`percentile`]: nearest rank), NaN if empty.
 pub fn quantile(values: &[f64], p: f64) -> f64 {
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v[((v.len() - 1) as f64 * p).round() as usize]
+    percentile(values, p).unwrap_or(f64::NAN)
 }
 
 /// Replays `rec` in order through `build` (a fresh backend per problem for

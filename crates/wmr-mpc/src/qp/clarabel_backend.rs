@@ -6,6 +6,14 @@
 //! bounds becomes an equality (zero cone). It allocates on every solve: it is
 //! the accuracy reference and the fallback of the project, not the fast path.
 //!
+//! With [`ClarabelSettings::reuse`] the Clarabel solver of the last solve is
+//! kept, and while the conic layout (which hard rows are equalities, which
+//! bound sides are finite) stays the same, a solve only passes the new
+//! linear cost and right-hand side through Clarabel's data-update API
+//! (`update_q`, `update_b`: no new set-up, symbolic factorization or
+//! equilibration) and solves again; a changed layout or `update_rows`
+//! builds it anew.
+//!
 //! Statuses: Clarabel's `Solved` becomes [`QpStatus::Solved`] only if the
 //! point also passes [`kkt_residual`] `<= check_tolerance` in the problem's
 //! own units, else [`QpStatus::Inaccurate`]; `AlmostSolved` is
@@ -33,6 +41,9 @@ pub struct ClarabelSettings {
     /// A `Solved` point must have [`kkt_residual`] at most this, and a dual
     /// ray must pass [`certifies_infeasibility`] with it. Default `1e-7`.
     pub check_tolerance: f64,
+    /// Keep Clarabel's solver between solves and update only `q` and `b`
+    /// (module docs). Default `false`.
+    pub reuse: bool,
 }
 
 impl Default for ClarabelSettings {
@@ -42,6 +53,7 @@ impl Default for ClarabelSettings {
             max_iterations: 200,
             active_tolerance: 1e-7,
             check_tolerance: 1e-7,
+            reuse: false,
         }
     }
 }
@@ -55,6 +67,30 @@ pub struct ClarabelQp {
     u: Vec<f64>,
     y: Vec<f64>,
     s: Vec<f64>,
+    /// The conic rows of this solve and of the kept solver.
+    layout: Vec<Conic>,
+    kept: Option<Kept>,
+    /// Solves that built a new Clarabel solver.
+    builds: usize,
+}
+
+/// What a conic row holds: the upper or lower side of row `i`, row `i` as
+/// an equality, or the sign constraint of slack `j`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Conic {
+    Equal(usize),
+    Upper(usize),
+    Lower(usize),
+    Slack(usize),
+}
+
+/// A Clarabel solver kept for [`ClarabelSettings::reuse`], its layout and
+/// the buffers of `q` and `b`.
+struct Kept {
+    solver: DefaultSolver<f64>,
+    layout: Vec<Conic>,
+    q: Vec<f64>,
+    b: Vec<f64>,
 }
 
 impl ClarabelQp {
@@ -74,7 +110,41 @@ impl ClarabelQp {
             u: vec![0.0; n],
             y: vec![0.0; m],
             s: vec![0.0; m],
+            layout: Vec::with_capacity(2 * m + n),
+            kept: None,
+            builds: 0,
         })
+    }
+
+    /// How many solves built a new Clarabel solver (with
+    /// [`ClarabelSettings::reuse`]: the first and those whose layout changed).
+    pub fn builds(&self) -> usize {
+        self.builds
+    }
+
+    /// The conic rows for bounds `lo`, `hi` into `self.layout`: equalities
+    /// (hard rows with `lo = hi`), then the finite sides of the other rows,
+    /// then the slacks' sign rows.
+    fn write_layout(&mut self, lo: &[f64], hi: &[f64]) {
+        self.layout.clear();
+        let soft = &self.problem.soft;
+        for i in 0..lo.len() {
+            if soft[i].is_none() && lo[i] == hi[i] {
+                self.layout.push(Conic::Equal(i));
+            }
+        }
+        for i in 0..lo.len() {
+            if soft[i].is_some() || lo[i] != hi[i] {
+                if hi[i].is_finite() {
+                    self.layout.push(Conic::Upper(i));
+                }
+                if lo[i].is_finite() {
+                    self.layout.push(Conic::Lower(i));
+                }
+            }
+        }
+        let k = soft.iter().flatten().count();
+        self.layout.extend((0..k).map(Conic::Slack));
     }
 
     fn soft_index(&self) -> Vec<Option<usize>> {
@@ -92,12 +162,79 @@ impl ClarabelQp {
     }
 }
 
-/// A conic row: coefficients on `(u, sigma)`, right-hand side, and where its
-/// dual goes (row index, sign).
-struct Row {
-    coef: Vec<(usize, f64)>,
-    rhs: f64,
-    dual_of: Option<(usize, f64)>,
+impl ClarabelQp {
+    /// A Clarabel solver for the conic form of `self.layout` (`soft`: the
+    /// slack index of each row, `nv` variables), right-hand side zero.
+    fn build(&self, soft: &[Option<usize>], nv: usize) -> Result<Kept, QpStatus> {
+        let n = self.problem.num_variables();
+        let mut p = DMatrix::<f64>::zeros(nv, nv);
+        p.view_mut((0, 0), (n, n)).copy_from(&self.problem.h);
+        for (i, pen) in self.problem.soft.iter().enumerate() {
+            if let (Some(pen), Some(j)) = (pen, soft[i]) {
+                p[(n + j, n + j)] = pen.quadratic;
+            }
+        }
+        let p_csc = dense_upper_to_csc(&p);
+        let (mut ii, mut jj, mut vv) = (Vec::new(), Vec::new(), Vec::new());
+        let g = &self.problem.g;
+        for (r, c) in self.layout.iter().enumerate() {
+            let (i, sign) = match *c {
+                Conic::Equal(i) | Conic::Upper(i) => (i, 1.0),
+                Conic::Lower(i) => (i, -1.0),
+                Conic::Slack(j) => {
+                    ii.push(r);
+                    jj.push(n + j);
+                    vv.push(-1.0);
+                    continue;
+                }
+            };
+            for j in (0..n).filter(|&j| g[(i, j)] != 0.0) {
+                ii.push(r);
+                jj.push(j);
+                vv.push(sign * g[(i, j)]);
+            }
+            if let (Some(j), false) = (soft[i], matches!(c, Conic::Equal(_))) {
+                ii.push(r);
+                jj.push(n + j);
+                vv.push(-1.0);
+            }
+        }
+        let rows = self.layout.len();
+        let a = CscMatrix::new_from_triplets(rows, nv, ii, jj, vv);
+        let eq = self
+            .layout
+            .iter()
+            .filter(|c| matches!(c, Conic::Equal(_)))
+            .count();
+        let mut cones = Vec::new();
+        if eq > 0 {
+            cones.push(SupportedConeT::ZeroConeT(eq));
+        }
+        if rows > eq {
+            cones.push(SupportedConeT::NonnegativeConeT(rows - eq));
+        }
+        let tol = self.settings.tolerance;
+        let settings = DefaultSettings {
+            verbose: false,
+            max_iter: self.settings.max_iterations,
+            tol_gap_abs: tol,
+            tol_gap_rel: tol,
+            tol_feas: tol,
+            tol_ktratio: tol.max(1e-12),
+            presolve_enable: false,
+            input_sparse_dropzeros: false,
+            ..DefaultSettings::default()
+        };
+        let (q, b) = (vec![0.0; nv], vec![0.0; rows]);
+        let solver = DefaultSolver::new(&p_csc, &q, &a, &b, &cones, settings)
+            .map_err(|_| QpStatus::NumericalError)?;
+        Ok(Kept {
+            solver,
+            layout: self.layout.clone(),
+            q,
+            b,
+        })
+    }
 }
 
 impl QpSolver for ClarabelQp {
@@ -119,97 +256,40 @@ impl QpSolver for ClarabelQp {
         }
         let soft = self.soft_index();
         let k = soft.iter().flatten().count();
-        let g_row = |i: usize, sign: f64| -> Vec<(usize, f64)> {
-            (0..n)
-                .filter(|&j| self.problem.g[(i, j)] != 0.0)
-                .map(|j| (j, sign * self.problem.g[(i, j)]))
-                .collect()
-        };
-        let mut eq_rows = Vec::new();
-        let mut ineq_rows = Vec::new();
-        for i in 0..m {
-            match soft[i] {
-                None if lo[i] == hi[i] => eq_rows.push(Row {
-                    coef: g_row(i, 1.0),
-                    rhs: hi[i],
-                    dual_of: Some((i, 1.0)),
-                }),
-                _ => {
-                    let extra = |mut c: Vec<(usize, f64)>| {
-                        if let Some(j) = soft[i] {
-                            c.push((n + j, -1.0));
-                        }
-                        c
-                    };
-                    if hi[i].is_finite() {
-                        ineq_rows.push(Row {
-                            coef: extra(g_row(i, 1.0)),
-                            rhs: hi[i],
-                            dual_of: Some((i, 1.0)),
-                        });
-                    }
-                    if lo[i].is_finite() {
-                        ineq_rows.push(Row {
-                            coef: extra(g_row(i, -1.0)),
-                            rhs: -lo[i],
-                            dual_of: Some((i, -1.0)),
-                        });
-                    }
-                }
-            }
-        }
-        for j in 0..k {
-            ineq_rows.push(Row {
-                coef: vec![(n + j, -1.0)],
-                rhs: 0.0,
-                dual_of: None,
-            });
-        }
         let nv = n + k;
-        let mut p = DMatrix::<f64>::zeros(nv, nv);
-        p.view_mut((0, 0), (n, n)).copy_from(&self.problem.h);
-        let mut q = vec![0.0; nv];
-        q[..n].copy_from_slice(f);
+        self.write_layout(lo, hi);
+        let reuse = self.settings.reuse
+            && self
+                .kept
+                .as_ref()
+                .is_some_and(|kept| kept.layout == self.layout);
+        if !reuse {
+            match self.build(&soft, nv) {
+                Ok(kept) => self.kept = Some(kept),
+                Err(status) => return report(status),
+            }
+            self.builds += 1;
+        }
+        let Some(kept) = self.kept.as_mut() else {
+            return report(QpStatus::NumericalError);
+        };
+        kept.q[..n].copy_from_slice(f);
         for (i, pen) in self.problem.soft.iter().enumerate() {
             if let (Some(pen), Some(j)) = (pen, soft[i]) {
-                p[(n + j, n + j)] = pen.quadratic;
-                q[n + j] = pen.linear;
+                kept.q[n + j] = pen.linear;
             }
         }
-        let p_csc = dense_upper_to_csc(&p);
-        let rows: Vec<&Row> = eq_rows.iter().chain(ineq_rows.iter()).collect();
-        let (mut ii, mut jj, mut vv) = (Vec::new(), Vec::new(), Vec::new());
-        for (r, row) in rows.iter().enumerate() {
-            for &(j, v) in &row.coef {
-                ii.push(r);
-                jj.push(j);
-                vv.push(v);
-            }
+        for (r, c) in self.layout.iter().enumerate() {
+            kept.b[r] = match *c {
+                Conic::Equal(i) | Conic::Upper(i) => hi[i],
+                Conic::Lower(i) => -lo[i],
+                Conic::Slack(_) => 0.0,
+            };
         }
-        let a = CscMatrix::new_from_triplets(rows.len(), nv, ii, jj, vv);
-        let b: Vec<f64> = rows.iter().map(|r| r.rhs).collect();
-        let mut cones = Vec::new();
-        if !eq_rows.is_empty() {
-            cones.push(SupportedConeT::ZeroConeT(eq_rows.len()));
+        let solver = &mut kept.solver;
+        if solver.update_q(&kept.q).is_err() || solver.update_b(&kept.b).is_err() {
+            return report(QpStatus::NumericalError);
         }
-        if !ineq_rows.is_empty() {
-            cones.push(SupportedConeT::NonnegativeConeT(ineq_rows.len()));
-        }
-        let tol = self.settings.tolerance;
-        let settings = DefaultSettings {
-            verbose: false,
-            max_iter: self.settings.max_iterations,
-            tol_gap_abs: tol,
-            tol_gap_rel: tol,
-            tol_feas: tol,
-            tol_ktratio: tol.max(1e-12),
-            presolve_enable: false,
-            ..DefaultSettings::default()
-        };
-        let mut solver = match DefaultSolver::new(&p_csc, &q, &a, &b, &cones, settings) {
-            Ok(s) => s,
-            Err(_) => return report(QpStatus::NumericalError),
-        };
         solver.solve();
         let sol = &solver.solution;
         let mut status = match sol.status {
@@ -221,9 +301,11 @@ impl QpSolver for ClarabelQp {
         };
         // Row multipliers (or the dual ray) from Clarabel's z.
         let mut y = vec![0.0; m];
-        for (r, row) in rows.iter().enumerate() {
-            if let Some((i, sign)) = row.dual_of {
-                y[i] += sign * sol.z[r];
+        for (r, c) in self.layout.iter().enumerate() {
+            match *c {
+                Conic::Equal(i) | Conic::Upper(i) => y[i] += sol.z[r],
+                Conic::Lower(i) => y[i] -= sol.z[r],
+                Conic::Slack(_) => {}
             }
         }
         let tol = self.settings.check_tolerance;
@@ -285,6 +367,7 @@ impl QpSolver for ClarabelQp {
         }
         check_matrix("G", g)?;
         self.problem.g.copy_from(g);
+        self.kept = None;
         Ok(())
     }
 }
@@ -304,4 +387,68 @@ fn dense_upper_to_csc(p: &DMatrix<f64>) -> CscMatrix<f64> {
         colptr.push(rowval.len());
     }
     CscMatrix::new(p.nrows(), n, colptr, rowval, nzval)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use wmr_qp::SoftPenalty;
+
+    /// With `reuse` the kept solver, given only new `q` and `b`, returns
+    /// the solutions of a solver built afresh for every solve, and builds
+    /// again only when the layout changes.
+    #[test]
+    fn reuse_solves_like_a_fresh_set_up() {
+        let n = 4;
+        let h = DMatrix::from_fn(n, n, |i, j| if i == j { 2.0 } else { 0.3 });
+        let mut g = DMatrix::zeros(n + 1, n);
+        for i in 0..n {
+            g[(i, i)] = 1.0;
+            g[(n, i)] = 1.0;
+        }
+        let mut soft = vec![None; n + 1];
+        soft[n] = Some(SoftPenalty {
+            linear: 2.0,
+            quadratic: 1.0,
+        });
+        let problem = QpProblem { h, g, soft };
+        let reuse = ClarabelSettings {
+            reuse: true,
+            ..ClarabelSettings::default()
+        };
+        let mut kept = ClarabelQp::new(&problem, reuse).unwrap();
+        for step in 0..8 {
+            let t = step as f64;
+            let f: Vec<f64> = (0..n).map(|i| (t + i as f64).sin() * 3.0).collect();
+            let mut lo = vec![-0.5 - 0.1 * t; n + 1];
+            let mut hi = vec![0.5 + 0.05 * t; n + 1];
+            lo[n] = -0.4;
+            hi[n] = 0.4;
+            if step == 5 {
+                // An equality row: a new layout.
+                lo[1] = 0.2;
+                hi[1] = 0.2;
+            }
+            let a = kept.solve(&f, &lo, &hi);
+            let mut fresh = ClarabelQp::new(&problem, ClarabelSettings::default()).unwrap();
+            let b = fresh.solve(&f, &lo, &hi);
+            assert_eq!((a.status, b.status), (QpStatus::Solved, QpStatus::Solved));
+            for (x, y) in kept.solution().iter().zip(fresh.solution()) {
+                assert!((x - y).abs() < 1e-9, "step {step}: {x} vs {y}");
+            }
+            assert!(
+                kkt_residual(
+                    &problem,
+                    &f,
+                    &lo,
+                    &hi,
+                    kept.solution(),
+                    kept.multipliers(),
+                    kept.slacks()
+                ) < 1e-9
+            );
+        }
+        // The first solve, the equality step and the step after it.
+        assert_eq!(kept.builds(), 3);
+    }
 }

@@ -66,11 +66,9 @@ fn new_solver(p: &QpProblem) -> DualActiveSet {
     DualActiveSet::new(p, settings).expect("set-up")
 }
 
-/// Nearest-rank quantile.
+/// The project's quantile (`wmr_mpc::metrics::percentile`, nearest rank).
 fn quantile(values: &[f64], p: f64) -> f64 {
-    let mut v = values.to_vec();
-    v.sort_by(f64::total_cmp);
-    v[((v.len() - 1) as f64 * p).round() as usize]
+    wmr_mpc::metrics::percentile(values, p).unwrap_or(f64::NAN)
 }
 
 struct Row {
