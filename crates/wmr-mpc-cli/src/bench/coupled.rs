@@ -28,7 +28,7 @@ use wmr_mpc::reference::RefSample;
 use wmr_mpc::scenario::{ControllerKind, Scenario};
 
 use super::instances::{Instance, Recording};
-use super::timing::{quantile, Repeats};
+use super::timing::quantile;
 
 /// The shipped scenario the instances come from.
 pub const SCENARIO: &str = "fast-circle-wheel";
@@ -116,14 +116,12 @@ fn primed(
 
 impl CoupledRecording {
     /// The fastest time (ns) of each step's [`CoupledQp::update`] plus
-    /// [`CoupledQp::solve`] over the replays, a freshly primed QP per replay.
-    pub fn step_times(&self, repeats: Repeats) -> anyhow::Result<(Vec<f64>, usize)> {
+    /// [`CoupledQp::solve`] over `replays` replays, a freshly primed QP per
+    /// replay.
+    pub fn step_times(&self, replays: usize) -> anyhow::Result<(Vec<f64>, usize)> {
         let mut times = vec![f64::INFINITY; self.steps.len()];
-        let start = Instant::now();
         let mut done = 0;
-        while done < repeats.min
-            || (done < repeats.max && start.elapsed().as_secs_f64() < repeats.budget_s)
-        {
+        while done < replays {
             let mut qp = primed(&self.steps, &self.settings, self.law)?;
             for (time, s) in times.iter_mut().zip(&self.steps) {
                 let t0 = Instant::now();
@@ -152,7 +150,7 @@ pub fn quantile_us_where(times_ns: &[f64], active: &[bool], p: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::timing::{dual_active_set_unshifted, exact_solutions, measure};
+    use super::super::timing::{dual_active_set_unshifted, exact_solutions, measure_all};
     use super::*;
 
     #[test]
@@ -167,15 +165,12 @@ mod tests {
         assert_eq!(exact.by_clarabel, 0, "a cold solve failed the KKT check");
         // The torque limit binds from the start of this transient.
         assert!(exact.active.iter().all(|a| *a));
-        let once = Repeats {
-            min: 1,
-            max: 1,
-            budget_s: 0.0,
-        };
-        let m = measure(r, dual_active_set_unshifted, &exact.u, once).unwrap();
+        let m = measure_all(r, &[dual_active_set_unshifted], &exact.u, 1).unwrap();
+        let m = &m[0];
         assert!(m.not_solved.is_empty(), "{:?}", m.not_solved);
         assert!(m.max_error < 1e-9, "{}", m.max_error);
-        let (times, reps) = rec.step_times(once).unwrap();
+        assert!(m.max_kkt < 1e-9, "{}", m.max_kkt);
+        let (times, reps) = rec.step_times(1).unwrap();
         assert_eq!((times.len(), reps), (20, 1));
         assert!(times.iter().all(|t| t.is_finite() && *t > 0.0));
         assert!(quantile_us_where(&times, &exact.active, 0.5) > 0.0);

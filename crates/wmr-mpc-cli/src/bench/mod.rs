@@ -3,15 +3,24 @@
 //! ([`instances`]) and replayed in order ([`timing`]), and on the coupled
 //! QP of its wheel mode ([`coupled`]).
 //!
+//! Backends: the dual active-set solver warm (as the controller runs it)
+//! and cold; OSQP (feature `osqp`) set up once, updated and warm-started
+//! per solve, at its default `eps = 1e-3` and tightened to `1e-8`; Clarabel
+//! through its data-update API ([`wmr_mpc::qp::ClarabelSettings::reuse`])
+//! at its default tolerance `1e-8` and at `1e-13`. Fairness: every backend
+//! gets the same number of replays ([`REPLAYS`], [`QUICK_REPLAYS`]), and the
+//! replays interleave the backends instance by instance in a rotating
+//! order ([`timing::measure_all`]).
+//!
 //! For each instance class and `N` in {10, 20, 50} it prints one table row
 //! per backend: median and p99 of the per-solve time (each instance timed
-//! with `std::time::Instant`; the sequence is replayed several times and
-//! each instance keeps its fastest time, which filters out interference
-//! from other processes), the ratio to the dual active-set solver's warm
-//! median of the same run, and the largest `|u|` difference from the exact
-//! solution. A second table does the same for the coupled QP (N = 20),
-//! over all steps and over the steps with active rows, plus the whole QP
-//! work of the control step.
+//! with `std::time::Instant`, keeping its fastest of the replays, which
+//! filters out interference from other processes), the ratio to the dual
+//! active-set solver's warm median of the same run, the largest `|u|`
+//! difference from the exact solution and the largest KKT residual of the
+//! answers. A second table does the same for the coupled QP (N = 20), over
+//! all steps and over the steps with active rows, plus the whole QP work
+//! of the control step. Quantiles: [`wmr_mpc::metrics::percentile`].
 
 pub mod coupled;
 pub mod instances;
@@ -28,69 +37,87 @@ use crate::console::{errln, out};
 use crate::out_dir::OutFile;
 use crate::Finished;
 use instances::{record, Class};
-use timing::{exact_solutions, machine, measure, Builder, Measured, Repeats, EXACT_KKT};
+use timing::{exact_solutions, machine, Builder, Measured, EXACT_KKT};
 
 /// Horizons of the table.
 const HORIZONS: [usize; 3] = [10, 20, 50];
+
+/// Replays per table in the full bench (every backend the same).
+const REPLAYS: usize = 10;
+
+/// Replays per table with `--quick`.
+const QUICK_REPLAYS: usize = 2;
 
 /// The columns of one table row: a backend, or why it is missing.
 struct Backend {
     name: &'static str,
     build: Option<Builder>,
-    repeats: Repeats,
 }
 
 /// The backends of a table; `warm` is the dual active-set set-up the
-/// controller uses.
-fn backends(quick: bool, warm: Builder) -> Vec<Backend> {
-    let reps = |min, max, budget_s| {
-        if quick {
-            Repeats {
-                min: 1,
-                max: 3,
-                budget_s: 0.05,
-            }
-        } else {
-            Repeats { min, max, budget_s }
-        }
-    };
+/// controller uses (first: the ratios are to it).
+fn backends(warm: Builder) -> Vec<Backend> {
+    let [osqp_default, osqp_tight] = osqp_builders();
     vec![
         Backend {
             name: "dual-active-set warm",
             build: Some(warm),
-            repeats: reps(20, 200, 0.5),
         },
         Backend {
             name: "dual-active-set cold",
             build: Some(timing::dual_active_set_cold),
-            repeats: reps(20, 200, 0.5),
         },
         Backend {
-            name: "osqp",
-            build: osqp_builder(),
-            repeats: reps(2, 100, 1.0),
+            name: "osqp eps 1e-3 (OSQP default)",
+            build: osqp_default,
         },
         Backend {
-            name: "clarabel",
-            build: Some(timing::clarabel),
-            repeats: reps(2, 20, 1.0),
+            name: "osqp eps 1e-8",
+            build: osqp_tight,
+        },
+        Backend {
+            name: "clarabel updated, tol 1e-8 (Clarabel default)",
+            build: Some(timing::clarabel_updated_default),
+        },
+        Backend {
+            name: "clarabel updated, tol 1e-13",
+            build: Some(timing::clarabel_updated_tight),
         },
     ]
 }
 
+/// OSQP at its default tolerance and tightened.
 #[cfg(feature = "osqp")]
-fn osqp_builder() -> Option<Builder> {
-    fn build(
-        p: &wmr_mpc::qp::QpProblem,
-    ) -> Result<Box<dyn wmr_mpc::qp::QpSolver>, wmr_mpc::qp::QpError> {
-        Ok(Box::new(osqp_backend::OsqpQp::new(p)?))
+fn osqp_builders() -> [Option<Builder>; 2] {
+    use wmr_mpc::qp::{QpError, QpProblem, QpSolver};
+    fn default(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
+        Ok(Box::new(osqp_backend::OsqpQp::with_tolerance(p, 1e-3)?))
     }
-    Some(build)
+    fn tight(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
+        Ok(Box::new(osqp_backend::OsqpQp::with_tolerance(p, 1e-8)?))
+    }
+    [Some(default), Some(tight)]
 }
 
 #[cfg(not(feature = "osqp"))]
-fn osqp_builder() -> Option<Builder> {
-    None
+fn osqp_builders() -> [Option<Builder>; 2] {
+    [None, None]
+}
+
+/// Times every built backend of `list` on `rec`, interleaved
+/// ([`timing::measure_all`]); `None` for the backends not built.
+fn measure_list(
+    rec: &instances::Recording,
+    list: &[Backend],
+    exact: &[Vec<f64>],
+    replays: usize,
+) -> Result<Vec<Option<Measured>>> {
+    let built: Vec<Builder> = list.iter().filter_map(|b| b.build).collect();
+    let mut measured = timing::measure_all(rec, &built, exact, replays)?.into_iter();
+    Ok(list
+        .iter()
+        .map(|b| b.build.and_then(|_| measured.next()))
+        .collect())
 }
 
 /// Runs the command: records, replays, prints the table and writes it to
@@ -101,6 +128,7 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
         .map(|p| OutFile::decide(&p).map(|f| (p, f)))
         .transpose()?;
     let duration = if quick { 3.0 } else { 30.0 };
+    let replays = if quick { QUICK_REPLAYS } else { REPLAYS };
     let mut text = String::new();
     let command = if quick {
         "wmr-mpc bench --quick"
@@ -122,15 +150,19 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
     writeln!(text, "- machine: {}", machine())?;
     writeln!(
         text,
-        "- instances: the QPs of both axes of a {duration} s closed loop ({} steps) per class and N, replayed in order; time = fastest of the replays (count in `reps`) per instance",
+        "- instances: the QPs of both axes of a {duration} s closed loop ({} steps) per class and N, replayed in order {replays} times through every backend, interleaved (each instance is solved by every backend in turn, the order rotating from instance to instance, so load bursts hit all backends alike); time = fastest of the {replays} replays per instance",
         (duration / 0.05f64).round()
     )?;
     writeln!(
         text,
         "- exact solution: the dual active-set solution of a cold solve accepted when its KKT residual (`qp::kkt_residual`) is < {EXACT_KKT:e}, else Clarabel at tolerance 1e-13; `max |du|` is the largest difference of any input from it\n"
     )?;
-    writeln!(text, "| class | N | active | backend | median us | p99 us | median / DAS warm | max \\|du\\| | not solved | reps |")?;
-    writeln!(text, "|---|---:|---|---|---:|---:|---:|---:|---:|---:|")?;
+    writeln!(text, "- accuracy: `max |du|` against the exact solution, and the largest KKT residual of the backend's answers (`qp::kkt_residual`, relative, the problem's own units)\n")?;
+    writeln!(text, "| class | N | active | backend | median us | p99 us | median / DAS warm | max \\|du\\| | max KKT | not solved | reps |")?;
+    writeln!(
+        text,
+        "|---|---:|---|---|---:|---:|---:|---:|---:|---:|---:|"
+    )?;
     let mut notes = String::new();
     for class in Class::ALL {
         for n in HORIZONS {
@@ -152,24 +184,26 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
                 100.0 * exact.input_active,
                 exact.mean_input_active
             );
+            let list = backends(timing::dual_active_set_warm);
+            let measured = measure_list(&rec, &list, &exact.u, replays)?;
             let mut warm_median = f64::NAN;
-            for b in backends(quick, timing::dual_active_set_warm) {
+            for (b, m) in list.iter().zip(measured) {
                 let lead = format!("| {} | {n} | {active} | {} |", class.label(), b.name);
-                let Some(build) = b.build else {
-                    writeln!(text, "{lead} not built, use --features osqp | | | | | |")?;
+                let Some(m) = m else {
+                    writeln!(text, "{lead} not built, use --features osqp | | | | | | |")?;
                     continue;
                 };
-                let m: Measured = measure(&rec, build, &exact.u, b.repeats)?;
                 let median = m.quantile_us(0.5);
                 if warm_median.is_nan() {
                     warm_median = median;
                 }
                 writeln!(
                     text,
-                    "{lead} {median:.2} | {:.2} | {:.1}x | {:.1e} | {} | {} |",
+                    "{lead} {median:.2} | {:.2} | {:.1}x | {:.1e} | {:.1e} | {} | {} |",
                     m.quantile_us(0.99),
                     median / warm_median,
                     m.max_error,
+                    m.max_kkt,
                     m.not_solved_text(),
                     m.repeats
                 )?;
@@ -184,7 +218,7 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
     if !notes.is_empty() {
         writeln!(text, "\n{notes}")?;
     }
-    coupled_table(quick, &mut text)?;
+    coupled_table(quick, replays, &mut text)?;
     out!("{text}");
     if let Some((path, file)) = out {
         file.write(text.as_bytes())?;
@@ -194,7 +228,7 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
 }
 
 /// The table of the coupled wheel-mode QP ([`coupled`]).
-fn coupled_table(quick: bool, text: &mut String) -> Result<()> {
+fn coupled_table(quick: bool, replays: usize, text: &mut String) -> Result<()> {
     let duration = if quick { 3.0 } else { 20.0 };
     let rec = coupled::record(duration).context("recording the wheel-mode QPs")?;
     let exact = exact_solutions(&rec.recording)?;
@@ -203,7 +237,7 @@ fn coupled_table(quick: bool, text: &mut String) -> Result<()> {
     let p = &rec.recording.problems[0];
     writeln!(
         text,
-        "\n# The coupled QP of fl-mpc's wheel mode\n\n- instances: the {} control steps of `{}` ({duration} s, N = {}, {} variables, {} rows), {count} of them with rows active at the exact solution; time = fastest of the replays per step",
+        "\n# The coupled QP of fl-mpc's wheel mode\n\n- instances: the {} control steps of `{}` ({duration} s, N = {}, {} variables, {} rows), {count} of them with rows active at the exact solution; time = fastest of the {replays} interleaved replays per step (the control-step row: as many replays of its own)",
         rec.recording.instances.len(),
         coupled::SCENARIO,
         p.num_variables() / 2,
@@ -214,8 +248,8 @@ fn coupled_table(quick: bool, text: &mut String) -> Result<()> {
         text,
         "- `control step`: `CoupledQp::update` (prediction along the horizon, bounds) plus `CoupledQp::solve` (dual active set), as fl-mpc runs it; the other rows time the solve of the recorded QPs alone\n"
     )?;
-    writeln!(text, "| backend | median us, all steps | median us, active steps | p99 us, active steps | active median / DAS warm | max \\|du\\| | not solved | reps |")?;
-    writeln!(text, "|---|---:|---:|---:|---:|---:|---:|---:|")?;
+    writeln!(text, "| backend | median us, all steps | median us, active steps | p99 us, active steps | active median / DAS warm | max \\|du\\| | max KKT | not solved | reps |")?;
+    writeln!(text, "|---|---:|---:|---:|---:|---:|---:|---:|---:|")?;
     let quantiles = |times: &[f64]| {
         (
             timing::quantile(times, 0.5) * 1e-3,
@@ -223,36 +257,37 @@ fn coupled_table(quick: bool, text: &mut String) -> Result<()> {
             coupled::quantile_us_where(times, active, 0.99),
         )
     };
+    let list = backends(timing::dual_active_set_unshifted);
+    let measured = measure_list(&rec.recording, &list, &exact.u, replays)?;
     let mut rows = Vec::new();
     let mut warm_median = f64::NAN;
-    for b in backends(quick, timing::dual_active_set_unshifted) {
-        let Some(build) = b.build else {
+    for (b, m) in list.iter().zip(measured) {
+        let Some(m) = m else {
             rows.push(format!(
-                "| {} | not built, use --features osqp | | | | | | |",
+                "| {} | not built, use --features osqp | | | | | | | |",
                 b.name
             ));
             continue;
         };
-        let m = measure(&rec.recording, build, &exact.u, b.repeats)?;
         let (all, act, p99) = quantiles(&m.times_ns);
         if warm_median.is_nan() {
             warm_median = act;
         }
         rows.push(format!(
-            "| {} | {all:.2} | {act:.2} | {p99:.2} | {:.1}x | {:.1e} | {} | {} |",
+            "| {} | {all:.2} | {act:.2} | {p99:.2} | {:.1}x | {:.1e} | {:.1e} | {} | {} |",
             b.name,
             act / warm_median,
             m.max_error,
+            m.max_kkt,
             m.not_solved_text(),
             m.repeats
         ));
     }
-    let step_reps = backends(quick, timing::dual_active_set_unshifted)[0].repeats;
-    let (times, reps) = rec.step_times(step_reps)?;
+    let (times, reps) = rec.step_times(replays)?;
     let (all, act, p99) = quantiles(&times);
     writeln!(
         text,
-        "| control step (update + solve) | {all:.2} | {act:.2} | {p99:.2} | {:.1}x | | | {reps} |",
+        "| control step (update + solve) | {all:.2} | {act:.2} | {p99:.2} | {:.1}x | | | | {reps} |",
         act / warm_median
     )?;
     for row in rows {

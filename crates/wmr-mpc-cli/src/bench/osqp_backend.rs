@@ -14,7 +14,8 @@
 //! multiplier of row `i` of `G` is the sum of the multipliers of its rows in
 //! `A` (OSQP uses the same sign convention as [`wmr_mpc::qp::problem`]).
 //!
-//! Settings: `eps_abs = eps_rel = 1e-5`, polishing on, warm start on,
+//! Settings: `eps_abs = eps_rel = eps` as given to
+//! [`OsqpQp::with_tolerance`] (OSQP's default is `1e-3`), polishing on, warm start on,
 //! `adaptive_rho_interval = 25` (OSQP's default of 0 picks the interval from
 //! measured set-up time, which makes runs differ), everything else OSQP's
 //! default. Status mapping: `Solved` → [`QpStatus::Solved`];
@@ -57,8 +58,9 @@ pub struct OsqpQp {
 }
 
 impl OsqpQp {
-    /// Sets OSQP up for `problem` (bounds all infinite until the first solve).
-    pub fn new(problem: &QpProblem) -> Result<Self, QpError> {
+    /// Sets OSQP up for `problem` (bounds all infinite until the first
+    /// solve) at `eps_abs = eps_rel = eps`.
+    pub fn with_tolerance(problem: &QpProblem, eps: f64) -> Result<Self, QpError> {
         problem.check()?;
         let (n, m) = (problem.num_variables(), problem.num_rows());
         let mut slack = Vec::with_capacity(m);
@@ -71,8 +73,8 @@ impl OsqpQp {
         }
         let settings = Settings::default()
             .verbose(false)
-            .eps_abs(1e-5)
-            .eps_rel(1e-5)
+            .eps_abs(eps)
+            .eps_rel(eps)
             .polish(true)
             .warm_start(true)
             .adaptive_rho_interval(Some(25));
@@ -318,7 +320,7 @@ mod tests {
     #[test]
     fn matches_clarabel_with_hard_and_soft_rows_active() {
         let p = problem();
-        let mut osqp = OsqpQp::new(&p).unwrap();
+        let mut osqp = OsqpQp::with_tolerance(&p, 1e-5).unwrap();
         let mut clarabel = ClarabelQp::new(&p, ClarabelSettings::default()).unwrap();
         let f = [-8.0, -6.0, -4.0];
         let inf = f64::INFINITY;
@@ -347,7 +349,7 @@ mod tests {
     #[test]
     fn statuses() {
         let p = problem();
-        let mut osqp = OsqpQp::new(&p).unwrap();
+        let mut osqp = OsqpQp::with_tolerance(&p, 1e-5).unwrap();
         let f = [0.0; 3];
         let (lo, hi) = ([1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 1.0, 1.0]);
         assert_eq!(osqp.solve(&f, &lo, &hi).status, QpStatus::Infeasible);

@@ -14,17 +14,6 @@ use super::instances::Recording;
 /// KKT residual below which a dual active-set solution counts as exact.
 pub const EXACT_KKT: f64 = 1e-9;
 
-/// How often a sequence is replayed.
-#[derive(Clone, Copy, Debug)]
-pub struct Repeats {
-    /// At least this many replays.
-    pub min: usize,
-    /// At most this many.
-    pub max: usize,
-    /// Replays go on (up to `max`) until this much time was spent (s).
-    pub budget_s: f64,
-}
-
 /// A backend as the bench builds it, one per axis and per replay.
 pub type Builder = fn(&QpProblem) -> Result<Box<dyn QpSolver>, QpError>;
 
@@ -59,9 +48,31 @@ pub fn dual_active_set_unshifted(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpE
     )?))
 }
 
-/// Clarabel at its default tolerance `1e-13` (the project's reference).
+/// Clarabel at the project's tolerance `1e-13`, built anew for every solve
+/// (the exact solutions' fallback).
 pub fn clarabel(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
     Ok(Box::new(ClarabelQp::new(p, ClarabelSettings::default())?))
+}
+
+/// Clarabel through its data-update API (set up once, `update_q` and
+/// `update_b` per solve) at `tolerance`.
+fn clarabel_updated(p: &QpProblem, tolerance: f64) -> Result<Box<dyn QpSolver>, QpError> {
+    let settings = ClarabelSettings {
+        tolerance,
+        reuse: true,
+        ..ClarabelSettings::default()
+    };
+    Ok(Box::new(ClarabelQp::new(p, settings)?))
+}
+
+/// Clarabel updated per solve at Clarabel's own default tolerance `1e-8`.
+pub fn clarabel_updated_default(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
+    clarabel_updated(p, 1e-8)
+}
+
+/// Clarabel updated per solve at the tight tolerance `1e-13`.
+pub fn clarabel_updated_tight(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
+    clarabel_updated(p, 1e-13)
 }
 
 /// What a replay measured.
@@ -69,13 +80,16 @@ pub fn clarabel(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
 pub struct Measured {
     /// Per instance, the fastest of the replays (ns).
     pub times_ns: Vec<f64>,
-    /// Replays made.
+    /// Replays made (the same for every backend of a table).
     pub repeats: usize,
     /// Solves (of the first replay) whose status was not `Solved`, by status
     /// (in the order of [`QpStatus::ALL`], statuses that occurred only).
     pub not_solved: Vec<(QpStatus, usize)>,
     /// Largest `|u - u_exact|` over every instance and component (first replay).
     pub max_error: f64,
+    /// Largest KKT residual ([`kkt_residual`], the problem's own units) of
+    /// the backend's answers (first replay).
+    pub max_kkt: f64,
 }
 
 impl Measured {
@@ -104,56 +118,82 @@ pub fn quantile(values: &[f64], p: f64) -> f64 {
     percentile(values, p).unwrap_or(f64::NAN)
 }
 
-/// Replays `rec` in order through `build` (a fresh backend per problem for
-/// every replay, so each replay's warm starts see the recorded sequence).
-pub fn measure(
+/// Replays `rec` `replays` times through every backend of `builds`,
+/// interleaved: each replay builds a fresh backend per problem for every
+/// builder (so each backend's warm starts see the recorded sequence), then
+/// for every instance in order solves it once on each backend, the order
+/// of the backends rotating from instance to instance (round robin), so
+/// that load bursts from other processes hit all backends alike. Every
+/// backend gets the same replay count; each instance keeps its fastest
+/// time. Accuracy and statuses are those of the first replay.
+pub fn measure_all(
     rec: &Recording,
-    build: Builder,
+    builds: &[Builder],
     exact: &[Vec<f64>],
-    repeats: Repeats,
-) -> Result<Measured, QpError> {
+    replays: usize,
+) -> Result<Vec<Measured>, QpError> {
     let count = rec.instances.len();
-    let mut times = vec![f64::INFINITY; count];
-    let mut counts = [0usize; QpStatus::ALL.len()];
-    let mut max_error: f64 = 0.0;
-    let start = Instant::now();
-    let mut done = 0;
-    while done < repeats.min
-        || (done < repeats.max && start.elapsed().as_secs_f64() < repeats.budget_s)
-    {
-        let mut solvers = rec
-            .problems
+    let k = builds.len();
+    let mut out: Vec<Measured> = (0..k)
+        .map(|_| Measured {
+            times_ns: vec![f64::INFINITY; count],
+            repeats: replays,
+            not_solved: Vec::new(),
+            max_error: 0.0,
+            max_kkt: 0.0,
+        })
+        .collect();
+    let mut counts = vec![[0usize; QpStatus::ALL.len()]; k];
+    for replay in 0..replays {
+        let mut solvers = builds
             .iter()
-            .map(build)
+            .map(|build| {
+                rec.problems
+                    .iter()
+                    .map(build)
+                    .collect::<Result<Vec<_>, _>>()
+            })
             .collect::<Result<Vec<_>, _>>()?;
         for (i, inst) in rec.instances.iter().enumerate() {
-            let solver = &mut solvers[i % rec.problems.len()];
-            let t0 = Instant::now();
-            let info = solver.solve(&inst.f, &inst.lo, &inst.hi);
-            let ns = t0.elapsed().as_nanos() as f64;
-            times[i] = times[i].min(ns);
-            if done == 0 {
+            for turn in 0..k {
+                let b = (i + replay + turn) % k;
+                let solver = &mut solvers[b][i % rec.problems.len()];
+                let t0 = Instant::now();
+                let info = solver.solve(&inst.f, &inst.lo, &inst.hi);
+                let ns = t0.elapsed().as_nanos() as f64;
+                let m = &mut out[b];
+                m.times_ns[i] = m.times_ns[i].min(ns);
+                if replay > 0 {
+                    continue;
+                }
                 if info.status != QpStatus::Solved {
-                    let k = QpStatus::ALL.iter().position(|s| *s == info.status);
-                    counts[k.unwrap_or(0)] += 1;
+                    let s = QpStatus::ALL.iter().position(|s| *s == info.status);
+                    counts[b][s.unwrap_or(0)] += 1;
                 }
                 for (u, e) in solver.solution().iter().zip(&exact[i]) {
-                    max_error = max_error.max((u - e).abs());
+                    m.max_error = m.max_error.max((u - e).abs());
                 }
+                let r = kkt_residual(
+                    rec.problem_of(i),
+                    &inst.f,
+                    &inst.lo,
+                    &inst.hi,
+                    solver.solution(),
+                    solver.multipliers(),
+                    solver.slacks(),
+                );
+                m.max_kkt = m.max_kkt.max(if r.is_nan() { f64::INFINITY } else { r });
             }
         }
-        done += 1;
     }
-    Ok(Measured {
-        times_ns: times,
-        repeats: done,
-        not_solved: QpStatus::ALL
+    for (m, c) in out.iter_mut().zip(counts) {
+        m.not_solved = QpStatus::ALL
             .into_iter()
-            .zip(counts)
+            .zip(c)
             .filter(|(_, c)| *c > 0)
-            .collect(),
-        max_error,
-    })
+            .collect();
+    }
+    Ok(out)
 }
 
 /// The exact solutions of a recording and how they were obtained.
@@ -305,5 +345,30 @@ mod tests {
                 class.id()
             );
         }
+    }
+
+    /// Every backend of an interleaved replay gets the same replay count,
+    /// a time for every instance, and its accuracy; the dual active-set
+    /// answers, warm and cold, are the exact ones.
+    #[test]
+    fn interleaved_replays_are_the_same_for_every_backend() {
+        let rec = record(&Class::Saturation.scenario(10, 2.0)).unwrap();
+        let exact = exact_solutions(&rec).unwrap();
+        let builds: [Builder; 3] = [
+            dual_active_set_warm,
+            dual_active_set_cold,
+            clarabel_updated_tight,
+        ];
+        let all = measure_all(&rec, &builds, &exact.u, 3).unwrap();
+        assert_eq!(all.len(), 3);
+        for m in &all {
+            assert_eq!(m.repeats, 3);
+            assert_eq!(m.times_ns.len(), rec.instances.len());
+            assert!(m.times_ns.iter().all(|t| t.is_finite() && *t > 0.0));
+            assert!(m.not_solved.is_empty(), "{:?}", m.not_solved);
+            assert!(m.max_error < 1e-6, "{}", m.max_error);
+            assert!(m.max_kkt < 1e-7, "{}", m.max_kkt);
+        }
+        assert!(all[0].max_error < 1e-9 && all[1].max_error < 1e-9);
     }
 }
