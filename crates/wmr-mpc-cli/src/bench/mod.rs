@@ -43,7 +43,7 @@ use timing::{exact_solutions, machine, Builder, Measured, EXACT_KKT};
 const HORIZONS: [usize; 3] = [10, 20, 50];
 
 /// Replays per table in the full bench (every backend the same).
-const REPLAYS: usize = 10;
+const REPLAYS: usize = 4;
 
 /// Replays per table with `--quick`.
 const QUICK_REPLAYS: usize = 2;
