@@ -176,7 +176,19 @@ def overlaps(work, seconds: float) -> int:
 
 def test_simulate_releases_the_interpreter():
     s = wmr_mpc.Scenario()
-    s.duration = 600.0  # 12,000 steps: about 0.1 s or more
+    s.duration = 3000.0  # 60,000 steps: about 0.2 s or more
     turns = overlaps(lambda: wmr_mpc.simulate(s), 0.03)
     # Holding the interpreter, the main thread could not turn at all.
     assert turns > 100, turns
+
+
+def test_qp_statuses_are_the_libraries():
+    # The statuses of wmr_qp::QpStatus (crates/wmr-qp/src/problem.rs), from
+    # the most to the least trustworthy.
+    assert wmr_mpc.QP_STATUSES == [
+        "solved", "almost_solved", "inaccurate", "max_iterations",
+        "infeasible", "numerical_error", "invalid_data",
+    ]
+    r = wmr_mpc.simulate(wmr_mpc.Scenario.from_toml("duration = 2.0"))
+    assert set(r.metrics["qp_status"]) <= set(wmr_mpc.QP_STATUSES)
+    assert set(r.log["qp_status"]) <= set(wmr_mpc.QP_STATUSES) | {"none"}

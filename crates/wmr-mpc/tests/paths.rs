@@ -118,7 +118,7 @@ fn file_resolves_relative_to_the_scenario_and_inlines() {
     )
     .unwrap();
     let s = Scenario::load(dir.join("plans/s.toml")).unwrap();
-    let ReferenceSpec::Path(p) = &s.reference else {
+    let ReferenceSpec::Path(p) = &s.reference.spec else {
         panic!("a path")
     };
     let PathSource::Points(table) = &p.source else {
@@ -169,10 +169,7 @@ fn the_profile_of_a_scenario_path() {
 /// from the embedded copy).
 #[test]
 fn preset_and_file_agree() {
-    let dir = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../scenarios/path-waypoints.toml"
-    );
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios/path-waypoints.toml");
     assert_eq!(
         Scenario::load(dir).unwrap(),
         Scenario::preset("path-waypoints").unwrap()
@@ -186,7 +183,7 @@ fn inline_points_and_their_errors() {
     let s =
         Scenario::from_toml("[reference]\nkind = \"path\"\npoints = [[0.0, 0.0], [1.0, 0.0]]\n")
             .unwrap();
-    let ReferenceSpec::Path(p) = &s.reference else {
+    let ReferenceSpec::Path(p) = &s.reference.spec else {
         panic!()
     };
     assert!(p.limits.is_some());
@@ -194,7 +191,7 @@ fn inline_points_and_their_errors() {
         "[reference]\nkind = \"path\"\npoints = [[0.0, 0.0, 0.0], [1.0, 1.0, 0.0]]\n",
     )
     .unwrap();
-    let ReferenceSpec::Path(p) = &s.reference else {
+    let ReferenceSpec::Path(p) = &s.reference.spec else {
         panic!()
     };
     assert!(p.limits.is_none());
