@@ -88,17 +88,11 @@ pub const LTV_MAX_HORIZON: usize = 200;
 ///
 /// Defaults: `N = 40`, `dt = 0.05 s`, `Q = diag(1, 1, 0.5)`, `R = diag(0.1, 0.1)`,
 /// `v_max = 4 m/s`, `omega_max = 4 rad/s`, `a_max = 4 m/s^2`,
-<<<<<<< HEAD
 /// `alpha_max = 8 rad/s^2`, reference pose `feasible`, wheel-speed gain `30 1/s`,
 /// solver `dual-active-set`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-=======
-/// `alpha_max = 8 rad/s^2`, reference pose `feasible`, wheel-speed gain `30 1/s`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
->>>>>>> main
 pub struct LtvMpcSettings {
     /// Prediction horizon `N` (steps). Default 40.
     pub horizon: usize,
@@ -136,8 +130,9 @@ pub struct LtvMpcSettings {
 }
 
 /// The QP backend of [`LtvMpc`] (see the module docs).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "kebab-case")]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
+#[cfg_attr(feature = "serde", serde(rename_all = "kebab-case"))]
 pub enum LtvSolver {
     /// The project's dual active-set solver, set up once, `H` updated every
     /// step, warm-started (the default).
