@@ -29,7 +29,7 @@ pub use inner_loop::InnerLoop;
 pub use kanayama::{Kanayama, KanayamaSettings};
 pub use kinematic::ReferencePose;
 #[cfg(feature = "clarabel")]
-pub use ltv_mpc::{LtvMpc, LtvMpcSettings};
+pub use ltv_mpc::{LtvMpc, LtvMpcSettings, LtvSolver};
 #[cfg(feature = "nmpc")]
 pub use nmpc::{Nmpc, NmpcSettings};
 pub use odometry::{Motion, Odometry, Pose2};
