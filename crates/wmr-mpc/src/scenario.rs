@@ -227,7 +227,7 @@ impl TunedWeights {
 }
 
 /// The weights of `fl-mpc-wheel`: the paper's controller in wheel mode
-/// with the plant's limits ([`ControllerSettings::wheel_mpc`]); every other
+/// with the plant's limits ([`Scenario::wheel_mpc`]); every other
 /// setting is taken from `[controller.mpc]`.
 ///
 /// The defaults were found by `wmr-mpc tune --controller fl-mpc-wheel`

@@ -2,7 +2,7 @@
 //!
 //! Every period `h`: measure the robot's odometry (the [`Sensor`]: the
 //! `base_link` pose and wheel speeds of the true state, with noise and
-//! delay), hand it to the [`Tracker`] as a robot's loop would, pass its
+//! delay), hand it to the [`Tracker`](crate::control::Tracker) as a robot's loop would, pass its
 //! command to the plant's drive (torques, saturated; or wheel-speed
 //! set-points for the velocity drive, a twist converted with the plant's
 //! geometry), integrate the reduced dynamics over `h` with the command held

@@ -331,7 +331,7 @@ fn rk4(
 /// One classical Runge-Kutta step of the reduced model. The heading's sine
 /// and cosine are evaluated once, at the start; the stages' headings differ
 /// from it by `delta = phi - phi_0` (a fraction of `dt phi'`), whose sine and
-/// cosine come from [`small_angle`] and the addition theorems.
+/// cosine come from `small_angle` (a series) and the addition theorems.
 pub fn rk4_step(model: &RobotModel, x: &RobotState, tau: &Vector2<f64>, dt: f64) -> RobotState {
     let phi0 = x.phi();
     let start = phi0.sin_cos();
