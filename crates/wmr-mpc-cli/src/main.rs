@@ -124,7 +124,7 @@ enum Command {
         #[arg(long)]
         controller: Option<String>,
         /// Tuning scenarios (files or built-in names); default
-        /// paper-circle,figure-eight.
+        /// paper-circle,figure-eight,line-offset,lemniscate,rounded-square.
         #[arg(long, num_args = 1.., value_delimiter = ',')]
         scenarios: Vec<String>,
         /// Range of a parameter, NAME=LOW:HIGH[:linear|log] (repeatable).

@@ -195,9 +195,9 @@ impl std::str::FromStr for ControllerKind {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct TunedWeights {
-    /// Weight on the squared position error. Default 897.7.
+    /// Weight on the squared position error. Default 3162.
     pub q_pos: f64,
-    /// Weight on the squared velocity error. Default 0.0149.
+    /// Weight on the squared velocity error. Default 2.154.
     pub q_vel: f64,
     /// Weight on the squared input. Default 1.
     pub r: f64,
@@ -230,14 +230,15 @@ impl TunedWeights {
 /// with the plant's limits ([`ControllerSettings::wheel_mpc`]); every other
 /// setting is taken from `[controller.mpc]`.
 ///
-/// The defaults were found by `wmr-mpc tune --controller fl-mpc-wheel`
+/// The defaults were found by `wmr-mpc tune --controller fl-mpc-wheel
+/// --budget 200` on the tuning scenarios [`crate::tuning::SCENARIOS`]
 /// (docs/tuning.md gives the command and the criterion).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct WheelWeights {
-    /// Weight on the squared position error. Default 18434.
+    /// Weight on the squared position error. Default 7.77e6.
     pub q_pos: f64,
-    /// Weight on the squared velocity error. Default 0.0893.
+    /// Weight on the squared velocity error. Default 0.0270.
     pub q_vel: f64,
     /// Weight on the squared input. Default 1.
     pub r: f64,
@@ -246,9 +247,10 @@ pub struct WheelWeights {
 impl Default for WheelWeights {
     fn default() -> Self {
         WheelWeights {
-            // wmr-mpc tune --controller fl-mpc-wheel --budget 200 (best.toml)
-            q_pos: 18434.229924091105,
-            q_vel: 0.08925186172992408,
+            // wmr-mpc tune --controller fl-mpc-wheel --budget 200
+            //   --scenarios paper-circle,figure-eight,line-offset,lemniscate,rounded-square (best.toml)
+            q_pos: 7773650.302387758,
+            q_vel: 0.027045733569217897,
             r: 1.0,
         }
     }

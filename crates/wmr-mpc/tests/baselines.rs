@@ -142,7 +142,7 @@ fn all_controllers() -> Vec<Box<dyn Controller>> {
 }
 
 /// FL-PD, paper circle: largest error over the last 5 s below 1e-6 m
-/// (measured 1.6e-13 m; IAE 0.494 m s, settling time 1.65 s).
+/// (measured 1.5e-13 m; IAE 0.509 m s, settling time 1.95 s).
 #[test]
 fn fl_pd_tracks_paper_circle() {
     let m = nominal(Box::new(
@@ -152,7 +152,7 @@ fn fl_pd_tracks_paper_circle() {
 }
 
 /// Kanayama, paper circle: largest error over the last 5 s below 1e-6 m
-/// (measured 6.6e-14 m; IAE 0.148 m s, settling time 0.70 s).
+/// (measured 7.4e-14 m; IAE 0.149 m s, settling time 0.70 s).
 #[test]
 fn kanayama_tracks_paper_circle() {
     let m = nominal(Box::new(
@@ -162,7 +162,7 @@ fn kanayama_tracks_paper_circle() {
 }
 
 /// LTV-MPC, paper circle: largest error over the last 5 s below 1e-6 m
-/// (measured 1.1e-12 m; IAE 0.419 m s, settling time 1.60 s), every QP solved.
+/// (measured 8.6e-14 m; IAE 0.348 m s, settling time 1.10 s), every QP solved.
 #[test]
 fn ltv_mpc_tracks_paper_circle() {
     let c = LtvMpc::new(model(), point(), LtvMpcSettings::default()).unwrap();
@@ -172,8 +172,8 @@ fn ltv_mpc_tracks_paper_circle() {
 }
 
 /// NMPC, paper circle: largest error over the last 5 s below 1e-4 m
-/// (measured 1.9e-6 m, the PANOC tolerance; IAE 0.162 m s, settling time 1.05 s;
-/// 597 of 600 solves converged).
+/// (measured 4.9e-6 m, near the PANOC tolerance; IAE 0.253 m s, settling time
+/// 1.20 s; 596 of 600 solves converged).
 #[test]
 fn nmpc_tracks_paper_circle() {
     let m = nominal(Box::new(
@@ -187,7 +187,7 @@ fn nmpc_tracks_paper_circle() {
 }
 
 /// Pure pursuit, paper circle: largest error over the last 5 s below 1e-4 m
-/// (measured 2.1e-5 m; IAE 0.198 m s, settling time 1.25 s).
+/// (measured 2.5e-5 m; IAE 0.350 m s, settling time 1.70 s).
 #[test]
 fn pure_pursuit_tracks_paper_circle() {
     let m = nominal(Box::new(

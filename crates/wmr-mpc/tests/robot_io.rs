@@ -268,7 +268,8 @@ fn the_velocity_drive_does_not_wind_up() {
 
 /// `fl-mpc-tuned` through twist set-points on the velocity drive tracks
 /// the six scenarios of the suite within 1.5 times its IAE in torque mode.
-/// Measured: at most 1.35 (rounded-square); on three it is lower.
+/// Measured: at most 1.31 (rounded-square); on two it is lower
+/// (figure-eight 0.89, line-offset 0.99).
 #[test]
 fn twist_output_on_the_velocity_drive_tracks_the_suite() {
     for name in SUITE {

@@ -1,17 +1,17 @@
 //! The shipped defaults are what `wmr-mpc tune` finds (issue 13).
 //!
 //! Each controller's defaults were found by
-//! `wmr-mpc tune --controller NAME --budget 200` on the tuning scenarios
-//! [`SCENARIOS`] (docs/tuning.md); [`SHIPPED`] records the criterion that
+//! `wmr-mpc tune --controller NAME --budget 200` on the five tuning
+//! scenarios [`SCENARIOS`] (docs/tuning.md); [`SHIPPED`] records the criterion that
 //! command reported for the chosen trial (its `best.toml`).
 //!
 //! - CI-sized checks: the defaults score that criterion within 1 %
 //!   (nothing drifted: plant, metrics, controllers, defaults), and a
 //!   Nelder-Mead refinement started at the defaults finds nothing more than
 //!   1 % better (they are a local optimum of the criterion, up to the
-//!   "cheapest wins" tie).
-//! - The whole search, as the command runs it (ignored, 31 s in release on
-//!   the 2-core development machine:
+//!   "cheapest wins" tie). Both take about 2 s in debug.
+//! - The whole search, as the command runs it (ignored, 220 s in release on
+//!   the 2-core development machine, most of it `ltv-mpc` and `nmpc`:
 //!   `cargo test -p wmr-mpc --release --test tuning -- --ignored`):
 //!   its chosen trial scores the shipped criterion within 1 % and has the
 //!   shipped values.
@@ -23,15 +23,15 @@ use wmr_mpc::tuning::{SearchSpace, SCENARIOS};
 
 /// The criterion of each controller's shipped defaults, as reported by its
 /// tune (`# trial K of N: criterion J` in `best.toml`). `fl-mpc` keeps the
-/// paper's weights and `ltv-mpc`'s defaults live with its solver rework, so
-/// neither is listed.
+/// paper's weights, so it is not listed.
 const SHIPPED: &[(ControllerKind, f64)] = &[
-    (ControllerKind::FlMpcTuned, 1.51382858050752),
-    (ControllerKind::FlMpcWheel, 0.8531089077706762),
-    (ControllerKind::FlPd, 1.5239804400359152),
-    (ControllerKind::Kanayama, 1.1850029570999236),
-    (ControllerKind::Nmpc, 1.1604002626423182),
-    (ControllerKind::PurePursuit, 1.24208225903879),
+    (ControllerKind::FlMpcTuned, 3.0369132397056013),
+    (ControllerKind::FlMpcWheel, 2.0706513127241206),
+    (ControllerKind::FlPd, 3.103901192564769),
+    (ControllerKind::Kanayama, 2.867570354350705),
+    (ControllerKind::Nmpc, 3.321730834965187),
+    (ControllerKind::PurePursuit, 5.627618745416421),
+    (ControllerKind::LtvMpc, 3.0779378977546266),
 ];
 
 fn scenarios() -> Vec<Scenario> {
@@ -79,13 +79,14 @@ fn the_shipped_defaults_score_their_criterion() {
 }
 
 /// Nelder-Mead from the defaults (a small budget: 3 per parameter) does
-/// not beat them by more than 1 %. `nmpc` is left to the ignored test
-/// (about 0.3 s a trial in release, 30 times that unoptimized).
+/// not beat them by more than 1 %. `nmpc` and `ltv-mpc` are left to the
+/// ignored test (a trial takes about 0.3 s and 1 s in release, some 30
+/// times that unoptimized).
 #[test]
 fn a_refinement_from_the_defaults_gains_less_than_one_percent() {
     let scenarios = scenarios();
     for &(kind, shipped) in SHIPPED {
-        if kind == ControllerKind::Nmpc {
+        if matches!(kind, ControllerKind::Nmpc | ControllerKind::LtvMpc) {
             continue;
         }
         let space = SearchSpace::of(kind);
@@ -111,7 +112,7 @@ fn a_refinement_from_the_defaults_gains_less_than_one_percent() {
 /// The command's whole search for every controller of [`SHIPPED`]:
 /// `wmr-mpc tune --controller NAME --budget 200`.
 #[test]
-#[ignore = "the full searches: about 30 s in release"]
+#[ignore = "the full searches: about 4 min in release"]
 fn tune_reproduces_the_shipped_defaults() {
     let scenarios = scenarios();
     for &(kind, shipped) in SHIPPED {

@@ -14,14 +14,9 @@
 //! so the error obeys `e'' + k_d e' + k_p e = 0` while the bound is inactive.
 //! The point is the scenario's output point, tracked directly.
 //!
-//! **Tuning.** Every baseline is tuned on the same criterion: the summed IAE
-//! (`int |y - y*| dt`, 30 s each) of paper-circle and figure-eight with the
-//! plant's torque limited to 20 N m, over a grid in `tests/baselines.rs`
-//! (rerun: `cargo test -p wmr-mpc --release --test baselines -- --ignored --nocapture`).
-//! Grid (`tune_fl_pd`): `k_p` in {1, 2, 4, 8, 16, 32, 64} x `k_d` in
-//! {1, 2, 4, 6, 8, 12, 16}, `a_max = 3` fixed. Best: `k_p = 32, k_d = 12`,
-//! IAE 0.838 m s (paper-circle 0.494, figure-eight 0.344); next
-//! `(16, 6)` 0.855, `(16, 8)` 0.940.
+//! **Tuning.** `k_p` and `k_d` come from `wmr-mpc tune` (the criterion and
+//! scenarios every controller is tuned on: docs/tuning.md); `a_max` is the
+//! MPC's bound and is not tuned.
 
 use nalgebra::Vector2;
 
@@ -33,17 +28,18 @@ use crate::reference::Reference;
 
 /// Settings of [`FlPd`].
 ///
-/// Defaults: `k_p = 22.86 1/s^2`, `k_d = 8.18 1/s` (damping ratio 0.86,
-/// natural frequency 4.8 rad/s), `a_max = 3 m/s^2` (the MPC's default
-/// bound). The gains were found by `wmr-mpc tune --controller fl-pd --budget 200` (tuning scenarios paper-circle and
-/// figure-eight; docs/tuning.md).
+/// Defaults: `k_p = 18.69 1/s^2`, `k_d = 6.38 1/s` (damping ratio 0.74,
+/// natural frequency 4.3 rad/s), `a_max = 3 m/s^2` (the MPC's default
+/// bound). The gains were found by `wmr-mpc tune --controller fl-pd
+/// --budget 200` on the tuning scenarios [`crate::tuning::SCENARIOS`]
+/// (docs/tuning.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct FlPdSettings {
-    /// Position gain `k_p` (1/s^2). Default 22.86.
+    /// Position gain `k_p` (1/s^2). Default 18.69.
     pub kp: f64,
-    /// Velocity gain `k_d` (1/s). Default 8.18.
+    /// Velocity gain `k_d` (1/s). Default 6.38.
     pub kd: f64,
     /// Bound on each component of the output acceleration `|v_i|` (m/s^2).
     /// Default 3.
@@ -53,9 +49,10 @@ pub struct FlPdSettings {
 impl Default for FlPdSettings {
     fn default() -> Self {
         FlPdSettings {
-            // wmr-mpc tune --controller fl-pd --budget 200 (best.toml)
-            kp: 22.859239505687967,
-            kd: 8.177811712228602,
+            // wmr-mpc tune --controller fl-pd --budget 200
+            //   --scenarios paper-circle,figure-eight,line-offset,lemniscate,rounded-square (best.toml)
+            kp: 18.68760022283333,
+            kd: 6.375217664953503,
             a_max: 3.0,
         }
     }

@@ -29,15 +29,9 @@
 //! point; its reference is the pose that puts the output point on `y*`
 //! ([`ReferencePose`], default `feasible`), so the output point converges too.
 //!
-//! **Tuning.** Every baseline is tuned on the same criterion: the summed IAE
-//! (`int |y - y*| dt`, 30 s each) of paper-circle and figure-eight with the
-//! plant's torque limited to 20 N m, over a grid in `tests/baselines.rs`
-//! (rerun: `cargo test -p wmr-mpc --release --test baselines -- --ignored --nocapture`).
-//! Grid (`tune_kanayama`, 480 points): `k_x` in {2, 4, 8, 16, 32, 64} x
-//! `k_y` in {2, 5, 10, 20, 50} x `k_t` in {2, 4, 8, 16} x `wheel_gain` in
-//! {5, 10, 15, 20}. Best: `(8, 5, 4, 20)`, IAE 0.580 m s (paper-circle
-//! 0.316, figure-eight 0.265); next `(8, 5, 4, 15)` 0.586,
-//! `(16, 10, 8, 10)` 0.596.
+//! **Tuning.** The three gains and the wheel-speed gain come from
+//! `wmr-mpc tune` (docs/tuning.md: the same criterion, scenarios and budget
+//! for every controller).
 
 use nalgebra::Vector2;
 
@@ -51,36 +45,37 @@ use crate::reference::Reference;
 
 /// Settings of [`Kanayama`].
 ///
-/// Defaults: `k_x = 6.44 1/s`, `k_y = 9.65 1/m^2`, `k_t = 6.16 1/m`,
-/// reference pose `feasible`, wheel-speed gain `4.75 1/s`. The gains were
-/// found by `wmr-mpc tune --controller kanayama --budget 200` (tuning scenarios paper-circle and
-/// figure-eight; docs/tuning.md).
+/// Defaults: `k_x = 5.61 1/s`, `k_y = 9.12 1/m^2`, `k_t = 6.17 1/m`,
+/// reference pose `feasible`, wheel-speed gain `5.31 1/s`. The gains were
+/// found by `wmr-mpc tune --controller kanayama --budget 200` on the
+/// tuning scenarios [`crate::tuning::SCENARIOS`] (docs/tuning.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct KanayamaSettings {
-    /// Gain on the along-track error `k_x` (1/s). Default 6.44.
+    /// Gain on the along-track error `k_x` (1/s). Default 5.61.
     pub k_x: f64,
-    /// Gain on the cross-track error `k_y` (1/m^2). Default 9.65.
+    /// Gain on the cross-track error `k_y` (1/m^2). Default 9.12.
     pub k_y: f64,
-    /// Gain on the heading error `k_t` (1/m). Default 6.16.
+    /// Gain on the heading error `k_t` (1/m). Default 6.17.
     pub k_theta: f64,
     /// How the pose reference is built from the output point's reference.
     /// Default `feasible`.
     pub reference_pose: ReferencePose,
-    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 4.75.
+    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 5.31.
     pub wheel_gain: f64,
 }
 
 impl Default for KanayamaSettings {
     fn default() -> Self {
         KanayamaSettings {
-            // wmr-mpc tune --controller kanayama --budget 200 (best.toml)
-            k_x: 6.440885081736173,
-            k_y: 9.648001805217616,
-            k_theta: 6.1580601357471565,
+            // wmr-mpc tune --controller kanayama --budget 200
+            //   --scenarios paper-circle,figure-eight,line-offset,lemniscate,rounded-square (best.toml)
+            k_x: 5.607810967679802,
+            k_y: 9.121184210579257,
+            k_theta: 6.174700334052963,
             reference_pose: ReferencePose::Feasible,
-            wheel_gain: 4.753639909420361,
+            wheel_gain: 5.30597291541318,
         }
     }
 }

@@ -52,18 +52,10 @@
 //! falls back to `u~ = 0` (the reference input). The reported solve time
 //! is the `H` update plus the solve (Clarabel: its set-up plus the solve).
 //!
-//! **Tuning.** `Q = diag(1, 1, 0.5)`, `R = 0.1 I` are the values of a public
-//! reproduction of Kuhne et al. and stay fixed, as do the speed and
-//! acceleration bounds. Every baseline is tuned on the same criterion: the summed IAE
-//! (`int |y - y*| dt`, 30 s each) of paper-circle and figure-eight with the
-//! plant's torque limited to 20 N m, over a grid in `tests/baselines.rs`
-//! (rerun: `cargo test -p wmr-mpc --release --test baselines -- --ignored --nocapture`).
-//! Grid (`tune_ltv_mpc`, 32 points): `horizon` in {10, 20, 30, 40} x `dt`
-//! in {0.05, 0.1} s x `wheel_gain` in {10, 15, 20, 30}; among points within
-//! 2 % of the best, the shortest horizon. Best: `(40, 0.05, 30)`, IAE
-//! 0.861 m s (paper-circle 0.477, figure-eight 0.384); next
-//! `(40, 0.05, 20)` 0.870, `(30, 0.05, 30)` 0.893. A first search at
-//! `wheel_gain = 10` found `N = 60` only 1.3 % better than `N = 40`.
+//! **Tuning.** `Q = diag(1, 1, 0.5)` is the value of a public reproduction
+//! of Kuhne et al. and stays fixed, as do the speed and acceleration
+//! bounds; the horizon, `R` and the wheel-speed gain come from
+//! `wmr-mpc tune` (docs/tuning.md).
 
 use std::time::Instant;
 
@@ -86,15 +78,18 @@ pub const LTV_MAX_HORIZON: usize = 200;
 
 /// Settings of [`LtvMpc`].
 ///
-/// Defaults: `N = 40`, `dt = 0.05 s`, `Q = diag(1, 1, 0.5)`, `R = diag(0.1, 0.1)`,
-/// `v_max = 4 m/s`, `omega_max = 4 rad/s`, `a_max = 4 m/s^2`,
-/// `alpha_max = 8 rad/s^2`, reference pose `feasible`, wheel-speed gain `30 1/s`,
-/// solver `dual-active-set`.
+/// Defaults: `N = 28`, `dt = 0.05 s`, `Q = diag(1, 1, 0.5)`,
+/// `R = diag(0.00804, 0.0137)`, `v_max = 4 m/s`, `omega_max = 4 rad/s`,
+/// `a_max = 4 m/s^2`, `alpha_max = 8 rad/s^2`, reference pose `feasible`,
+/// wheel-speed gain `18.8 1/s`, solver `dual-active-set`. The horizon, `R`
+/// and the wheel-speed gain were found by `wmr-mpc tune --controller
+/// ltv-mpc --budget 200` on the tuning scenarios
+/// [`crate::tuning::SCENARIOS`] (docs/tuning.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct LtvMpcSettings {
-    /// Prediction horizon `N` (steps). Default 40.
+    /// Prediction horizon `N` (steps). Default 28.
     pub horizon: usize,
     /// Prediction step `T` (s); the MPC plans on this grid whatever the
     /// control period. Default 0.05.
@@ -105,7 +100,7 @@ pub struct LtvMpcSettings {
         serde(deserialize_with = "crate::fixed_array::exact")
     )]
     pub q: [f64; 3],
-    /// Input weights `(r_v, r_omega)` (s^2/m^2, s^2/rad^2). Default `[0.1, 0.1]`.
+    /// Input weights `(r_v, r_omega)` (s^2/m^2, s^2/rad^2). Default `[0.00804, 0.0137]`.
     #[cfg_attr(
         feature = "serde",
         serde(deserialize_with = "crate::fixed_array::exact")
@@ -123,7 +118,7 @@ pub struct LtvMpcSettings {
     /// How the pose reference is built from the output point's reference.
     /// Default `feasible`.
     pub reference_pose: ReferencePose,
-    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 30.
+    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 18.8.
     pub wheel_gain: f64,
     /// The QP backend (module docs). Default `dual-active-set`.
     pub solver: LtvSolver,
@@ -145,16 +140,19 @@ pub enum LtvSolver {
 impl Default for LtvMpcSettings {
     fn default() -> Self {
         LtvMpcSettings {
-            horizon: 40,
+            // wmr-mpc tune --controller ltv-mpc --budget 200
+            //   --scenarios paper-circle,figure-eight,line-offset,lemniscate,rounded-square (best.toml):
+            // horizon, r, wheel_gain.
+            horizon: 28,
             dt: 0.05,
             q: [1.0, 1.0, 0.5],
-            r: [0.1, 0.1],
+            r: [0.008037718877596429, 0.013706446699112699],
             v_max: 4.0,
             omega_max: 4.0,
             a_max: 4.0,
             alpha_max: 8.0,
             reference_pose: ReferencePose::Feasible,
-            wheel_gain: 30.0,
+            wheel_gain: 18.813435599856902,
             solver: LtvSolver::DualActiveSet,
         }
     }
@@ -536,7 +534,7 @@ mod tests {
                     x[2] + 0.1 * dw,
                 ];
                 j += x[0] * x[0] + x[1] * x[1] + 0.5 * x[2] * x[2];
-                j += 0.1 * (du * du + dw * dw);
+                j += s.r[0] * du * du + s.r[1] * dw * dw;
             }
             j
         };

@@ -44,16 +44,9 @@
 //! inputs at a bound.
 //!
 //! **Tuning.** Stage weights `q = (1, 0.5)` and `R = 0.1 I` as the LTV-MPC
-//! (Kuhne et al.'s values) and the bounds stay fixed. Every baseline is tuned on the same criterion: the summed IAE
-//! (`int |y - y*| dt`, 30 s each) of paper-circle and figure-eight with the
-//! plant's torque limited to 20 N m, over a grid in `tests/baselines.rs`
-//! (rerun: `cargo test -p wmr-mpc --release --test baselines -- --ignored --nocapture`).
-//! Grid (`tune_nmpc`, 96 points): `horizon` in {5, 10, 20, 40} x `dt` in
-//! {0.05, 0.1} s x terminal factor `p` in {10, 100, 1000}
-//! (`terminal_position = p`, `terminal_heading = p / 2`) x `wheel_gain` in
-//! {10, 15, 20, 30}; among points within 2 % of the best, the shortest
-//! horizon. Best: `(10, 0.05, 100, 15)`, IAE 0.761 m s (paper-circle 0.375,
-//! figure-eight 0.386); next `(10, 0.05, 100, 20)` 0.763.
+//! (Kuhne et al.'s values) and the bounds stay fixed; the horizon, the
+//! terminal weights and the wheel-speed gain come from `wmr-mpc tune`
+//! (docs/tuning.md).
 
 use std::time::Instant;
 
@@ -77,19 +70,19 @@ pub const NMPC_MAX_HORIZON: usize = 200;
 
 /// Settings of [`Nmpc`].
 ///
-/// Defaults: `N = 7`, `dt = 0.05 s`, stage weights `q_position = 1`,
+/// Defaults: `N = 17`, `dt = 0.05 s`, stage weights `q_position = 1`,
 /// `q_heading = 0.5`, `r = [0.1, 0.1]`, terminal weights
-/// `terminal_position = 3088`, `terminal_heading = 37.2`, `v_max = 4 m/s`,
+/// `terminal_position = 1689`, `terminal_heading = 605`, `v_max = 4 m/s`,
 /// `omega_max = 4 rad/s`, PANOC tolerance `1e-6`, at most 100 iterations,
 /// L-BFGS memory 10, reference pose `feasible`, wheel-speed gain
-/// `12.8 1/s`. The horizon, terminal weights and wheel-speed gain were
-/// found by `wmr-mpc tune --controller nmpc --budget 200` (tuning scenarios paper-circle and
-/// figure-eight; docs/tuning.md).
+/// `10.3 1/s`. The horizon, terminal weights and wheel-speed gain were
+/// found by `wmr-mpc tune --controller nmpc --budget 200` on the tuning
+/// scenarios [`crate::tuning::SCENARIOS`] (docs/tuning.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct NmpcSettings {
-    /// Prediction horizon `N` (steps). Default 7.
+    /// Prediction horizon `N` (steps). Default 17.
     pub horizon: usize,
     /// Prediction step `T` (s). Default 0.05.
     pub dt: f64,
@@ -103,9 +96,9 @@ pub struct NmpcSettings {
         serde(deserialize_with = "crate::fixed_array::exact")
     )]
     pub r: [f64; 2],
-    /// Terminal weight on the squared position error (1/m^2). Default 3088.
+    /// Terminal weight on the squared position error (1/m^2). Default 1689.
     pub terminal_position: f64,
-    /// Terminal weight on the heading term. Default 37.2.
+    /// Terminal weight on the heading term. Default 605.
     pub terminal_heading: f64,
     /// Bound on the forward speed `|v|` (m/s). Default 4.
     pub v_max: f64,
@@ -120,29 +113,30 @@ pub struct NmpcSettings {
     /// How the pose reference is built from the output point's reference.
     /// Default `feasible`.
     pub reference_pose: ReferencePose,
-    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 12.8.
+    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 10.3.
     pub wheel_gain: f64,
 }
 
 impl Default for NmpcSettings {
     fn default() -> Self {
         NmpcSettings {
-            // wmr-mpc tune --controller nmpc --budget 200 (best.toml):
+            // wmr-mpc tune --controller nmpc --budget 200
+            //   --scenarios paper-circle,figure-eight,line-offset,lemniscate,rounded-square (best.toml):
             // horizon, terminal_position, terminal_heading, wheel_gain.
-            horizon: 7,
+            horizon: 17,
             dt: 0.05,
             q_position: 1.0,
             q_heading: 0.5,
             r: [0.1, 0.1],
-            terminal_position: 3087.549653256454,
-            terminal_heading: 37.15467580068847,
+            terminal_position: 1689.2989740002088,
+            terminal_heading: 604.5532471424276,
             v_max: 4.0,
             omega_max: 4.0,
             tolerance: 1e-6,
             max_iterations: 100,
             lbfgs_memory: 10,
             reference_pose: ReferencePose::Feasible,
-            wheel_gain: 12.836599563010534,
+            wheel_gain: 10.252372259465261,
         }
     }
 }

@@ -29,16 +29,9 @@
 //! Pure pursuit is exact on paths of constant curvature once on the path,
 //! and cuts corners where the curvature changes (larger `L_d`, more cutting).
 //!
-//! **Tuning.** Every baseline is tuned on the same criterion: the summed IAE
-//! (`int |y - y*| dt`, 30 s each) of paper-circle and figure-eight with the
-//! plant's torque limited to 20 N m, over a grid in `tests/baselines.rs`
-//! (rerun: `cargo test -p wmr-mpc --release --test baselines -- --ignored --nocapture`).
-//! Grid (`tune_pure_pursuit`, 480 points): `lookahead` in
-//! {0.02, 0.05, 0.1, 0.2, 0.3} m x `lookahead_time` in {0.2, 0.3, 0.4, 0.5,
-//! 0.6, 0.8} s x `k_s` in {1, 2, 4, 8} x `wheel_gain` in {3, 5, 10, 15}.
-//! Best: `(0.05, 0.4, 4, 5)`, IAE 1.350 m s (paper-circle 0.415,
-//! figure-eight 0.935, where the corner cutting leaves up to 2.7 cm);
-//! next `(0.05, 0.4, 4, 10)` 1.354.
+//! **Tuning.** Look-ahead, `k_s` and the wheel-speed gain come from
+//! `wmr-mpc tune` (docs/tuning.md); `v_max` is a shared bound and is not
+//! tuned.
 
 use nalgebra::Vector2;
 
@@ -57,40 +50,41 @@ const SEARCH_SPAN: f64 = 10.0;
 
 /// Settings of [`PurePursuit`].
 ///
-/// Defaults: `lookahead = 0.0571 m`, `lookahead_time = 0.375 s`,
-/// `k_s = 3.86 1/s`, `v_max = 4 m/s`, reference pose `feasible`,
-/// wheel-speed gain `21.8 1/s`. Look-ahead, `k_s` and wheel-speed gain were
-/// found by `wmr-mpc tune --controller pure-pursuit --budget 200` (tuning scenarios paper-circle and
-/// figure-eight; docs/tuning.md).
+/// Defaults: `lookahead = 0.0559 m`, `lookahead_time = 0.549 s`,
+/// `k_s = 2.99 1/s`, `v_max = 4 m/s`, reference pose `feasible`,
+/// wheel-speed gain `4.84 1/s`. Look-ahead, `k_s` and wheel-speed gain were
+/// found by `wmr-mpc tune --controller pure-pursuit --budget 200` on the
+/// tuning scenarios [`crate::tuning::SCENARIOS`] (docs/tuning.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[cfg_attr(feature = "serde", derive(serde::Serialize, serde::Deserialize))]
 #[cfg_attr(feature = "serde", serde(deny_unknown_fields, default))]
 pub struct PurePursuitSettings {
-    /// Constant part of the look-ahead distance (m). Default 0.0571.
+    /// Constant part of the look-ahead distance (m). Default 0.0559.
     pub lookahead: f64,
     /// Look-ahead time: the look-ahead distance grows by this times the
-    /// reference speed (s). Default 0.375.
+    /// reference speed (s). Default 0.549.
     pub lookahead_time: f64,
-    /// Gain `k_s` of the speed correction on the along-path lag (1/s). Default 3.86.
+    /// Gain `k_s` of the speed correction on the along-path lag (1/s). Default 2.99.
     pub k_s: f64,
     /// Largest forward speed (m/s). Default 4.
     pub v_max: f64,
     /// How the path is built from the output point's reference. Default `feasible`.
     pub reference_pose: ReferencePose,
-    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 21.8.
+    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 4.84.
     pub wheel_gain: f64,
 }
 
 impl Default for PurePursuitSettings {
     fn default() -> Self {
         PurePursuitSettings {
-            // wmr-mpc tune --controller pure-pursuit --budget 200 (best.toml)
-            lookahead: 0.057117779806563636,
-            lookahead_time: 0.3748957765921558,
-            k_s: 3.859703342553003,
+            // wmr-mpc tune --controller pure-pursuit --budget 200
+            //   --scenarios paper-circle,figure-eight,line-offset,lemniscate,rounded-square (best.toml)
+            lookahead: 0.0559205828281954,
+            lookahead_time: 0.549274872202932,
+            k_s: 2.9938796114110637,
             v_max: 4.0,
             reference_pose: ReferencePose::Feasible,
-            wheel_gain: 21.783348206491993,
+            wheel_gain: 4.836170443936034,
         }
     }
 }

@@ -157,15 +157,18 @@ impl Default for MpcSettings {
 impl MpcSettings {
     /// The paper's controller with weights tuned on the bench's criterion
     /// (the criterion every controller was tuned on: docs/tuning.md), found
-    /// by `wmr-mpc tune --controller fl-mpc-tuned --budget 200`:
-    /// `q_pos = 897.7, q_vel = 0.0149`, everything else as
+    /// by `wmr-mpc tune --controller fl-mpc-tuned --budget 200` on the
+    /// tuning scenarios [`crate::tuning::SCENARIOS`]:
+    /// `q_pos = 3162, q_vel = 2.15`, everything else as
     /// [`MpcSettings::default`]. Stiffer weights gain less than 1 % (the
     /// bound `a_max` then decides the transient), so the softest setting
     /// within 1 % of the best is the one shipped.
     pub fn tuned() -> Self {
         MpcSettings {
-            q_pos: 897.6871324473142,
-            q_vel: 0.014888107849779173,
+            // wmr-mpc tune --controller fl-mpc-tuned --budget 200
+            //   --scenarios paper-circle,figure-eight,line-offset,lemniscate,rounded-square (best.toml)
+            q_pos: 3162.2776601683795,
+            q_vel: 2.1544346900318834,
             ..MpcSettings::default()
         }
     }
