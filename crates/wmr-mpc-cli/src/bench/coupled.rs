@@ -85,12 +85,14 @@ pub fn record(duration: f64) -> anyhow::Result<CoupledRecording> {
             f: f.to_vec(),
             lo: lo.to_vec(),
             hi: hi.to_vec(),
+            z0: None,
         });
         qp.solve();
     }
     Ok(CoupledRecording {
         recording: Recording {
             problems: vec![problem],
+            condensed: Vec::new(),
             instances,
         },
         steps,
@@ -150,7 +152,7 @@ pub fn quantile_us_where(times_ns: &[f64], active: &[bool], p: f64) -> f64 {
 
 #[cfg(test)]
 mod tests {
-    use super::super::timing::{dual_active_set_unshifted, exact_solutions, measure_all};
+    use super::super::timing::{dual_active_set_unshifted, exact_solutions, measure_all, Build};
     use super::*;
 
     #[test]
@@ -165,7 +167,7 @@ mod tests {
         assert_eq!(exact.by_clarabel, 0, "a cold solve failed the KKT check");
         // The torque limit binds from the start of this transient.
         assert!(exact.active.iter().all(|a| *a));
-        let m = measure_all(r, &[dual_active_set_unshifted], &exact.u, 1).unwrap();
+        let m = measure_all(r, &[Build::Dense(dual_active_set_unshifted)], &exact.u, 1).unwrap();
         let m = &m[0];
         assert!(m.not_solved.is_empty(), "{:?}", m.not_solved);
         assert!(m.max_error < 1e-9, "{}", m.max_error);

@@ -1,8 +1,10 @@
 //! QP instances of `wmr-mpc bench`, recorded from closed-loop runs of
 //! `fl-mpc` on the full dynamic model: after every control step the fixed
-//! data of each axis' QP (`AxisQp::problem`: `H`, `G`, soft rows) and the
-//! step's data (`AxisQp::data`: `f`, `lo`, `hi`) are kept, in the order the
-//! controller solved them, so a replay shows each backend the real
+//! data of each axis' QP (`AxisQp::problem`: `H`, `G`, soft rows, and the
+//! condensed prediction it was formed from, `AxisQp::condensed`) and the
+//! step's data (`AxisQp::data`: `f`, `lo`, `hi`, and the QP's initial state
+//! `AxisQp::initial_state`, from which the sparse state-space form of the
+//! same QP is written) are kept, in the order the controller solved them, so a replay shows each backend the real
 //! sequence its warm start sees.
 //!
 //! This file depends on the library only: the criterion benchmark
@@ -11,6 +13,7 @@
 use wmr_mpc::control::Controller;
 use wmr_mpc::feedback::OutputPoint;
 use wmr_mpc::model::RobotModel;
+use wmr_mpc::mpc::prediction::Condensed;
 use wmr_mpc::mpc::{AxisBounds, FlMpc, MpcSettings};
 use wmr_mpc::qp::QpProblem;
 use wmr_mpc::scenario::{ControllerKind, Scenario};
@@ -82,6 +85,8 @@ pub struct Instance {
     pub lo: Vec<f64>,
     /// Upper bounds.
     pub hi: Vec<f64>,
+    /// The axis' initial state `z_0` (per-axis QPs; `None` for the coupled QP).
+    pub z0: Option<[f64; 2]>,
 }
 
 /// The recorded QPs of one closed-loop run.
@@ -89,6 +94,9 @@ pub struct Recording {
     /// The fixed QPs solved at every step, in order: those of the two axes
     /// (0 = x, 1 = y) in box mode, the coupled QP in wheel mode.
     pub problems: Vec<QpProblem>,
+    /// The condensed prediction of each problem (per-axis QPs; empty for
+    /// the coupled QP).
+    pub condensed: Vec<Condensed>,
     /// Solves in the order of the run: step `k`, problem `p` at
     /// `k * problems.len() + p`.
     pub instances: Vec<Instance>,
@@ -118,6 +126,7 @@ pub fn record(scenario: &Scenario) -> wmr_mpc::Result<Recording> {
         ));
     };
     let problems = vec![x.problem().clone(), y.problem().clone()];
+    let condensed = vec![x.condensed().clone(), y.condensed().clone()];
     let sim = scenario.simulate_with(ControllerKind::FlMpc)?;
     let reference = scenario.build_reference()?;
     let mut instances = Vec::with_capacity(2 * sim.records.len());
@@ -129,11 +138,13 @@ pub fn record(scenario: &Scenario) -> wmr_mpc::Result<Recording> {
                 f: f.to_vec(),
                 lo: lo.to_vec(),
                 hi: hi.to_vec(),
+                z0: Some(axis.initial_state().into()),
             });
         }
     }
     Ok(Recording {
         problems,
+        condensed,
         instances,
     })
 }

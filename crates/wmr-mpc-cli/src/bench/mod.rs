@@ -26,6 +26,8 @@ pub mod coupled;
 pub mod instances;
 #[cfg(feature = "osqp")]
 pub mod osqp_backend;
+#[cfg(feature = "osqp")]
+pub mod osqp_sparse;
 pub mod timing;
 
 use std::fmt::Write as _;
@@ -37,7 +39,7 @@ use crate::console::{errln, out};
 use crate::out_dir::OutFile;
 use crate::Finished;
 use instances::{record, Class};
-use timing::{exact_solutions, machine, Builder, Measured, EXACT_KKT};
+use timing::{exact_solutions, machine, Build, Builder, Measured, EXACT_KKT};
 
 /// Horizons of the table.
 const HORIZONS: [usize; 3] = [10, 20, 50];
@@ -51,21 +53,22 @@ const QUICK_REPLAYS: usize = 2;
 /// The columns of one table row: a backend, or why it is missing.
 struct Backend {
     name: &'static str,
-    build: Option<Builder>,
+    build: Option<Build>,
 }
 
 /// The backends of a table; `warm` is the dual active-set set-up the
-/// controller uses (first: the ratios are to it).
-fn backends(warm: Builder) -> Vec<Backend> {
+/// controller uses (first: the ratios are to it); `sparse`: with OSQP in
+/// the sparse state-space form (the per-axis QPs only).
+fn backends(warm: Builder, sparse: bool) -> Vec<Backend> {
     let [osqp_default, osqp_tight] = osqp_builders();
-    vec![
+    let mut list = vec![
         Backend {
             name: "dual-active-set warm",
-            build: Some(warm),
+            build: Some(Build::Dense(warm)),
         },
         Backend {
             name: "dual-active-set cold",
-            build: Some(timing::dual_active_set_cold),
+            build: Some(Build::Dense(timing::dual_active_set_cold)),
         },
         Backend {
             name: "osqp eps 1e-3 (OSQP default)",
@@ -77,18 +80,36 @@ fn backends(warm: Builder) -> Vec<Backend> {
         },
         Backend {
             name: "clarabel updated, tol 1e-8 (Clarabel default)",
-            build: Some(timing::clarabel_updated_default),
+            build: Some(Build::Dense(timing::clarabel_updated_default)),
         },
         Backend {
             name: "clarabel updated, tol 1e-13",
-            build: Some(timing::clarabel_updated_tight),
+            build: Some(Build::Dense(timing::clarabel_updated_tight)),
         },
-    ]
+    ];
+    if sparse {
+        let [sparse_default, sparse_tight] = osqp_sparse_builders();
+        list.insert(
+            4,
+            Backend {
+                name: "osqp-sparse eps 1e-3 (OSQP default)",
+                build: sparse_default,
+            },
+        );
+        list.insert(
+            5,
+            Backend {
+                name: "osqp-sparse eps 1e-8",
+                build: sparse_tight,
+            },
+        );
+    }
+    list
 }
 
-/// OSQP at its default tolerance and tightened.
+/// OSQP on the condensed QP at its default tolerance and tightened.
 #[cfg(feature = "osqp")]
-fn osqp_builders() -> [Option<Builder>; 2] {
+fn osqp_builders() -> [Option<Build>; 2] {
     use wmr_mpc::qp::{QpError, QpProblem, QpSolver};
     fn default(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
         Ok(Box::new(osqp_backend::OsqpQp::with_tolerance(p, 1e-3)?))
@@ -96,11 +117,31 @@ fn osqp_builders() -> [Option<Builder>; 2] {
     fn tight(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
         Ok(Box::new(osqp_backend::OsqpQp::with_tolerance(p, 1e-8)?))
     }
-    [Some(default), Some(tight)]
+    [Some(Build::Dense(default)), Some(Build::Dense(tight))]
+}
+
+/// OSQP in the sparse state-space form at its default tolerance and tightened.
+#[cfg(feature = "osqp")]
+fn osqp_sparse_builders() -> [Option<Build>; 2] {
+    use osqp_sparse::OsqpSparse;
+    use wmr_mpc::mpc::prediction::Condensed;
+    use wmr_mpc::qp::{QpError, QpProblem};
+    fn default(p: &QpProblem, c: &Condensed) -> Result<OsqpSparse, QpError> {
+        OsqpSparse::new(p, c, 1e-3)
+    }
+    fn tight(p: &QpProblem, c: &Condensed) -> Result<OsqpSparse, QpError> {
+        OsqpSparse::new(p, c, 1e-8)
+    }
+    [Some(Build::Sparse(default)), Some(Build::Sparse(tight))]
 }
 
 #[cfg(not(feature = "osqp"))]
-fn osqp_builders() -> [Option<Builder>; 2] {
+fn osqp_builders() -> [Option<Build>; 2] {
+    [None, None]
+}
+
+#[cfg(not(feature = "osqp"))]
+fn osqp_sparse_builders() -> [Option<Build>; 2] {
     [None, None]
 }
 
@@ -112,7 +153,7 @@ fn measure_list(
     exact: &[Vec<f64>],
     replays: usize,
 ) -> Result<Vec<Option<Measured>>> {
-    let built: Vec<Builder> = list.iter().filter_map(|b| b.build).collect();
+    let built: Vec<Build> = list.iter().filter_map(|b| b.build).collect();
     let mut measured = timing::measure_all(rec, &built, exact, replays)?.into_iter();
     Ok(list
         .iter()
@@ -184,7 +225,7 @@ pub fn bench(quick: bool, out: Option<PathBuf>) -> Result<Finished> {
                 100.0 * exact.input_active,
                 exact.mean_input_active
             );
-            let list = backends(timing::dual_active_set_warm);
+            let list = backends(timing::dual_active_set_warm, true);
             let measured = measure_list(&rec, &list, &exact.u, replays)?;
             let mut warm_median = f64::NAN;
             for (b, m) in list.iter().zip(measured) {
@@ -257,7 +298,7 @@ fn coupled_table(quick: bool, replays: usize, text: &mut String) -> Result<()> {
             coupled::quantile_us_where(times, active, 0.99),
         )
     };
-    let list = backends(timing::dual_active_set_unshifted);
+    let list = backends(timing::dual_active_set_unshifted, false);
     let measured = measure_list(&rec.recording, &list, &exact.u, replays)?;
     let mut rows = Vec::new();
     let mut warm_median = f64::NAN;

@@ -31,10 +31,10 @@ use osqp::{CscMatrix, Problem, Settings, Status};
 use wmr_mpc::qp::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
 /// OSQP's infinity: bounds beyond it are clipped to it.
-const OSQP_INFINITY: f64 = 1e30;
+pub(super) const OSQP_INFINITY: f64 = 1e30;
 
 /// Tolerance for reporting a row as active (relative), as for Clarabel.
-const ACTIVE_TOLERANCE: f64 = 1e-7;
+pub(super) const ACTIVE_TOLERANCE: f64 = 1e-7;
 
 /// The [`QpSolver`] on OSQP; see the module docs.
 pub struct OsqpQp {
@@ -71,13 +71,7 @@ impl OsqpQp {
                 k - 1
             }));
         }
-        let settings = Settings::default()
-            .verbose(false)
-            .eps_abs(eps)
-            .eps_rel(eps)
-            .polish(true)
-            .warm_start(true)
-            .adaptive_rho_interval(Some(25));
+        let settings = settings(eps);
         let mut q = vec![0.0; n + k];
         for (i, p) in problem.soft.iter().enumerate() {
             if let (Some(p), Some(j)) = (p, slack[i]) {
@@ -113,32 +107,130 @@ impl OsqpQp {
     }
 }
 
-/// Where OSQP's iterate goes, in the problem's terms.
-struct Outputs<'a> {
-    slack: &'a [Option<usize>],
-    u: &'a mut [f64],
-    y: &'a mut [f64],
-    s: &'a mut [f64],
+/// Where OSQP's iterate goes, in the problem's terms: `u` starts at
+/// `u_at` and the slacks at `s_at` in OSQP's `x`; the rows of `G` start at
+/// `row_at` in OSQP's rows, the upper sides of the soft rows right after
+/// them (the layout of the module docs, shifted).
+pub(super) struct Outputs<'a> {
+    pub slack: &'a [Option<usize>],
+    pub u_at: usize,
+    pub s_at: usize,
+    pub row_at: usize,
+    pub u: &'a mut [f64],
+    pub y: &'a mut [f64],
+    pub s: &'a mut [f64],
 }
 
 impl Outputs<'_> {
-    /// Copies OSQP's iterate `x`, `y` (see the module docs for the layout).
-    fn take(self, x: &[f64], y: &[f64]) {
-        let (n, m) = (self.u.len(), self.y.len());
-        self.u.copy_from_slice(&x[..n]);
+    /// Copies OSQP's iterate `x`, `y`.
+    pub fn take(self, x: &[f64], y: &[f64]) {
+        let (n, m, r) = (self.u.len(), self.y.len(), self.row_at);
+        self.u.copy_from_slice(&x[self.u_at..self.u_at + n]);
         for i in 0..m {
             match self.slack[i] {
                 None => {
-                    self.y[i] = y[i];
+                    self.y[i] = y[r + i];
                     self.s[i] = 0.0;
                 }
                 Some(j) => {
-                    self.y[i] = y[i] + y[m + j];
-                    self.s[i] = x[n + j].max(0.0);
+                    self.y[i] = y[r + i] + y[r + m + j];
+                    self.s[i] = x[self.s_at + j].max(0.0);
                 }
             }
         }
     }
+}
+
+/// OSQP's settings of the module docs at `eps_abs = eps_rel = eps`.
+pub(super) fn settings(eps: f64) -> Settings {
+    Settings::default()
+        .verbose(false)
+        .eps_abs(eps)
+        .eps_rel(eps)
+        .polish(true)
+        .warm_start(true)
+        .adaptive_rho_interval(Some(25))
+}
+
+/// Writes the bounds of the rows of `G` (at `row_at`) and of the upper
+/// sides of the soft rows (after them) into `l`, `u`; row `i` is shifted by
+/// `shift(i)`. `Err` with [`QpStatus::Infeasible`] for a hard row with
+/// `lo > hi`.
+pub(super) fn write_bounds(
+    slack: &[Option<usize>],
+    (lo, hi): (&[f64], &[f64]),
+    shift: impl Fn(usize) -> f64,
+    row_at: usize,
+    (l, u): (&mut [f64], &mut [f64]),
+) -> Result<(), QpStatus> {
+    let m = lo.len();
+    let clip = |x: f64| x.clamp(-OSQP_INFINITY, OSQP_INFINITY);
+    for i in 0..m {
+        let d = shift(i);
+        match slack[i] {
+            None => {
+                if lo[i] > hi[i] {
+                    return Err(QpStatus::Infeasible);
+                }
+                l[row_at + i] = clip(lo[i] + d);
+                u[row_at + i] = clip(hi[i] + d);
+            }
+            Some(j) => {
+                l[row_at + i] = clip(lo[i] + d);
+                u[row_at + i] = OSQP_INFINITY;
+                l[row_at + m + j] = -OSQP_INFINITY;
+                u[row_at + m + j] = clip(hi[i] + d);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Solves and maps OSQP's status (module docs); copies the iterate into
+/// `out` when there is a finite one. Returns the status and OSQP's
+/// iteration count.
+pub(super) fn solve_into(solver: &mut Problem, out: Outputs<'_>) -> (QpStatus, u32) {
+    let result = solver.solve();
+    let iterations = result.iter();
+    let (status, iterate) = match result {
+        Status::Solved(s) => (QpStatus::Solved, Some(s)),
+        Status::SolvedInaccurate(s) => (QpStatus::Inaccurate, Some(s)),
+        Status::MaxIterationsReached(s) | Status::TimeLimitReached(s) => {
+            (QpStatus::MaxIterations, Some(s))
+        }
+        Status::PrimalInfeasible(_) | Status::PrimalInfeasibleInaccurate(_) => {
+            (QpStatus::Infeasible, None)
+        }
+        _ => (QpStatus::NumericalError, None),
+    };
+    if let Some(sol) = iterate.filter(|s| s.x().iter().all(|v| v.is_finite())) {
+        out.take(sol.x(), sol.y());
+    }
+    (status, iterations)
+}
+
+/// Sets OSQP up on dense `P` (upper triangle used) and `A`.
+pub(super) fn new_problem(
+    p: &DMatrix<f64>,
+    q: &[f64],
+    a: &DMatrix<f64>,
+    (l, u): (&[f64], &[f64]),
+    settings: &Settings,
+) -> Result<Problem, QpError> {
+    let nv = p.ncols();
+    let mut upper = p.clone();
+    for c in 0..nv {
+        for r in c + 1..nv {
+            upper[(r, c)] = 0.0;
+        }
+    }
+    // Column-major iteration; exact zeros are left out of the pattern.
+    let p_csc = CscMatrix::from_column_iter(nv, nv, upper.iter().copied());
+    let a_csc = CscMatrix::from_column_iter(a.nrows(), nv, a.iter().copied());
+    Problem::new(p_csc, q, a_csc, l, u, settings).map_err(|_| QpError::NotPositiveDefinite {
+        row: 0,
+        relative_pivot: 0.0,
+    })
 }
 
 /// `P = blkdiag(H, diag(rho2))` (upper triangle) and `A` of the module docs.
@@ -174,13 +266,7 @@ fn setup(
             a[(m + k + j, n + j)] = 1.0;
         }
     }
-    // Column-major iteration; exact zeros are left out of the pattern.
-    let p_csc = CscMatrix::from_column_iter(nv, nv, p.iter().copied());
-    let a_csc = CscMatrix::from_column_iter(m + 2 * k, nv, a.iter().copied());
-    Problem::new(p_csc, q, a_csc, l, u, settings).map_err(|_| QpError::NotPositiveDefinite {
-        row: 0,
-        relative_pivot: 0.0,
-    })
+    new_problem(&p, q, &a, (l, u), settings)
 }
 
 impl QpSolver for OsqpQp {
@@ -201,23 +287,14 @@ impl QpSolver for OsqpQp {
         if f.iter().any(|x| !x.is_finite()) || lo.iter().chain(hi).any(|x| x.is_nan()) {
             return report(QpStatus::InvalidData);
         }
-        let clip = |x: f64| x.clamp(-OSQP_INFINITY, OSQP_INFINITY);
-        for i in 0..m {
-            match self.slack[i] {
-                None => {
-                    if lo[i] > hi[i] {
-                        return report(QpStatus::Infeasible);
-                    }
-                    self.l[i] = clip(lo[i]);
-                    self.u[i] = clip(hi[i]);
-                }
-                Some(j) => {
-                    self.l[i] = clip(lo[i]);
-                    self.u[i] = OSQP_INFINITY;
-                    self.l[m + j] = -OSQP_INFINITY;
-                    self.u[m + j] = clip(hi[i]);
-                }
-            }
+        if let Err(status) = write_bounds(
+            &self.slack,
+            (lo, hi),
+            |_| 0.0,
+            0,
+            (&mut self.l, &mut self.u),
+        ) {
+            return report(status);
         }
         debug_assert_eq!(self.l.len(), m + 2 * k);
         self.q[..n].copy_from_slice(f);
@@ -225,26 +302,14 @@ impl QpSolver for OsqpQp {
         self.solver.update_bounds(&self.l, &self.u);
         let out = Outputs {
             slack: &self.slack,
+            u_at: 0,
+            s_at: n,
+            row_at: 0,
             u: &mut self.sol_u,
             y: &mut self.sol_y,
             s: &mut self.sol_s,
         };
-        let result = self.solver.solve();
-        let iterations = result.iter();
-        let (status, iterate) = match result {
-            Status::Solved(s) => (QpStatus::Solved, Some(s)),
-            Status::SolvedInaccurate(s) => (QpStatus::Inaccurate, Some(s)),
-            Status::MaxIterationsReached(s) | Status::TimeLimitReached(s) => {
-                (QpStatus::MaxIterations, Some(s))
-            }
-            Status::PrimalInfeasible(_) | Status::PrimalInfeasibleInaccurate(_) => {
-                (QpStatus::Infeasible, None)
-            }
-            _ => (QpStatus::NumericalError, None),
-        };
-        if let Some(sol) = iterate.filter(|s| s.x().iter().all(|v| v.is_finite())) {
-            out.take(sol.x(), sol.y());
-        }
+        let (status, iterations) = solve_into(&mut self.solver, out);
         SolveInfo {
             status,
             iterations,

@@ -17,6 +17,69 @@ pub const EXACT_KKT: f64 = 1e-9;
 /// A backend as the bench builds it, one per axis and per replay.
 pub type Builder = fn(&QpProblem) -> Result<Box<dyn QpSolver>, QpError>;
 
+/// How a replay builds a backend: from the condensed QP alone, or (OSQP's
+/// sparse form) from the QP and its condensed prediction, then told each
+/// instance's initial state before the solve.
+#[derive(Clone, Copy)]
+pub enum Build {
+    /// A backend of the condensed QP.
+    Dense(Builder),
+    /// OSQP in the sparse state-space form.
+    #[cfg(feature = "osqp")]
+    Sparse(
+        fn(
+            &QpProblem,
+            &wmr_mpc::mpc::prediction::Condensed,
+        ) -> Result<super::osqp_sparse::OsqpSparse, QpError>,
+    ),
+}
+
+/// A built backend of a replay.
+enum Replayed {
+    Dense(Box<dyn QpSolver>),
+    #[cfg(feature = "osqp")]
+    Sparse(Box<super::osqp_sparse::OsqpSparse>),
+}
+
+impl Replayed {
+    /// Builds `build` for problem `p` of `rec`.
+    fn new(build: Build, rec: &Recording, p: usize) -> Result<Self, QpError> {
+        match build {
+            Build::Dense(b) => b(&rec.problems[p]).map(Replayed::Dense),
+            #[cfg(feature = "osqp")]
+            Build::Sparse(b) => {
+                let condensed = rec.condensed.get(p).ok_or(QpError::Shape {
+                    what: "the sparse form needs the condensed prediction of the QP",
+                })?;
+                Ok(Replayed::Sparse(Box::new(b(&rec.problems[p], condensed)?)))
+            }
+        }
+    }
+
+    /// Solves `inst` (the sparse form: with its initial state).
+    fn solve(&mut self, inst: &super::instances::Instance) -> wmr_mpc::qp::SolveInfo {
+        match self {
+            Replayed::Dense(s) => s.solve(&inst.f, &inst.lo, &inst.hi),
+            #[cfg(feature = "osqp")]
+            Replayed::Sparse(s) => {
+                if let Some(z0) = inst.z0 {
+                    s.set_initial_state(z0);
+                }
+                s.solve(&inst.f, &inst.lo, &inst.hi)
+            }
+        }
+    }
+
+    /// The backend as a [`QpSolver`].
+    fn qp(&self) -> &dyn QpSolver {
+        match self {
+            Replayed::Dense(s) => s.as_ref(),
+            #[cfg(feature = "osqp")]
+            Replayed::Sparse(s) => s.as_ref(),
+        }
+    }
+}
+
 /// The dual active-set solver as `fl-mpc` sets it up: warm start shifted
 /// by one stage within each block of `N` rows.
 pub fn dual_active_set_warm(p: &QpProblem) -> Result<Box<dyn QpSolver>, QpError> {
@@ -128,7 +191,7 @@ pub fn quantile(values: &[f64], p: f64) -> f64 {
 /// time. Accuracy and statuses are those of the first replay.
 pub fn measure_all(
     rec: &Recording,
-    builds: &[Builder],
+    builds: &[Build],
     exact: &[Vec<f64>],
     replays: usize,
 ) -> Result<Vec<Measured>, QpError> {
@@ -147,10 +210,9 @@ pub fn measure_all(
     for replay in 0..replays {
         let mut solvers = builds
             .iter()
-            .map(|build| {
-                rec.problems
-                    .iter()
-                    .map(build)
+            .map(|&build| {
+                (0..rec.problems.len())
+                    .map(|p| Replayed::new(build, rec, p))
                     .collect::<Result<Vec<_>, _>>()
             })
             .collect::<Result<Vec<_>, _>>()?;
@@ -159,8 +221,9 @@ pub fn measure_all(
                 let b = (i + replay + turn) % k;
                 let solver = &mut solvers[b][i % rec.problems.len()];
                 let t0 = Instant::now();
-                let info = solver.solve(&inst.f, &inst.lo, &inst.hi);
+                let info = solver.solve(inst);
                 let ns = t0.elapsed().as_nanos() as f64;
+                let solver = solver.qp();
                 let m = &mut out[b];
                 m.times_ns[i] = m.times_ns[i].min(ns);
                 if replay > 0 {
@@ -354,10 +417,10 @@ mod tests {
     fn interleaved_replays_are_the_same_for_every_backend() {
         let rec = record(&Class::Saturation.scenario(10, 2.0)).unwrap();
         let exact = exact_solutions(&rec).unwrap();
-        let builds: [Builder; 3] = [
-            dual_active_set_warm,
-            dual_active_set_cold,
-            clarabel_updated_tight,
+        let builds = [
+            Build::Dense(dual_active_set_warm),
+            Build::Dense(dual_active_set_cold),
+            Build::Dense(clarabel_updated_tight),
         ];
         let all = measure_all(&rec, &builds, &exact.u, 3).unwrap();
         assert_eq!(all.len(), 3);

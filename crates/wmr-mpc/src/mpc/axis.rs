@@ -46,6 +46,8 @@ pub struct AxisQp {
     hi: Vec<f64>,
     /// Free response plus reference offset of the predicted states (2N).
     offset: Vec<f64>,
+    /// The QP's initial state `z_0` of the last update.
+    z0: Vector2<f64>,
 }
 
 impl AxisQp {
@@ -115,6 +117,7 @@ impl AxisQp {
             lo: vec![0.0; rows],
             hi: vec![0.0; rows],
             offset: vec![0.0; 2 * n],
+            z0: Vector2::zeros(),
         })
     }
 
@@ -131,6 +134,13 @@ impl AxisQp {
     /// Linear cost, lower and upper bounds of the last update.
     pub fn data(&self) -> (&[f64], &[f64], &[f64]) {
         (&self.f, &self.lo, &self.hi)
+    }
+
+    /// The QP's initial state `z_0` of the last update (the error state in
+    /// the error formulation, the measured state in the literal one): with
+    /// it the QP can be written in the sparse state-space form.
+    pub fn initial_state(&self) -> Vector2<f64> {
+        self.z0
     }
 
     /// The backend.
@@ -191,6 +201,7 @@ impl AxisQp {
                 next += n;
             }
         }
+        self.z0 = z0;
         z0
     }
 
