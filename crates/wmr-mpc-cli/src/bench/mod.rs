@@ -5,7 +5,9 @@
 //!
 //! Backends: the dual active-set solver warm (as the controller runs it)
 //! and cold; OSQP (feature `osqp`) set up once, updated and warm-started
-//! per solve, at its default `eps = 1e-3` and tightened to `1e-8`; Clarabel
+//! per solve, at its default `eps = 1e-3` and tightened to `1e-8`, on the
+//! condensed QP (`osqp_backend`) and, for the per-axis QPs, in the
+//! sparse state-space form (`osqp_sparse`); Clarabel
 //! through its data-update API ([`wmr_mpc::qp::ClarabelSettings::reuse`])
 //! at its default tolerance `1e-8` and at `1e-13`. Fairness: every backend
 //! gets the same number of replays ([`REPLAYS`], [`QUICK_REPLAYS`]), and the
