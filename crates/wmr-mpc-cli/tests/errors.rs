@@ -469,6 +469,21 @@ cases! {
         Toml("[reference]\nkind = \"path\"\nfile = \"path.csv\"\npoints = [[0.0, 0.0], [1.0, 0.0]]\n"),
         ["both `points` and `file`"];
 
+    // Output modes and drives (`[controller] output`, `[plant] drive`).
+    unknown_output_mode: "an unknown output mode",
+        Toml("[controller]\noutput = \"voltage\"\n"), ["unknown variant `voltage`", "twist"];
+    twist_on_torque_drive: "twist set-points to a torque drive",
+        Toml("[controller]\noutput = \"twist\"\n[plant]\ndrive = \"torque\"\n"),
+        ["controller.output, plant.drive", "twist", "velocity"];
+    torque_on_velocity_drive: "torques to a velocity drive",
+        Toml("[plant]\ndrive = \"velocity\"\n"), ["controller.output, plant.drive", "torque"];
+    velocity_drive_with_motor_lag: "a motor lag on the velocity drive",
+        Toml("[controller]\noutput = \"wheel-speed\"\n[plant]\nmotor_lag = 0.02\n"),
+        ["plant.motor_lag"];
+    drive_bandwidth_too_high: "a drive bandwidth the substeps cannot integrate",
+        Toml("[controller]\noutput = \"twist\"\n[plant]\ndrive_bandwidth = 400.0\n"),
+        ["plant.drive_bandwidth", "raise plant.substeps"];
+
     // Replans (`[[reference.replan]]`): when, and what.
     replan_without_at: "a replan without `at`",
         Toml("[reference]\nkind = \"circle\"\n[[reference.replan]]\nkind = \"circle\"\nradius = 1.0\n"),
