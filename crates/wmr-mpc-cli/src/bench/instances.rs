@@ -85,7 +85,10 @@ pub struct Instance {
     pub lo: Vec<f64>,
     /// Upper bounds.
     pub hi: Vec<f64>,
-    /// The axis' initial state `z_0` (per-axis QPs; `None` for the coupled QP).
+    /// The axis' initial state `z_0` (per-axis QPs; `None` for the coupled
+    /// QP): what OSQP's sparse form is built from (feature `osqp`).
+    #[allow(dead_code)]
+    // read only with the feature `osqp` (this file is also included by wmr-mpc's benches)
     pub z0: Option<[f64; 2]>,
 }
 
@@ -95,7 +98,10 @@ pub struct Recording {
     /// (0 = x, 1 = y) in box mode, the coupled QP in wheel mode.
     pub problems: Vec<QpProblem>,
     /// The condensed prediction of each problem (per-axis QPs; empty for
-    /// the coupled QP).
+    /// the coupled QP): what OSQP's sparse form is built from (feature
+    /// `osqp`).
+    #[allow(dead_code)]
+    // read only with the feature `osqp` (this file is also included by wmr-mpc's benches)
     pub condensed: Vec<Condensed>,
     /// Solves in the order of the run: step `k`, problem `p` at
     /// `k * problems.len() + p`.
