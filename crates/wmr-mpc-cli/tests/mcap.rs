@@ -4,6 +4,8 @@
 //! footer), not with the library that wrote it. The messages themselves are
 //! decoded by independent readers in `tests/python/test_mcap.py`.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -127,12 +129,7 @@ fn run_writes_a_complete_mcap_and_no_mcap_skips_it() {
 fn a_run_that_blows_up_still_leaves_a_complete_mcap() {
     let dir = temp("boom");
     let scenario = dir.join("boom.toml");
-    std::fs::write(
-        &scenario,
-        "name = \"boom\"\nduration = 2.0\n[plant]\ntorque_limit = inf\nwheel_speed_limit = inf\n\
-         [[plant.pulses]]\nstart = 1.0\nduration = 1e3\nforce = [1e6, 1e6]\n",
-    )
-    .unwrap();
+    std::fs::write(&scenario, common::BLOW_UP).unwrap();
     let out = dir.join("run");
     let o = run(&[
         "run",

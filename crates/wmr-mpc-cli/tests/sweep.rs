@@ -1,5 +1,7 @@
 //! `wmr-mpc sweep` end to end, and a run that fails loudly.
 
+mod common;
+
 use std::path::PathBuf;
 use std::process::{Command, Output};
 
@@ -148,12 +150,7 @@ fn sweep_refuses_bad_arguments_with_exit_code_2() {
 fn a_run_that_blows_up_fails_loudly_and_keeps_its_log() {
     let dir = temp("boom");
     let scenario = dir.join("boom.toml");
-    std::fs::write(
-        &scenario,
-        "name = \"boom\"\nduration = 2.0\n[plant]\ntorque_limit = inf\nwheel_speed_limit = inf\n\
-         [[plant.pulses]]\nstart = 1.0\nduration = 1e3\nforce = [1e6, 1e6]\n",
-    )
-    .unwrap();
+    std::fs::write(&scenario, common::BLOW_UP).unwrap();
     let out = dir.join("run");
     let o = run(&[
         "run",

@@ -8,6 +8,12 @@ use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
 
+/// A run that blows up: a push of 1 MN for 1000 s from t = 1 s on a plant
+/// without torque or speed limits sends the state to infinity during step
+/// 21 (of 40); the failed-run tests of the log and the MCAP file use it.
+pub const BLOW_UP: &str = "name = \"boom\"\nduration = 2.0\n[plant]\ntorque_limit = inf\n\
+     wheel_speed_limit = inf\n[[plant.pulses]]\nstart = 1.0\nduration = 1e3\nforce = [1e6, 1e6]\n";
+
 /// A fresh, physical temporary folder for one test.
 pub fn temp(tag: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("wmr-mpc-{tag}-{}", std::process::id()));
