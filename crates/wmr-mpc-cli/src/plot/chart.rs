@@ -1,6 +1,7 @@
 //! One chart on plotters' `ChartBuilder`: its layout (ranges, ticks, label
-//! areas, legend place, decimated data) and its drawing. Sizes are in output
-//! pixels, multiplied by the canvas scale `s`.
+//! area sizes from the measured labels, the legend's place, decimated data)
+//! and its drawing (mesh, series, legend). Sizes are output pixels times the
+//! canvas scale `s`.
 
 use std::sync::OnceLock;
 
@@ -38,7 +39,6 @@ const MAX_LABEL: usize = 80;
 const TEXT: RGBColor = RGBColor(0x1a, 0x1a, 0x1a);
 const FRAME: RGBColor = RGBColor(0x26, 0x26, 0x26);
 const GRID: RGBColor = RGBColor(0xe3, 0xe3, 0xe3);
-const LEGEND_BORDER: RGBColor = RGBColor(0xb0, 0xb0, 0xb0);
 /// Okabe–Ito colour-blind-safe palette, yellow last (low contrast on white).
 pub const PALETTE: [RGBColor; 8] = [
     RGBColor(0x00, 0x72, 0xb2),
@@ -59,13 +59,10 @@ const FONT: &str = "DejaVu Sans, sans-serif";
 pub(super) fn register_font() -> Result<()> {
     static DONE: OnceLock<bool> = OnceLock::new();
     let bytes = include_bytes!("../../assets/DejaVuSans.ttf");
-    DONE.get_or_init(|| register_font_bytes(bytes))
-        .then_some(())
+    let ok =
+        DONE.get_or_init(|| plotters::style::register_font(FONT, FontStyle::Normal, bytes).is_ok());
+    ok.then_some(())
         .ok_or_else(|| anyhow!("the embedded DejaVu Sans font could not be parsed"))
-}
-
-fn register_font_bytes(bytes: &'static [u8]) -> bool {
-    plotters::style::register_font(FONT, FontStyle::Normal, bytes).is_ok()
 }
 
 /// Error of a plotters drawing call.
@@ -96,7 +93,8 @@ impl Pen {
         FontDesc::new(FontFamily::Name(FONT), size * self.s * k, FontStyle::Normal).color(&TEXT)
     }
 
-    pub(super) fn width(&self, text: &str, size: f64) -> f64 {
+    /// Width of `text` in canvas pixels, as plotters estimates it.
+    fn width(&self, text: &str, size: f64) -> f64 {
         self.font(size)
             .font
             .box_size(text)
@@ -109,6 +107,21 @@ impl Pen {
     pub(super) fn centre_dy(&self, size: f64) -> i32 {
         let k = if self.svg { 0.08 } else { 0.216 };
         (k * size * self.s).round() as i32
+    }
+
+    /// Draws `text` centred at `at` (canvas pixels).
+    pub(super) fn centred<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        text: &str,
+        (size, grey): (f64, u8),
+        at: (f64, f64),
+    ) -> Result<()> {
+        let grey = RGBColor(grey, grey, grey);
+        let style = self.font(size).color(&grey);
+        let style = style.pos(Pos::new(HPos::Center, VPos::Center));
+        let at = (at.0 as i32, at.1 as i32 + self.centre_dy(size));
+        area.draw_text(text, &style, at).map_err(drawing)
     }
 }
 
@@ -130,8 +143,9 @@ pub(super) struct Axis {
 }
 
 impl Axis {
+    /// At least two ticks where plotters has them (its key points overflow
+    /// on spans far from the values' scale: none there).
     fn new(range: (f64, f64), n: usize) -> Self {
-        // plotters' key points overflow on spans far from the values' scale.
         let (span, big) = (range.1 - range.0, range.0.abs().max(range.1.abs()));
         let n = if span > 1e-12 * big && span.log10().abs() < 250.0 {
             n
@@ -139,14 +153,11 @@ impl Axis {
             0
         };
         let coord = RangedCoordf64::from(range.0..range.1);
-        // At least two ticks where plotters has them.
         let mut more = (n..=(4 * n).min(40)).map(|n| (n, coord.key_points(n)));
-        let (n, ticks) = more
-            .find(|(_, t)| t.len() > 1)
-            .unwrap_or_else(|| (n, coord.key_points(n)));
-        let step = match ticks.as_slice() {
+        let (n, ticks) = more.find(|(_, t)| t.len() > 1).unwrap_or((n, vec![]));
+        let step = match ticks[..] {
             [a, b, ..] if b > a => b - a,
-            _ => range.1 - range.0,
+            _ => span,
         };
         Axis {
             range,
@@ -183,20 +194,25 @@ impl Axis {
         text.replace('-', "\u{2212}")
     }
 
-    fn labels(&self) -> impl Iterator<Item = String> + '_ {
-        self.ticks.iter().map(|&t| self.label(t))
+    /// Width of the widest tick label.
+    fn widest(&self, pen: &Pen) -> f64 {
+        let widths = self
+            .ticks
+            .iter()
+            .map(|&t| pen.width(&self.label(t), TICK_LABEL));
+        widths.fold(0.0, f64::max)
     }
 }
 
 /// Min and max of finite values, clamped to ±1e300 so spans stay finite.
 pub(super) fn extent<'a>(values: impl Iterator<Item = &'a f64>) -> Option<(f64, f64)> {
-    values
+    let finite = values
         .filter(|v| v.is_finite())
-        .map(|v| v.clamp(-1e300, 1e300))
-        .fold(None, |acc, v| match acc {
-            None => Some((v, v)),
-            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
-        })
+        .map(|v| v.clamp(-1e300, 1e300));
+    finite.fold(None, |acc, v| match acc {
+        None => Some((v, v)),
+        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+    })
 }
 
 /// Axis range holding `ext` with a 4 % margin; `(0, 1)` without data.
@@ -218,20 +234,13 @@ pub(super) fn equalize(x: (f64, f64), y: (f64, f64), w: f64, h: f64) -> ((f64, f
     if !(u.is_finite() && u > 0.0) {
         return (x, y);
     }
-    let grow = |r: (f64, f64), len: f64| {
-        let mid = 0.5 * (r.0 + r.1);
-        (mid - 0.5 * u * len, mid + 0.5 * u * len)
-    };
+    let grow = |r: (f64, f64), len: f64| (0.5 * (r.0 + r.1 - u * len), 0.5 * (r.0 + r.1 + u * len));
     (grow(x, w), grow(y, h))
 }
 
 /// A legend entry: text, line style, palette colour.
 #[derive(Debug, Clone)]
-pub(super) struct Key {
-    pub(super) label: String,
-    pub(super) kind: LineKind,
-    pub(super) colour: usize,
-}
+pub(super) struct Key(pub(super) String, pub(super) LineKind, pub(super) usize);
 
 /// What a chart shows.
 pub(super) struct Spec<'a> {
@@ -241,7 +250,7 @@ pub(super) struct Spec<'a> {
     pub(super) runs: Vec<Vec<Vec<P>>>,
     /// Data the axes must hold and the legend avoids, but not drawn.
     pub(super) bounds: Vec<Vec<P>>,
-    /// Legend entries after those of the series.
+    /// Legend entries: the series' (a note if empty), then any added.
     pub(super) keys: Vec<Key>,
     /// A fixed x range (a shared axis).
     pub(super) x_range: Option<(f64, f64)>,
@@ -256,16 +265,27 @@ pub(super) struct Spec<'a> {
 
 impl<'a> Spec<'a> {
     pub(super) fn new(fig: &'a Figure<'a>, title_size: f64) -> Self {
+        let runs: Vec<_> = fig
+            .series
+            .iter()
+            .map(|s| super::decimate::finite_runs(s.x, s.y))
+            .collect();
+        let keys = fig
+            .series
+            .iter()
+            .zip(&runs)
+            .enumerate()
+            .filter(|(_, (s, _))| !s.label.is_empty());
+        let keys = keys.map(|(i, (s, runs))| {
+            let note = if runs.is_empty() { " (no data)" } else { "" };
+            Key(format!("{}{note}", ellipsize(s.label)), s.style, i)
+        });
         Spec {
             fig,
             title_size,
-            runs: fig
-                .series
-                .iter()
-                .map(|s| super::decimate::finite_runs(s.x, s.y))
-                .collect(),
+            keys: keys.collect(),
+            runs,
             bounds: Vec::new(),
-            keys: Vec::new(),
             x_range: None,
             x_labels: true,
             min_left: 0,
@@ -273,34 +293,21 @@ impl<'a> Spec<'a> {
         }
     }
 
-    /// The legend: series entries in order (with a note if empty), then keys.
-    fn keys(&self) -> Vec<Key> {
-        let series = self.fig.series.iter().zip(&self.runs).enumerate();
-        let mut keys: Vec<Key> = series
-            .filter(|(_, (s, _))| !s.label.is_empty())
-            .map(|(i, (s, runs))| Key {
-                label: if runs.is_empty() {
-                    format!("{} (no data)", ellipsize(s.label))
-                } else {
-                    ellipsize(s.label)
-                },
-                kind: s.style,
-                colour: i,
-            })
-            .collect();
-        keys.extend(self.keys.iter().cloned());
-        keys
-    }
-
     pub(super) fn x_extent(&self) -> Option<(f64, f64)> {
-        let all = self.runs.iter().flatten().chain(&self.bounds).flatten();
-        extent(all.map(|p| &p.0))
+        extent(
+            self.runs
+                .iter()
+                .flatten()
+                .chain(&self.bounds)
+                .flatten()
+                .map(|p| &p.0),
+        )
     }
 }
 
 /// A chart's place and content in its drawing area, in canvas pixels.
 pub(super) struct Layout {
-    /// Top margin (title included), right margin, label area sizes.
+    /// Margins (top with the title, right) and label area sizes.
     top: u32,
     right: u32,
     pub(super) left: u32,
@@ -315,64 +322,55 @@ pub(super) struct Layout {
     pub(super) drawn: Vec<Vec<Vec<P>>>,
 }
 
-/// Reduces the runs of a series for drawing (markers: one run of markers).
-pub(super) fn reduce(runs: &[Vec<P>], kind: LineKind, map: &Map, s: f64) -> Vec<Vec<P>> {
-    match kind {
-        LineKind::Points => vec![thin_markers(runs, map, 0.75 * MARKER * s)],
-        _ => decimate(runs, map, s),
-    }
-}
-
-/// Lays out `spec` in an area of `size` canvas pixels.
+/// Lays out `spec` in an area of `size` canvas pixels; if the legend hides
+/// data everywhere, head-room is made above the data for it.
 pub(super) fn plan(spec: &Spec, size: (u32, u32), pen: &Pen) -> Layout {
-    let mut lay = fit(spec, size, pen, 0.0);
+    let lay = fit(spec, size, pen, 0.0);
     let need =
         legend_box(spec, pen).map_or(1.0, |b| (b.1 + 2.0 * LEGEND_INSET * pen.s) / lay.map.h);
-    if lay.legend.is_some_and(|p| p.1 < 0) && need < spec.max_headroom {
-        lay = fit(spec, size, pen, need);
+    match lay.legend {
+        Some((_, y)) if y < 0 && need < spec.max_headroom => fit(spec, size, pen, need),
+        _ => lay,
     }
-    lay.legend = lay.legend.map(|(x, y)| (x, y.abs()));
-    lay
 }
 
 /// [`plan`] with the fraction `headroom` of the plot kept free above the
 /// data. A legend hiding data is returned with its y negated.
 fn fit(spec: &Spec, (w, h): (u32, u32), pen: &Pen, headroom: f64) -> Layout {
-    let s = pen.s;
-    let fig = spec.fig;
-    let all = || spec.runs.iter().flatten().chain(&spec.bounds).flatten();
-    let x_ext = spec.x_range.or_else(|| spec.x_extent());
-    let y_ext = extent(all().map(|p| &p.1));
+    let (s, fig) = (pen.s, spec.fig);
     let title_h = if fig.title.is_empty() {
         0.0
     } else {
         spec.title_size * 1.5 * s
     };
-    let (tick, text_h) = (TICK * s, |size: f64| size * s);
     let y_desc = if fig.y_label.is_empty() {
         0.0
     } else {
-        text_h(AXIS_LABEL) + 8.0 * s
+        (AXIS_LABEL + 8.0) * s
     };
-    let bottom = match (spec.x_labels, fig.x_label.is_empty()) {
-        (false, _) => 2.0 * tick,
-        (true, true) => 2.0 * tick + text_h(TICK_LABEL),
-        (true, false) => 2.0 * tick + text_h(TICK_LABEL) + 10.0 * s + text_h(AXIS_LABEL),
-    };
+    let bottom = 2.0 * TICK * s
+        + match (spec.x_labels, fig.x_label.is_empty()) {
+            (false, _) => 0.0,
+            (true, true) => TICK_LABEL * s,
+            (true, false) => (TICK_LABEL + 10.0 + AXIS_LABEL) * s,
+        };
     let top = MARGIN * s + title_h;
-    let mut left = f64::from(spec.min_left).max(y_desc + 2.0 * tick + pen.width("0.0", TICK_LABEL));
+    let ph = (f64::from(h) - top - MARGIN * s - bottom)
+        .max(20.0 * s)
+        .floor();
+    let xr = spec.x_range.unwrap_or_else(|| padded(spec.x_extent()));
+    let all = spec.runs.iter().flatten().chain(&spec.bounds).flatten();
+    let yr = padded(extent(all.map(|p| &p.1)));
+    let yr = (yr.0, yr.0 + (yr.1 - yr.0) / (1.0 - headroom));
+    let mut left =
+        f64::from(spec.min_left).max(y_desc + 2.0 * TICK * s + pen.width("0.0", TICK_LABEL));
     let mut right = 2.0 * MARGIN * s;
-    let mut lay = None;
-    for _ in 0..4 {
+    let mut round = 0;
+    // Label areas grow until the labels fit (the ticks depend on the sizes).
+    let (x, y, pw, xr, yr) = loop {
         let pw = (f64::from(w) - MARGIN * s - left - right)
             .max(20.0 * s)
             .floor();
-        let ph = (f64::from(h) - top - MARGIN * s - bottom)
-            .max(20.0 * s)
-            .floor();
-        let xr = spec.x_range.unwrap_or_else(|| padded(x_ext));
-        let yr = padded(y_ext);
-        let yr = (yr.0, yr.0 + (yr.1 - yr.0) / (1.0 - headroom));
         let (xr, yr) = if fig.equal_aspect {
             equalize(xr, yr, pw, ph)
         } else {
@@ -381,97 +379,82 @@ fn fit(spec: &Spec, (w, h): (u32, u32), pen: &Pen, headroom: f64) -> Layout {
         // As many x ticks as fit with their labels apart.
         let mut n = (pw / (120.0 * s)).clamp(2.0, 10.0) as usize;
         let mut x = Axis::new(xr, n);
-        while n > 2 {
-            let widest = x
-                .labels()
-                .map(|l| pen.width(&l, TICK_LABEL))
-                .fold(0.0, f64::max);
-            if widest + 14.0 * s <= x.step / (xr.1 - xr.0) * pw {
-                break;
-            }
+        while n > 2 && x.widest(pen) + 14.0 * s > x.step / (xr.1 - xr.0) * pw {
             n -= 1;
             x = Axis::new(xr, n);
         }
-        let ny = (ph / (75.0 * s)).clamp(2.0, 10.0) as usize;
-        let mut y = Axis::new(yr, ny);
+        let mut y = Axis::new(yr, (ph / (75.0 * s)).clamp(2.0, 10.0) as usize);
         if fig.equal_aspect && x.step != y.step {
             // Square grid cells.
             let step = x.step.max(y.step);
             x = Axis::with_step(xr, step).unwrap_or(x);
             y = Axis::with_step(yr, step).unwrap_or(y);
         }
-        let widest = y
-            .labels()
-            .map(|l| pen.width(&l, TICK_LABEL))
-            .fold(0.0, f64::max);
-        let need_left = y_desc + 2.0 * tick + widest + 2.0 * s;
+        let need_left = y_desc + 2.0 * TICK * s + y.widest(pen) + 2.0 * s;
         let need_right = match (x.ticks.last(), spec.x_labels) {
             (Some(&t), true) => {
-                let over =
-                    (t - xr.0) / (xr.1 - xr.0) * pw + 0.5 * pen.width(&x.label(t), TICK_LABEL) - pw;
-                over.max(0.0) + MARGIN * s
+                let end =
+                    (t - xr.0) / (xr.1 - xr.0) * pw + 0.5 * pen.width(&x.label(t), TICK_LABEL);
+                MARGIN * s + (end - pw).max(0.0)
             }
             _ => right,
         };
-        let map = Map {
-            x: xr,
-            y: yr,
-            w: pw,
-            h: ph,
-        };
-        let done = need_left <= left + 0.5 && need_right <= right + 0.5;
-        lay = Some(Layout {
-            top: top.round() as u32,
-            right: right.round() as u32,
-            left: left.round() as u32,
-            bottom: bottom.round() as u32,
-            title_h,
-            x,
-            y,
-            map,
-            legend: None,
-            drawn: Vec::new(),
-        });
-        if done {
-            break;
+        round += 1;
+        if round == 4 || (need_left <= left + 0.5 && need_right <= right + 0.5) {
+            break (x, y, pw, xr, yr);
         }
         (left, right) = (left.max(need_left), right.max(need_right));
-    }
-    let mut lay = lay.expect("the layout loop runs");
-    let kinds = spec.fig.series.iter().map(|s| s.style);
-    lay.drawn = spec
+    };
+    let map = Map {
+        x: xr,
+        y: yr,
+        w: pw,
+        h: ph,
+    };
+    let kinds = fig.series.iter().map(|s| s.style);
+    let drawn: Vec<Vec<Vec<P>>> = spec
         .runs
         .iter()
         .zip(kinds)
-        .map(|(r, k)| reduce(r, k, &lay.map, s))
+        .map(|(r, k)| reduce(r, k, &map, s))
         .collect();
-    if let Some(b) = legend_box(spec, pen) {
-        let bounds = decimate(&spec.bounds, &lay.map, 2.0 * s);
-        lay.legend = Some(place_legend(
-            b,
-            &lay.map,
-            lay.drawn.iter().flatten().chain(&bounds),
-            s,
-        ));
+    let legend = legend_box(spec, pen).map(|b| {
+        let bounds = decimate(&spec.bounds, &map, 2.0 * s);
+        place_legend(b, &map, drawn.iter().flatten().chain(&bounds), s)
+    });
+    let px = |v: f64| v.round() as u32;
+    let (top, right, left, bottom) = (px(top), px(right), px(left), px(bottom));
+    Layout {
+        top,
+        right,
+        left,
+        bottom,
+        title_h,
+        x,
+        y,
+        map,
+        legend,
+        drawn,
     }
-    lay
+}
+
+/// Reduces the runs of a series for drawing (markers: one run of markers).
+fn reduce(runs: &[Vec<P>], kind: LineKind, map: &Map, s: f64) -> Vec<Vec<P>> {
+    match kind {
+        LineKind::Points => vec![thin_markers(runs, map, 0.75 * MARKER * s)],
+        _ => decimate(runs, map, s),
+    }
 }
 
 /// Size of the legend box, as plotters draws it.
 fn legend_box(spec: &Spec, pen: &Pen) -> Option<(f64, f64)> {
-    let keys = spec.keys();
-    if keys.is_empty() {
-        return None;
-    }
     let font = pen.font(LEGEND);
     let mut text = MultiLineText::<(i32, i32), &str>::new((0, 0), &font);
-    keys.iter().for_each(|k| text.push_line(k.label.as_str()));
+    spec.keys.iter().for_each(|k| text.push_line(k.0.as_str()));
     let (w, h) = text.estimate_dimension().unwrap_or((0, 0));
     let pad = 2.0 * f64::from(pen.px(LEGEND_PAD));
-    Some((
-        f64::from(w) + f64::from(pen.px(LEGEND_SAMPLE)) + pad,
-        f64::from(h) + pad,
-    ))
+    let sample = f64::from(pen.px(LEGEND_SAMPLE));
+    (!spec.keys.is_empty()).then(|| (f64::from(w) + sample + pad, f64::from(h) + pad))
 }
 
 /// The legend corner (or edge middle) that hides the least line length;
@@ -501,9 +484,8 @@ fn place_legend<'a>(
         let px: Vec<P> = run.iter().map(|&p| map.px(p)).collect();
         for (spot, ink) in spots.iter().zip(&mut ink) {
             let bx = (spot.0 - e, spot.1 - e, spot.0 + w + e, spot.1 + h + e);
-            *ink += match px.as_slice() {
-                [] => 0.0,
-                [p] => f64::from(u8::from(inside(*p, bx))) * 2.0 * MARKER * s,
+            *ink += match px[..] {
+                [p] => 2.0 * MARKER * s * f64::from(inside(p, bx)),
                 _ => px
                     .windows(2)
                     .map(|seg| clipped_length(seg[0], seg[1], bx))
@@ -516,8 +498,8 @@ fn place_legend<'a>(
     (x, if ink[best] > 0.0 { -y.max(1) } else { y })
 }
 
-fn inside(p: P, (x0, y0, x1, y1): (f64, f64, f64, f64)) -> bool {
-    (x0..=x1).contains(&p.0) && (y0..=y1).contains(&p.1)
+fn inside(p: P, (x0, y0, x1, y1): (f64, f64, f64, f64)) -> u8 {
+    u8::from((x0..=x1).contains(&p.0) && (y0..=y1).contains(&p.1))
 }
 
 /// Length of the part of segment `a`–`b` inside a box (Liang–Barsky).
@@ -530,13 +512,11 @@ fn clipped_length(a: P, b: P, (x0, y0, x1, y1): (f64, f64, f64, f64)) -> f64 {
         (-dy, a.1 - y0),
         (dy, y1 - a.1),
     ] {
-        if p == 0.0 {
-            if q < 0.0 {
-                return 0.0;
-            }
+        if p == 0.0 && q < 0.0 {
+            return 0.0;
         } else if p < 0.0 {
             t0 = t0.max(q / p);
-        } else {
+        } else if p > 0.0 {
             t1 = t1.min(q / p);
         }
     }
@@ -550,15 +530,17 @@ pub(super) fn build<'b, DB: DrawingBackend>(
     pen: &Pen,
 ) -> Result<ChartContext<'b, DB, Coord>> {
     let m = pen.px(MARGIN);
-    let (x, y) = (&lay.x, &lay.y);
-    ChartBuilder::on(area)
+    let (x, y) = (lay.x.range, lay.y.range);
+    let mut builder = ChartBuilder::on(area);
+    builder
         .margin_top(lay.top)
         .margin_right(lay.right)
         .margin_bottom(m)
-        .margin_left(m)
-        .set_label_area_size(LabelAreaPosition::Left, lay.left)
-        .set_label_area_size(LabelAreaPosition::Bottom, lay.bottom)
-        .build_cartesian_2d(x.range.0..x.range.1, y.range.0..y.range.1)
+        .margin_left(m);
+    builder.set_label_area_size(LabelAreaPosition::Left, lay.left);
+    builder.set_label_area_size(LabelAreaPosition::Bottom, lay.bottom);
+    builder
+        .build_cartesian_2d(x.0..x.1, y.0..y.1)
         .map_err(drawing)
 }
 
@@ -566,8 +548,7 @@ pub(super) fn build<'b, DB: DrawingBackend>(
 pub(super) fn draw_runs<DB: DrawingBackend>(
     chart: &mut ChartContext<DB, Coord>,
     runs: &[Vec<P>],
-    kind: LineKind,
-    colour: RGBColor,
+    (kind, colour): (LineKind, RGBColor),
     pen: &Pen,
 ) -> Result<()> {
     let style = colour.stroke_width(pen.px(LINE));
@@ -576,8 +557,7 @@ pub(super) fn draw_runs<DB: DrawingBackend>(
     // (and leave out non-finite samples of overlays).
     let (xr, yr) = (chart.x_range(), chart.y_range());
     let band = |v: f64, r: &std::ops::Range<f64>| {
-        let span = r.end - r.start;
-        v.clamp(r.start - 10.0 * span, r.end + 10.0 * span)
+        v.clamp(11.0 * r.start - 10.0 * r.end, 11.0 * r.end - 10.0 * r.start)
     };
     let clamped = |r: &Vec<P>| {
         let finite = r.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
@@ -586,24 +566,23 @@ pub(super) fn draw_runs<DB: DrawingBackend>(
             .collect::<Vec<P>>()
     };
     for run in runs.iter().map(clamped) {
-        match (kind, run.as_slice()) {
-            (LineKind::Points, pts) | (_, pts @ [_]) => chart.draw_series(pts.iter().map(dot)),
-            (LineKind::Dashed, pts) => {
-                let (on, off) = (DASH.0 * pen.s, DASH.1 * pen.s);
-                chart.draw_series(DashedLineSeries::new(pts.iter().copied(), on, off, style))
-            }
-            (LineKind::Solid, pts) if pen.svg => {
-                chart.draw_series(LineSeries::new(pts.iter().copied(), style))
-            }
-            (LineKind::Solid, pts) => {
-                // plotters fills a thick polyline as one even-odd polygon,
-                // with holes where a path crosses itself: draw segments,
-                // with discs at the joints.
+        let pts = run.iter().copied();
+        match (kind, &run[..]) {
+            (LineKind::Points, _) | (_, [_]) => chart.draw_series(run.iter().map(dot)),
+            (LineKind::Dashed, _) => chart.draw_series(DashedLineSeries::new(
+                pts,
+                DASH.0 * pen.s,
+                DASH.1 * pen.s,
+                style,
+            )),
+            (LineKind::Solid, _) if pen.svg => chart.draw_series(LineSeries::new(pts, style)),
+            // plotters fills a thick polyline as one even-odd polygon, with
+            // holes where a path crosses itself: segments, discs at joints.
+            (LineKind::Solid, _) => {
+                let segments = run.windows(2).map(|s| PathElement::new(s.to_vec(), style));
+                chart.draw_series(segments).map_err(drawing)?;
                 let joint = (pen.px(LINE) / 2).max(1);
-                chart
-                    .draw_series(pts.windows(2).map(|s| PathElement::new(s.to_vec(), style)))
-                    .map_err(drawing)?;
-                chart.draw_series(pts.iter().map(|p| Circle::new(*p, joint, colour.filled())))
+                chart.draw_series(pts.map(|p| Circle::new(p, joint, colour.filled())))
             }
         }
         .map_err(drawing)?;
@@ -616,22 +595,22 @@ pub(super) fn title<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     text: &str,
     size: f64,
-    cx: f64,
-    cy: f64,
+    (cx, cy): (f64, f64),
     pen: &Pen,
 ) -> Result<()> {
-    if text.is_empty() {
-        return Ok(());
-    }
     let (text, margin) = (ellipsize(text), MARGIN * pen.s);
-    let full = pen.width(&text, size);
-    let room = f64::from(area.dim_in_pixel().0) - 2.0 * margin;
-    let size = size * (room / full).clamp(0.4, 1.0);
+    let (full, room) = (
+        pen.width(&text, size),
+        f64::from(area.dim_in_pixel().0) - 2.0 * margin,
+    );
     let half = 0.5 * full.min(room);
     let cx = cx.clamp(margin + half, (margin + room - half).max(margin + half));
-    let style = pen.font(size).pos(Pos::new(HPos::Center, VPos::Center));
-    let at = (cx as i32, cy as i32 + pen.centre_dy(size));
-    area.draw_text(&text, &style, at).map_err(drawing)
+    pen.centred(
+        area,
+        &text,
+        (size * (room / full).clamp(0.4, 1.0), 0x1a),
+        (cx, cy),
+    )
 }
 
 /// Draws a planned chart: title, mesh, data, frame, legend.
@@ -641,17 +620,17 @@ pub(super) fn draw<DB: DrawingBackend>(
     lay: &Layout,
     pen: &Pen,
 ) -> Result<()> {
-    let fig = spec.fig;
-    let (s, m) = (pen.s, pen.px(MARGIN));
-    let cx = f64::from(m + lay.left) + 0.5 * lay.map.w;
-    title(
-        area,
-        fig.title,
-        spec.title_size,
-        cx,
-        MARGIN * s + 0.5 * lay.title_h,
-        pen,
-    )?;
+    let (fig, s) = (spec.fig, pen.s);
+    if !fig.title.is_empty() {
+        let cx = f64::from(pen.px(MARGIN) + lay.left) + 0.5 * lay.map.w;
+        title(
+            area,
+            fig.title,
+            spec.title_size,
+            (cx, MARGIN * s + 0.5 * lay.title_h),
+            pen,
+        )?;
+    }
     let mut chart = build(area, lay, pen)?;
     let (x, y) = (&lay.x, &lay.y);
     let x_fmt = |v: &f64| {
@@ -661,12 +640,10 @@ pub(super) fn draw<DB: DrawingBackend>(
             String::new()
         }
     };
-    let y_fmt = |v: &f64| y.label(*v);
     let (x_desc, y_desc) = (ellipsize(fig.x_label), ellipsize(fig.y_label));
     chart
         .configure_mesh()
         .bold_line_style(GRID.stroke_width(pen.px(1.0)))
-        .light_line_style(TRANSPARENT)
         .max_light_lines(0)
         .axis_style(FRAME.stroke_width(pen.px(FRAME_LINE)))
         .set_all_tick_mark_size(pen.px(TICK))
@@ -675,72 +652,67 @@ pub(super) fn draw<DB: DrawingBackend>(
         .x_desc(if spec.x_labels { x_desc.as_str() } else { "" })
         .y_desc(y_desc.as_str())
         .x_label_formatter(&x_fmt)
-        .y_label_formatter(&y_fmt)
+        .y_label_formatter(&|v| y.label(*v))
         .y_label_offset(pen.centre_dy(TICK_LABEL))
         .x_labels(x.n)
         .y_labels(y.n)
         .draw()
         .map_err(drawing)?;
-    let keys = spec.keys();
-    for key in &keys {
-        let (colour, len) = (
-            PALETTE[key.colour % PALETTE.len()],
-            f64::from(pen.px(LEGEND_SAMPLE - 9.0)) as i32,
-        );
+    let (len, dy, r) = (
+        pen.px(LEGEND_SAMPLE - 9.0) as i32,
+        pen.centre_dy(LEGEND),
+        pen.px(MARKER),
+    );
+    for Key(label, kind, colour) in &spec.keys {
+        let colour = PALETTE[colour % PALETTE.len()];
         let style = colour.stroke_width(pen.px(LINE));
-        let (dy, dash, r) = (
-            pen.centre_dy(LEGEND),
-            (DASH.0 * s, DASH.1 * s),
-            pen.px(MARKER),
-        );
+        let (on, off) = (DASH.0 * s, DASH.1 * s);
         let anno = chart
             .draw_series(std::iter::empty::<Circle<P, u32>>())
             .map_err(drawing)?;
-        anno.label(key.label.as_str());
-        match key.kind {
-            LineKind::Solid => anno.legend(move |(x, y)| {
-                PathElement::new(vec![(x, y - dy), (x + len, y - dy)], style)
-            }),
-            LineKind::Dashed => anno.legend(move |(x, y)| {
-                DashedPathElement::new(vec![(x, y - dy), (x + len, y - dy)], dash.0, dash.1, style)
-            }),
+        let line = move |(x, y): (i32, i32)| vec![(x, y - dy), (x + len, y - dy)];
+        match kind {
+            LineKind::Solid => anno.legend(move |p| PathElement::new(line(p), style)),
+            LineKind::Dashed => {
+                anno.legend(move |p| DashedPathElement::new(line(p), on, off, style))
+            }
             LineKind::Points => {
                 anno.legend(move |(x, y)| Circle::new((x + len / 2, y - dy), r, colour.filled()))
             }
-        };
+        }
+        .label(label.as_str());
     }
     // Dashed series (references, limits) last: their gaps show what is under.
     for dashed in [false, true] {
         for (i, (ser, runs)) in fig.series.iter().zip(&lay.drawn).enumerate() {
             if (ser.style == LineKind::Dashed) == dashed {
-                draw_runs(&mut chart, runs, ser.style, PALETTE[i % PALETTE.len()], pen)?;
+                draw_runs(
+                    &mut chart,
+                    runs,
+                    (ser.style, PALETTE[i % PALETTE.len()]),
+                    pen,
+                )?;
             }
         }
     }
     let plot = chart.plotting_area().strip_coord_spec();
     let (pw, ph) = plot.dim_in_pixel();
-    let frame = FRAME.stroke_width(pen.px(FRAME_LINE));
-    plot.draw(&Rectangle::new(
+    let frame = Rectangle::new(
         [(0, 0), (pw as i32 - 1, ph as i32 - 1)],
-        frame,
-    ))
-    .map_err(drawing)?;
+        FRAME.stroke_width(pen.px(FRAME_LINE)),
+    );
+    plot.draw(&frame).map_err(drawing)?;
     if spec.runs.iter().all(|r| r.is_empty()) && spec.bounds.is_empty() {
-        let style = pen
-            .font(21.0)
-            .color(&RGBColor(0x70, 0x70, 0x70))
-            .pos(Pos::new(HPos::Center, VPos::Center));
-        let at = ((pw / 2) as i32, (ph / 2) as i32 + pen.centre_dy(21.0));
-        plot.draw_text("no finite data to plot", &style, at)
-            .map_err(drawing)?;
+        let at = (f64::from(pw / 2), f64::from(ph / 2));
+        pen.centred(&plot, "no finite data to plot", (21.0, 0x70), at)?;
     }
-    if let (Some(at), false) = (lay.legend, keys.is_empty()) {
+    if let (Some(at), false) = (lay.legend, spec.keys.is_empty()) {
         chart
             .configure_series_labels()
-            .position(SeriesLabelPosition::Coordinate(at.0, at.1))
+            .position(SeriesLabelPosition::Coordinate(at.0, at.1.abs()))
             .margin(pen.px(LEGEND_PAD))
             .legend_area_size(pen.px(LEGEND_SAMPLE))
-            .border_style(LEGEND_BORDER.stroke_width(pen.px(1.0)))
+            .border_style(RGBColor(0xb0, 0xb0, 0xb0).stroke_width(pen.px(1.0)))
             .background_style(WHITE.filled())
             .label_font(pen.font(LEGEND))
             .draw()

@@ -1,16 +1,16 @@
 //! Decimation: the subset of a series' samples that draws the same picture.
 //!
-//! Two passes, in plot pixels: (1) of consecutive samples in one pixel
-//! column only the first, lowest, highest and last stay; (2) a segment that
-//! only runs over pixels the series inked before (within a pixel, some of
-//! them before the current stroke: a lap that retraces a converged one) is
-//! dropped, breaking the line there. Both keep original samples, so plotters
-//! maps them as usual.
+//! In plot pixels (cells of `cell` canvas pixels), two passes: (1) of
+//! consecutive samples in one column only the first, lowest, highest and
+//! last stay; (2) a segment over cells all inked before, some of them by an
+//! earlier stroke (not the last [`RECENT`] segments), is dropped and the
+//! line broken there: a lap retracing a converged one costs nothing. Both
+//! keep original samples, so plotters maps them as usual.
 
 /// A sample `(x, y)` in data units.
 pub(super) type P = (f64, f64);
 
-/// Segments marked within this many segments count as the current stroke.
+/// Segments inked within this many segments count as the current stroke.
 const RECENT: u32 = 4;
 
 /// Maximal runs of consecutive samples where `x` and `y` are finite.
@@ -27,7 +27,7 @@ pub(super) fn finite_runs(x: &[f64], y: &[f64]) -> Vec<Vec<P>> {
     runs
 }
 
-/// The map from data to plot-area pixels (y down), in cells of `cell` px.
+/// The map from data to plot-area pixels (y down).
 #[derive(Debug, Clone, Copy)]
 pub(super) struct Map {
     pub(super) x: (f64, f64),
@@ -53,144 +53,117 @@ impl Map {
     }
 }
 
-/// Which cells of a grid over the plot area are inked, and by which segment.
-struct Grid {
+/// Which cells of a grid over the plot area are inked, and by which segment
+/// (0: none).
+pub(super) struct Ink {
+    map: Map,
     cell: f64,
     nx: usize,
     ny: usize,
-    /// 0: empty; else the number of the segment that first inked the cell.
     stamp: Vec<u32>,
+    k: u32,
 }
 
-impl Grid {
-    fn new(map: &Map, cell: f64) -> Self {
+impl Ink {
+    /// An empty grid of `cell`-pixel cells over `map`'s plot area.
+    pub(super) fn new(map: &Map, cell: f64) -> Self {
         let cell = cell.max(1.0);
         let n = |len: f64| (len / cell).ceil().clamp(1.0, 8192.0) as usize;
         let (nx, ny) = (n(map.w), n(map.h));
-        Grid {
+        let stamp = vec![0; nx * ny];
+        Ink {
+            map: *map,
             cell,
             nx,
             ny,
-            stamp: vec![0; nx * ny],
+            stamp,
+            k: RECENT,
         }
     }
 
     /// The cell of a pixel (outside the plot area: the nearest edge cell).
-    fn cell_of(&self, (x, y): P) -> (usize, usize) {
+    fn index(&self, (x, y): P) -> usize {
         let c = |v: f64, n: usize| ((v / self.cell).max(0.0) as usize).min(n - 1);
-        (c(x, self.nx), c(y, self.ny))
+        c(y, self.ny) * self.nx + c(x, self.nx)
     }
 
-    fn index(&self, p: P) -> usize {
-        let (cx, cy) = self.cell_of(p);
-        cy * self.nx + cx
-    }
-
-    /// Marks the ink of segment number `k` from `a` to `b`. False if it
-    /// only retraces ink: every cell along it was inked, some of them before
-    /// the current stroke (the last [`RECENT`] segments) began.
-    fn ink(&mut self, a: P, b: P, k: u32) -> bool {
-        let len = (b.0 - a.0).hypot(b.1 - a.1);
-        let steps = (2.0 * len / self.cell).ceil().clamp(1.0, 65_536.0) as usize;
-        let (mut empty, mut old) = (false, false);
+    /// Inks the segment `a`–`b` (pixels); false if it only retraces old ink.
+    fn segment(&mut self, a: P, b: P) -> bool {
+        self.k += 1;
+        let steps = (2.0 * (b.0 - a.0).hypot(b.1 - a.1) / self.cell).ceil();
+        let steps = steps.clamp(1.0, 65_536.0) as usize;
+        let (mut fresh, mut old) = (false, false);
         for i in 0..=steps {
             let f = i as f64 / steps as f64;
-            let (cx, cy) = self.cell_of((a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f));
-            let stamp = self.stamp[cy * self.nx + cx];
-            empty |= stamp == 0;
-            old |= stamp != 0 && stamp + RECENT <= k;
-            let s = &mut self.stamp[cy * self.nx + cx];
-            *s = if *s == 0 { k } else { *s };
+            let c = self.index((a.0 + (b.0 - a.0) * f, a.1 + (b.1 - a.1) * f));
+            let s = &mut self.stamp[c];
+            (fresh, old) = (fresh || *s == 0, old || (*s != 0 && *s + RECENT <= self.k));
+            *s = if *s == 0 { self.k } else { *s };
         }
-        empty || !old
+        fresh || !old
+    }
+
+    /// The samples of a line to draw: runs of indices into `run`, in order.
+    /// A prefix of `run` keeps a prefix of them (up to its last column).
+    pub(super) fn keep(&mut self, run: &[P]) -> Vec<Vec<usize>> {
+        let map = self.map;
+        let col = |i: usize| (map.px(run[i]).0 / self.cell).floor();
+        let (mut idx, mut i) = (Vec::new(), 0);
+        while i < run.len() {
+            let j = (i + 1..run.len()).find(|&j| col(j) != col(i));
+            let j = j.unwrap_or(run.len());
+            let by_y = |a: &usize, b: &usize| run[*a].1.total_cmp(&run[*b].1);
+            let (lo, hi) = ((i..j).min_by(by_y), (i..j).rev().max_by(by_y));
+            let mut four = [i, lo.unwrap_or(i), hi.unwrap_or(i), j - 1];
+            four.sort_unstable();
+            for k in four {
+                if idx.last() != Some(&k) {
+                    idx.push(k);
+                }
+            }
+            i = j;
+        }
+        if let [only] = idx[..] {
+            return vec![vec![only]];
+        }
+        let (mut out, mut current) = (Vec::new(), Vec::new());
+        for s in idx.windows(2) {
+            if self.segment(map.px(run[s[0]]), map.px(run[s[1]])) {
+                if current.is_empty() {
+                    current.push(s[0]);
+                }
+                current.push(s[1]);
+            } else if !current.is_empty() {
+                out.push(std::mem::take(&mut current));
+            }
+        }
+        out.extend((!current.is_empty()).then_some(current));
+        out
     }
 }
 
-/// Pass 1: of consecutive samples in one pixel column, the first, lowest,
-/// highest and last (indices into `run`).
-fn by_column(run: &[P], map: &Map, cell: f64) -> Vec<usize> {
-    let mut out = Vec::new();
-    let mut i = 0;
-    while i < run.len() {
-        let col = (map.px(run[i]).0 / cell).floor();
-        let (mut lo, mut hi, mut j) = (i, i, i + 1);
-        while j < run.len() && (map.px(run[j]).0 / cell).floor() == col {
-            if run[j].1 < run[lo].1 {
-                lo = j;
-            }
-            if run[j].1 > run[hi].1 {
-                hi = j;
-            }
-            j += 1;
-        }
-        let mut keep = [i, lo, hi, j - 1];
-        keep.sort_unstable();
-        for (n, &k) in keep.iter().enumerate() {
-            if n == 0 || k != keep[n - 1] {
-                out.push(k);
-            }
-        }
-        i = j;
-    }
-    out
-}
-
-/// The samples of a line series to draw at a resolution of `cell` pixels:
-/// runs of indices into `run`, in order. A prefix of `run` keeps a prefix
-/// of them (up to its last pixel column).
-pub(super) fn keep(run: &[P], map: &Map, cell: f64) -> Vec<Vec<usize>> {
-    decimate_with(&mut Grid::new(map, cell), &mut { RECENT }, run, map, cell)
-}
-
-fn decimate_with(grid: &mut Grid, k: &mut u32, run: &[P], map: &Map, cell: f64) -> Vec<Vec<usize>> {
-    let idx = by_column(run, map, cell);
-    if let [only] = idx.as_slice() {
-        return vec![vec![*only]];
-    }
-    let mut out = Vec::new();
-    let mut current: Vec<usize> = Vec::new();
-    for seg in idx.windows(2) {
-        *k += 1;
-        if grid.ink(map.px(run[seg[0]]), map.px(run[seg[1]]), *k) {
-            if current.is_empty() {
-                current.push(seg[0]);
-            }
-            current.push(seg[1]);
-        } else if !current.is_empty() {
-            out.push(std::mem::take(&mut current));
-        }
-    }
-    if !current.is_empty() {
-        out.push(current);
-    }
-    out
-}
-
-/// [`keep`] for the runs of one series (sharing their ink), as samples.
+/// The runs of one series to draw (sharing their ink), as samples.
 pub(super) fn decimate(runs: &[Vec<P>], map: &Map, cell: f64) -> Vec<Vec<P>> {
-    let (mut grid, mut k) = (Grid::new(map, cell), RECENT);
-    let mut out = Vec::new();
-    for run in runs {
-        let kept = decimate_with(&mut grid, &mut k, run, map, cell);
-        out.extend(
-            kept.into_iter()
-                .map(|r| r.into_iter().map(|i| run[i]).collect()),
-        );
-    }
-    out
+    let mut ink = Ink::new(map, cell);
+    let kept = runs.iter().flat_map(|run| {
+        let kept = ink.keep(run);
+        kept.into_iter()
+            .map(|r| r.into_iter().map(|i| run[i]).collect::<Vec<P>>())
+    });
+    kept.collect()
 }
 
-/// Markers of a point series, leaving out those that would land within
-/// `cell` pixels of one already kept.
+/// Markers of a point series, leaving out those within `cell` pixels of
+/// one already kept.
 pub(super) fn thin_markers(runs: &[Vec<P>], map: &Map, cell: f64) -> Vec<P> {
-    let mut grid = Grid::new(map, cell);
-    let mut out = Vec::new();
-    for &p in runs.iter().flatten() {
-        let c = grid.index(map.px(p));
-        if grid.stamp[c] == 0 {
-            grid.stamp[c] = 1;
-            out.push(p);
-        }
-    }
-    out
+    let mut ink = Ink::new(map, cell);
+    let mut fresh = |p: &&P| {
+        let c = ink.index(map.px(**p));
+        std::mem::replace(&mut ink.stamp[c], 1) == 0
+    };
+    runs.iter()
+        .flatten()
+        .filter(|p| fresh(p))
+        .copied()
+        .collect()
 }

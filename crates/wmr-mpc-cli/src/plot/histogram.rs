@@ -31,93 +31,67 @@ pub struct Histogram<'a> {
     pub markers: Vec<(&'a str, f64)>,
 }
 
-/// Counts of `values` in `bins` equal bins over `[lo, hi]` (the last bin
-/// closed); values outside are ignored.
-pub fn bin_counts(values: &[f64], lo: f64, hi: f64, bins: usize) -> Vec<usize> {
-    let bins = bins.max(1);
-    let mut counts = vec![0; bins];
-    let width = (hi - lo) / bins as f64;
-    for &v in values.iter().filter(|v| v.is_finite()) {
-        if v < lo || v > hi {
-            continue;
-        }
-        let i = if width > 0.0 {
-            (((v - lo) / width) as usize).min(bins - 1)
-        } else {
-            0
-        };
-        counts[i] += 1;
+/// The step outline `(x, y)` of the counts of `values` in `bins` equal bins
+/// of `width` from `lo` (the last bin closed; values outside ignored).
+fn outline(values: &[f64], lo: f64, width: f64, bins: usize) -> (Vec<f64>, Vec<f64>) {
+    let mut counts = vec![0.0; bins];
+    let hi = lo + width * bins as f64;
+    for &v in values.iter().filter(|v| (lo..=hi).contains(*v)) {
+        counts[(((v - lo) / width) as usize).min(bins - 1)] += 1.0;
     }
-    counts
-}
-
-/// The step outline `(x, y)` of `counts` over bins from `lo` of `width`.
-fn outline(counts: &[usize], lo: f64, width: f64) -> (Vec<f64>, Vec<f64>) {
-    let mut x = vec![lo];
-    let mut y = vec![0.0];
-    for (i, &c) in counts.iter().enumerate() {
-        let (a, b) = (lo + i as f64 * width, lo + (i + 1) as f64 * width);
-        x.extend([a, b]);
-        y.extend([c as f64, c as f64]);
-    }
-    x.push(lo + counts.len() as f64 * width);
-    y.push(0.0);
-    (x, y)
+    let edge = |i: usize| lo + i as f64 * width;
+    let x = (0..=bins).flat_map(|i| [edge(i), edge(i)]).collect();
+    let y = std::iter::once(0.0)
+        .chain(counts.iter().flat_map(|&c| [c, c]))
+        .chain([0.0]);
+    (x, y.collect())
 }
 
 /// Writes `hist` to `<dir>/<stem>.svg` (and `.png` if `png`): the counts
 /// per bin against the value, bins spanning every finite value and marker.
 pub fn write_histogram(hist: &Histogram, dir: &Path, stem: &str, png: bool) -> Result<()> {
-    let finite = hist
-        .samples
-        .iter()
-        .flat_map(|s| s.values.iter().copied())
+    let values = hist.samples.iter().flat_map(|s| s.values.iter().copied());
+    let finite = values
         .chain(hist.markers.iter().map(|m| m.1))
         .filter(|v| v.is_finite());
-    let (mut lo, mut hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+    let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
         (a.min(v), b.max(v))
     });
-    if lo > hi {
-        (lo, hi) = (0.0, 1.0);
-    }
-    if hi - lo <= 0.0 {
-        hi = lo + lo.abs().max(1.0) * 1e-3;
-    }
+    let (lo, hi) = if lo > hi { (0.0, 1.0) } else { (lo, hi) };
+    let hi = if hi > lo {
+        hi
+    } else {
+        lo + lo.abs().max(1.0) * 1e-3
+    };
     let bins = hist.bins.max(1);
     let width = (hi - lo) / bins as f64;
-    let outlines: Vec<(Vec<f64>, Vec<f64>)> = hist
+    let outlines: Vec<_> = hist
         .samples
         .iter()
-        .map(|s| outline(&bin_counts(s.values, lo, hi, bins), lo, width))
+        .map(|s| outline(s.values, lo, width, bins))
         .collect();
     let top = outlines
         .iter()
         .flat_map(|o| o.1.iter().copied())
         .fold(1.0, f64::max);
-    let markers: Vec<([f64; 2], [f64; 2])> = hist
+    let markers: Vec<_> = hist
         .markers
         .iter()
         .map(|m| ([m.1, m.1], [0.0, top]))
         .collect();
-    let mut series: Vec<Series> = hist
-        .samples
-        .iter()
-        .zip(&outlines)
+    let samples = hist.samples.iter().zip(&outlines);
+    let mut series: Vec<Series> = samples
         .map(|(s, (x, y))| Series::solid(s.label, x, y))
         .collect();
-    for ((label, _), (x, y)) in hist.markers.iter().zip(&markers) {
-        series.push(Series::dashed(label, x, y));
-    }
-    write_figure(
-        &Figure {
-            title: hist.title,
-            x_label: hist.x_label,
-            y_label: "runs",
-            series,
-            equal_aspect: false,
-        },
-        dir,
-        stem,
-        png,
-    )
+    let lines = hist.markers.iter().zip(&markers);
+    series.extend(lines.map(|((label, _), (x, y))| Series::dashed(label, x, y)));
+    let (title, x_label) = (hist.title, hist.x_label);
+    let fig = Figure {
+        title,
+        x_label,
+        y_label: "runs",
+        series,
+        equal_aspect: false,
+    };
+    write_figure(&fig, dir, stem, png)
 }

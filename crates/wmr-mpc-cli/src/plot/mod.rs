@@ -5,32 +5,35 @@
 //! (stacked, shared x) and [`write_grid`] write `<stem>.svg` (and
 //! `<stem>.png`); a [`Backdrop`] renders animation frames over fixed axes.
 //!
-//! plotters does the charts: `ChartBuilder` label areas, its mesh (grid,
-//! ticks, tick labels, axis labels), its series (`LineSeries`,
-//! `DashedLineSeries`, circles) and its legend box. What it lacks is here:
+//! plotters does the charts: `ChartBuilder` and its label areas
+//! (`set_label_area_size`), the mesh (grid, ticks, tick labels, axis
+//! labels), the series (`LineSeries`, `DashedLineSeries`, circles), the
+//! legend (`series_label`/`legend`, `configure_series_labels` at a
+//! `SeriesLabelPosition`), text measurement (`estimate_dimension`,
+//! `box_size`) and both backends. What it lacks is here:
 //!
-//! * Ticks are plotters' key points (1, 2, 5 × 10ⁿ), made equal on both
-//!   axes of an equal-aspect figure, and written with the decimals the step
-//!   needs and a typographic minus. Label areas are sized from the measured
+//! * Ticks are plotters' key points, made equal on both axes of an
+//!   equal-aspect figure (square grid), written with the decimals the step
+//!   needs and a typographic minus; label areas are sized from the measured
 //!   labels, so nothing is clipped.
 //! * The legend goes to the corner (or edge middle) where it hides the least
 //!   drawn line length; when every place hides data, head-room is added
 //!   above the data.
 //! * Long series are decimated ([`decimate`]): per pixel column only the
 //!   first, lowest, highest and last of consecutive points stay, and a
-//!   stretch that retraces pixels the series has already inked (a converged
-//!   lap) is dropped, so a 10⁶-step run draws as fast and as small as a short
+//!   stretch that retraces pixels the series inked before (a converged lap)
+//!   is dropped, so a 10⁶-step run draws about as fast and small as a short
 //!   one. Non-finite samples break a line; an empty series is marked
 //!   "(no data)" in the legend, a chart without data says so.
 //! * SVGs are drawn on a 4× canvas and scaled back with their `viewBox`
 //!   (plotters writes integer pixels); PNGs are drawn at up to 3× and box
-//!   filtered down (anti-aliasing). Text is DejaVu Sans, embedded in the
-//!   binary and registered with plotters' `ab_glyph` font table (no system
-//!   fonts), its size corrected so SVG and PNG text match.
+//!   filtered down (plotters' raster lines are aliased). Text is DejaVu
+//!   Sans, embedded in the binary and registered with plotters' `ab_glyph`
+//!   font table (no system fonts), its size corrected so SVG and PNG match.
 //!
 //! Files: [`chart`] lays out and draws one chart, [`decimate`] reduces the
-//! data, [`render`] writes the files and frames, [`histogram`] builds
-//! histograms on a [`Figure`].
+//! data, [`render`] arranges panels and writes files and frames,
+//! [`histogram`] builds histograms on a [`Figure`].
 
 mod chart;
 mod decimate;

@@ -1,4 +1,4 @@
-//! Rendering: figures to SVG (4× canvas, scaled back by its `viewBox`) and
+//! Rendering: panels to SVG (4× canvas, scaled back by its `viewBox`) and
 //! supersampled PNG files, and animation frames over a [`Backdrop`].
 
 use std::path::Path;
@@ -10,7 +10,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::chart::{self, build, draw, draw_runs, plan, Key, Pen, Spec, PALETTE, SUBTITLE, TITLE};
-use super::decimate::{keep, P};
+use super::decimate::{Ink, P};
 use super::{Figure, LineKind, Points};
 
 /// Canvas pixels per SVG pixel.
@@ -27,92 +27,77 @@ pub(super) enum Layout<'a> {
 
 impl Layout<'_> {
     fn size(&self) -> (u32, u32) {
-        let n = match self {
-            Layout::Single(_) => return (1000, 750),
-            Layout::Stacked(_, p) => p.len().max(1) as f64,
-            Layout::Grid(_, p, cols) => {
-                return (1000, (120 + 440 * p.len().div_ceil(*cols).max(1)) as u32)
+        match self {
+            Layout::Single(_) => (1000, 750),
+            Layout::Stacked(_, p) => {
+                let subtitles = p.iter().filter(|f| !f.title.is_empty()).count() as f64;
+                let h = 230.0 + 310.0 * p.len().max(1) as f64 + 33.0 * subtitles;
+                (1000, h.clamp(750.0, 4000.0) as u32)
             }
-        };
-        let subtitles = match self {
-            Layout::Stacked(_, p) => p.iter().filter(|f| !f.title.is_empty()).count() as f64,
-            _ => 0.0,
-        };
-        (
-            1000,
-            (250.0 + 310.0 * n - 20.0 + 33.0 * subtitles).clamp(750.0, 4000.0) as u32,
-        )
+            Layout::Grid(_, p, cols) => (1000, 120 + 440 * p.len().div_ceil(*cols).max(1) as u32),
+        }
     }
 
-    /// Draws the panels on `area`.
+    /// Draws the panels on `area`: stacked ones share the x axis (tick
+    /// labels under the last) and align their y axes; a grid's panels all
+    /// hold every panel's data.
     fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, pen: &Pen) -> Result<()> {
         area.fill(&WHITE).map_err(chart::drawing)?;
-        let (title, panels, cols) = match self {
+        let (title, panels, cols, stacked) = match self {
             Layout::Single(fig) => {
                 let spec = Spec::new(fig, TITLE);
                 return draw(area, &spec, &plan(&spec, area.dim_in_pixel(), pen), pen);
             }
-            Layout::Stacked(title, panels) => (*title, *panels, 1),
-            Layout::Grid(title, panels, cols) => (*title, *panels, *cols),
+            Layout::Stacked(title, panels) => (*title, *panels, 1, true),
+            Layout::Grid(title, panels, cols) => (*title, *panels, *cols, false),
         };
-        let (w, h) = area.dim_in_pixel();
+        if panels.is_empty() {
+            let (x_label, y_label, series) = ("", "", vec![]);
+            let head = Figure {
+                title,
+                x_label,
+                y_label,
+                series,
+                equal_aspect: false,
+            };
+            return Layout::Single(&head).draw(area, pen);
+        }
         let top = if title.is_empty() {
             0
         } else {
             pen.px(TITLE * 1.5 + 8.0)
         };
-        let (title_area, body) = area.split_vertically(top);
-        if panels.is_empty() {
-            let head = Figure {
-                title,
-                x_label: "",
-                y_label: "",
-                series: vec![],
-                equal_aspect: false,
-            };
-            let spec = Spec::new(&head, TITLE);
-            return draw(area, &spec, &plan(&spec, (w, h), pen), pen);
-        }
-        let rows = panels.len().div_ceil(cols);
-        let cells = body.split_evenly((rows, cols));
-        let stacked = matches!(self, Layout::Stacked(..));
+        let (head, body) = area.split_vertically(top);
+        let cells = body.split_evenly((panels.len().div_ceil(cols), cols));
         let mut specs: Vec<Spec> = panels.iter().map(|f| Spec::new(f, SUBTITLE)).collect();
-        if !stacked {
-            // Common axes: every panel holds the corners of all data.
-            let all = || specs.iter().flat_map(|s| s.runs.iter().flatten().flatten());
-            let (x, y) = (
-                chart::extent(all().map(|p| &p.0)),
-                chart::extent(all().map(|p| &p.1)),
-            );
-            if let (Some(x), Some(y)) = (x, y) {
-                specs
-                    .iter_mut()
-                    .for_each(|s| s.bounds = vec![vec![(x.0, y.0)], vec![(x.1, y.1)]]);
-            }
-        }
-        if stacked {
-            let union = specs
-                .iter()
-                .filter_map(Spec::x_extent)
-                .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)));
-            let last = specs.len() - 1;
-            for (i, s) in specs.iter_mut().enumerate() {
-                (s.x_range, s.x_labels) = (Some(chart::padded(union)), i == last);
-            }
-        }
-        let mut lays: Vec<_> = specs
+        let all = || specs.iter().flat_map(|s| s.runs.iter().flatten().flatten());
+        let (x, y) = (
+            chart::extent(all().map(|p| &p.0)),
+            chart::extent(all().map(|p| &p.1)),
+        );
+        let union = specs
             .iter()
-            .zip(&cells)
-            .map(|(s, c)| plan(s, c.dim_in_pixel(), pen))
-            .collect();
+            .filter_map(Spec::x_extent)
+            .reduce(|a, b| (a.0.min(b.0), a.1.max(b.1)));
+        let last = specs.len() - 1;
+        for (i, s) in specs.iter_mut().enumerate() {
+            match (stacked, x, y) {
+                (true, ..) => (s.x_range, s.x_labels) = (Some(chart::padded(union)), i == last),
+                (false, Some(x), Some(y)) => s.bounds = vec![vec![(x.0, y.0)], vec![(x.1, y.1)]],
+                _ => {}
+            }
+        }
+        let plan_all = |specs: &[Spec]| {
+            let cells = specs.iter().zip(&cells);
+            cells
+                .map(|(s, c)| plan(s, c.dim_in_pixel(), pen))
+                .collect::<Vec<_>>()
+        };
+        let mut lays = plan_all(&specs);
         if stacked {
             let left = lays.iter().map(|l| l.left).max().unwrap_or(0);
             specs.iter_mut().for_each(|s| s.min_left = left);
-            lays = specs
-                .iter()
-                .zip(&cells)
-                .map(|(s, c)| plan(s, c.dim_in_pixel(), pen))
-                .collect();
+            lays = plan_all(&specs);
         }
         for ((spec, lay), cell) in specs.iter().zip(&lays).zip(&cells) {
             draw(cell, spec, lay, pen)?;
@@ -120,17 +105,13 @@ impl Layout<'_> {
         // The overall title, centred over the axes of stacked panels.
         let cx = match stacked {
             true => f64::from(pen.px(16.0) + lays[0].left) + 0.5 * lays[0].map.w,
-            false => 0.5 * f64::from(w),
+            false => 0.5 * f64::from(area.dim_in_pixel().0),
         };
-        chart::title(
-            &title_area,
-            title,
-            TITLE,
-            cx,
-            0.5 * f64::from(top) + 8.0 * pen.s,
-            pen,
-        )?;
-        Ok(())
+        let cy = 0.5 * f64::from(top) + 8.0 * pen.s;
+        match title.is_empty() {
+            true => Ok(()),
+            false => chart::title(&head, title, TITLE, (cx, cy), pen),
+        }
     }
 }
 
@@ -172,35 +153,33 @@ fn svg(layout: &Layout) -> Result<String> {
     })
 }
 
-/// A raster canvas on RGB pixels.
-type Canvas<'a> = DrawingArea<BitMapBackend<'a, RGBPixel>, Shift>;
-
 /// Runs `paint` on the RGB pixels `buffer` of `size`.
 fn paint<F>(buffer: &mut [u8], size: (u32, u32), paint: F) -> Result<()>
 where
-    F: FnOnce(&Canvas) -> Result<()>,
+    F: FnOnce(&DrawingArea<BitMapBackend<RGBPixel>, Shift>) -> Result<()>,
 {
-    let area = BitMapBackend::<RGBPixel>::with_buffer_and_format(buffer, size)
+    let backend = BitMapBackend::<RGBPixel>::with_buffer_and_format(buffer, size);
+    let area = backend
         .map_err(|e| anyhow!("creating the raster canvas: {e}"))?
         .into_drawing_area();
     paint(&area)?;
     area.present().map_err(chart::drawing)
 }
 
+/// Draws at up to 3× and box-filters down (plotters' raster lines are not
+/// anti-aliased).
 fn write_png(layout: &Layout, path: &Path) -> Result<()> {
     let (w, h) = layout.size();
-    let k = (1..=3)
-        .rev()
-        .find(|k| 3 * u64::from(w * k) * u64::from(h * k) <= SUPERSAMPLE_BUDGET)
-        .unwrap_or(1);
+    let fits = |k: &u32| 3 * u64::from(w * k) * u64::from(h * k) <= SUPERSAMPLE_BUDGET;
+    let k = (1..=3).rev().find(fits).unwrap_or(1);
     let mut big = vec![0xffu8; 3 * (w * k * h * k) as usize];
     let pen = Pen {
         svg: false,
         s: f64::from(k),
     };
     paint(&mut big, (w * k, h * k), |area| layout.draw(area, &pen))?;
-    let small = downsample(&big, (w * k) as usize, k as usize);
     let mut file = BitMapBackend::new(path, (w, h));
+    let small = downsample(&big, (w * k) as usize, k as usize);
     file.blit_bitmap((0, 0), (w, h), &small)
         .map_err(|e| anyhow!("{e}"))?;
     file.present().map_err(|e| anyhow!("{e}"))
@@ -237,14 +216,13 @@ pub struct Overlay {
 }
 
 /// Fixed axes with what does not move drawn once (title, mesh, static
-/// series, legend), for drawing animation frames on.
+/// series, legend), for drawing animation frames on, at 2× (box-filtered).
 pub struct Backdrop {
     lay: chart::Layout,
     /// The dashed series (colour, runs), drawn again over the frames' lines.
     dashed: Vec<(usize, Vec<Vec<P>>)>,
     pen: Pen,
     size: (u32, u32),
-    k: u32,
     canvas: Vec<u8>,
 }
 
@@ -255,37 +233,29 @@ impl Backdrop {
     pub fn new(
         fig: &Figure,
         keys: &[(&str, LineKind, usize)],
-        bounds: Vec<Vec<(f64, f64)>>,
+        bounds: Vec<Vec<P>>,
         size: (u32, u32),
     ) -> Result<Self> {
         chart::register_font()?;
-        let (k, pen) = (2, Pen { svg: false, s: 2.0 });
+        let pen = Pen { svg: false, s: 2.0 };
         let mut spec = Spec::new(fig, TITLE);
         (spec.bounds, spec.max_headroom) = (bounds, 0.25);
-        spec.keys = keys
-            .iter()
-            .map(|&(l, kind, colour)| Key {
-                label: l.to_string(),
-                kind,
-                colour,
-            })
-            .collect();
-        let lay = plan(&spec, (size.0 * k, size.1 * k), &pen);
-        let mut canvas = vec![0xffu8; 3 * (size.0 * k * size.1 * k) as usize];
-        paint(&mut canvas, (size.0 * k, size.1 * k), |area| {
-            draw(area, &spec, &lay, &pen)
-        })?;
+        spec.keys.extend(
+            keys.iter()
+                .map(|&(l, kind, colour)| Key(l.to_string(), kind, colour)),
+        );
+        let big = (size.0 * 2, size.1 * 2);
+        let lay = plan(&spec, big, &pen);
+        let mut canvas = vec![0xffu8; 3 * (big.0 * big.1) as usize];
+        paint(&mut canvas, big, |area| draw(area, &spec, &lay, &pen))?;
         let dashed = fig.series.iter().zip(&lay.drawn).enumerate();
-        let dashed = dashed
-            .filter(|(_, (s, _))| s.style == LineKind::Dashed)
-            .map(|(i, (_, runs))| (i, runs.clone()))
-            .collect();
+        let dashed = dashed.filter(|(_, (s, _))| s.style == LineKind::Dashed);
+        let dashed = dashed.map(|(i, (_, runs))| (i, runs.clone())).collect();
         Ok(Backdrop {
             dashed,
             lay,
             pen,
             size,
-            k,
             canvas,
         })
     }
@@ -293,51 +263,56 @@ impl Backdrop {
     /// The samples of a line to draw: runs of indices into `run` (a prefix
     /// of `run` keeps a prefix of them, up to its last pixel column).
     pub fn keep(&self, run: &[(f64, f64)]) -> Vec<Vec<usize>> {
-        keep(run, &self.lay.map, self.pen.s)
+        Ink::new(&self.lay.map, self.pen.s).keep(run)
     }
 
     /// One frame: RGB pixels, row by row.
     pub fn frame(&self, overlay: &Overlay) -> Result<Vec<u8>> {
-        let (w, h) = (self.size.0 * self.k, self.size.1 * self.k);
-        let mut big = self.canvas.clone();
+        let (w, h) = (self.size.0 * 2, self.size.1 * 2);
+        let (mut big, pen) = (self.canvas.clone(), &self.pen);
+        let colour = |i: &usize| PALETTE[i % PALETTE.len()];
         paint(&mut big, (w, h), |area| {
-            let pen = &self.pen;
             let mut chart = build(area, &self.lay, pen)?;
-            let colour = |i: &usize| PALETTE[i % PALETTE.len()];
+            let lines = |chart: &mut ChartContext<'_, _, chart::Coord>, markers: bool| {
+                let lines = overlay
+                    .lines
+                    .iter()
+                    .filter(|l| (l.1 == LineKind::Points) == markers);
+                let mut each =
+                    lines.map(|(c, kind, pts)| (std::slice::from_ref(pts), (*kind, colour(c))));
+                each.try_for_each(|(pts, style)| draw_runs(chart, pts, style, pen))
+            };
             // Lines, then the dashed series (a reference stays visible), the
             // shapes, and markers on top.
-            for (c, kind, pts) in overlay.lines.iter().filter(|l| l.1 != LineKind::Points) {
-                draw_runs(&mut chart, std::slice::from_ref(pts), *kind, colour(c), pen)?;
-            }
+            lines(&mut chart, false)?;
             for (c, runs) in &self.dashed {
-                draw_runs(&mut chart, runs, LineKind::Dashed, colour(c), pen)?;
+                draw_runs(&mut chart, runs, (LineKind::Dashed, colour(c)), pen)?;
             }
             for (c, tint, corners) in &overlay.shapes {
                 let mix = |v: u8| (255.0 - tint * (255.0 - f64::from(v))).round() as u8;
-                let (c, fill) = (colour(c), |c: RGBColor| {
-                    RGBColor(mix(c.0), mix(c.1), mix(c.2))
-                });
+                let c = colour(c);
                 let closed: Vec<P> = corners.iter().chain(corners.first()).copied().collect();
                 let shape = [
-                    Polygon::new(corners.clone(), fill(c).filled()).into_dyn(),
+                    Polygon::new(
+                        corners.clone(),
+                        RGBColor(mix(c.0), mix(c.1), mix(c.2)).filled(),
+                    )
+                    .into_dyn(),
                     PathElement::new(closed, c.stroke_width(pen.px(1.5))).into_dyn(),
                 ];
                 chart.draw_series(shape).map_err(chart::drawing)?;
             }
-            for (c, kind, pts) in overlay.lines.iter().filter(|l| l.1 == LineKind::Points) {
-                draw_runs(&mut chart, std::slice::from_ref(pts), *kind, colour(c), pen)?;
-            }
+            lines(&mut chart, true)?;
             let style = pen
                 .font(TITLE * 0.8)
                 .pos(Pos::new(HPos::Right, VPos::Center));
             let at = (
-                (w as f64 - 16.0 * pen.s) as i32,
-                (16.0 + 0.75 * TITLE) as i32 * self.k as i32 + pen.centre_dy(TITLE * 0.8),
+                (f64::from(w) - 16.0 * pen.s) as i32,
+                (16.0 + 0.75 * TITLE) as i32 * 2 + pen.centre_dy(TITLE * 0.8),
             );
             area.draw_text(&overlay.stamp, &style, at)
-                .map_err(chart::drawing)?;
-            Ok(())
+                .map_err(chart::drawing)
         })?;
-        Ok(downsample(&big, w as usize, self.k as usize))
+        Ok(downsample(&big, w as usize, 2))
     }
 }
