@@ -41,7 +41,11 @@ impl Layout<'_> {
     /// Draws the panels on `area`: stacked ones share the x axis (tick
     /// labels under the last) and align their y axes; a grid's panels all
     /// hold every panel's data.
-    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, pen: &Pen) -> Result<()> {
+    pub(super) fn draw<DB: DrawingBackend>(
+        &self,
+        area: &DrawingArea<DB, Shift>,
+        pen: &Pen,
+    ) -> Result<()> {
         area.fill(&WHITE).map_err(chart::drawing)?;
         let (title, panels, cols, stacked) = match self {
             Layout::Single(fig) => {
@@ -154,7 +158,7 @@ fn svg(layout: &Layout) -> Result<String> {
 }
 
 /// Runs `paint` on the RGB pixels `buffer` of `size`.
-fn paint<F>(buffer: &mut [u8], size: (u32, u32), paint: F) -> Result<()>
+pub(super) fn paint<F>(buffer: &mut [u8], size: (u32, u32), paint: F) -> Result<()>
 where
     F: FnOnce(&DrawingArea<BitMapBackend<RGBPixel>, Shift>) -> Result<()>,
 {

@@ -286,3 +286,32 @@ fn reports_unwritable_directory() {
     let err = write_figure(&fig(vec![], false), &file, "f", false).unwrap_err();
     assert!(format!("{err:#}").contains("not-a-dir"), "{err:#}");
 }
+
+#[test]
+fn nothing_is_clipped() {
+    // Wide tick labels (both signs, many digits, scientific), long labels:
+    // the raster drawing, not the layout arithmetic, must leave the outer
+    // band of the canvas white.
+    let (a, b) = ([-123_456.5, 98_765.25], [-0.000_123, 12_345.678]);
+    let (c, d) = ([-1.0e7 + 0.5, 1.0e7], [-3.0e-5, -1.0e-5]);
+    let title = "a title long enough to need shrinking to fit the width of the figure";
+    super::chart::register_font().unwrap();
+    for (x, y) in [(&a, &b), (&c, &d), (&b, &a)] {
+        let mut f = fig(
+            vec![Series::solid("a series, long legend label", x, y)],
+            false,
+        );
+        (f.title, f.x_label, f.y_label) = (title, "wheel speed (rad/s)", "torque (N m)");
+        let (w, h) = (1000usize, 750usize);
+        let mut px = vec![0xffu8; 3 * w * h];
+        let pen = Pen { svg: false, s: 1.0 };
+        let layout = super::render::Layout::Single(&f);
+        super::render::paint(&mut px, (w as u32, h as u32), |a| layout.draw(a, &pen)).unwrap();
+        let white = |i: usize, j: usize| px[3 * (j * w + i)..][..3] == [0xff; 3];
+        for band in 0..6 {
+            let rows = (0..w).all(|i| white(i, band) && white(i, h - 1 - band));
+            let cols = (0..h).all(|j| white(band, j) && white(w - 1 - band, j));
+            assert!(rows && cols, "ink {band} px from the edge for {x:?}, {y:?}");
+        }
+    }
+}
