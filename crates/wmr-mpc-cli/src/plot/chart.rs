@@ -1,143 +1,20 @@
-//! One chart on plotters' `ChartBuilder`: its layout (ranges, ticks, label
-//! area sizes from the measured labels, the legend's place, decimated data)
-//! and its drawing (mesh, series, legend). Sizes are output pixels times the
-//! canvas scale `s`.
+//! One chart's layout for plotters' `ChartBuilder`: ranges, ticks (plotters'
+//! key points), label area sizes from the measured labels, the legend's
+//! place and the decimated data. Sizes are canvas pixels.
 
-use std::sync::OnceLock;
-
-use anyhow::{anyhow, Result};
 use plotters::coord::ranged1d::Ranged;
 use plotters::coord::types::RangedCoordf64;
-use plotters::coord::Shift;
-use plotters::element::DashedPathElement;
 use plotters::prelude::*;
-use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::decimate::{decimate, thin_markers, Map, P};
+use super::style::*;
 use super::{Figure, LineKind};
-
-/// The chart coordinates.
-pub(super) type Coord = Cartesian2d<RangedCoordf64, RangedCoordf64>;
-
-pub(super) const TITLE: f64 = 27.0;
-pub(super) const SUBTITLE: f64 = 22.0;
-const AXIS_LABEL: f64 = 22.0;
-const TICK_LABEL: f64 = 19.0;
-const LEGEND: f64 = 19.0;
-const LINE: f64 = 2.5;
-const FRAME_LINE: f64 = 1.25;
-const TICK: f64 = 6.0;
-const MARKER: f64 = 3.5;
-const DASH: (f64, f64) = (11.0, 7.0);
-const MARGIN: f64 = 16.0;
-const LEGEND_PAD: f64 = 9.0;
-const LEGEND_SAMPLE: f64 = 3.0 * DASH.0 + 2.0 * DASH.1 + 9.0;
-const LEGEND_INSET: f64 = 10.0;
-/// Longest label drawn (characters); longer ones end in "…".
-const MAX_LABEL: usize = 80;
-
-const TEXT: RGBColor = RGBColor(0x1a, 0x1a, 0x1a);
-const FRAME: RGBColor = RGBColor(0x26, 0x26, 0x26);
-const GRID: RGBColor = RGBColor(0xe3, 0xe3, 0xe3);
-/// Okabe–Ito colour-blind-safe palette, yellow last (low contrast on white).
-pub const PALETTE: [RGBColor; 8] = [
-    RGBColor(0x00, 0x72, 0xb2),
-    RGBColor(0xd5, 0x5e, 0x00),
-    RGBColor(0x00, 0x9e, 0x73),
-    RGBColor(0xcc, 0x79, 0xa7),
-    RGBColor(0xe6, 0x9f, 0x00),
-    RGBColor(0x56, 0xb4, 0xe9),
-    RGBColor(0x00, 0x00, 0x00),
-    RGBColor(0xf0, 0xe4, 0x42),
-];
-
-/// Family name of the embedded font, also written into SVG `font-family`.
-const FONT: &str = "DejaVu Sans, sans-serif";
-
-/// Registers DejaVu Sans 2.37 (Bitstream Vera licence,
-/// `assets/LICENSE-DejaVu.txt`) with plotters, once per process.
-pub(super) fn register_font() -> Result<()> {
-    static DONE: OnceLock<bool> = OnceLock::new();
-    let bytes = include_bytes!("../../assets/DejaVuSans.ttf");
-    let ok =
-        DONE.get_or_init(|| plotters::style::register_font(FONT, FontStyle::Normal, bytes).is_ok());
-    ok.then_some(())
-        .ok_or_else(|| anyhow!("the embedded DejaVu Sans font could not be parsed"))
-}
-
-/// Error of a plotters drawing call.
-pub(super) fn drawing<E: std::error::Error + Send + Sync>(
-    e: DrawingAreaErrorKind<E>,
-) -> anyhow::Error {
-    anyhow!("drawing failed: {e}")
-}
-
-/// Text and line sizes for one backend at canvas scale `s`.
-#[derive(Debug, Clone, Copy)]
-pub(super) struct Pen {
-    pub(super) svg: bool,
-    pub(super) s: f64,
-}
-
-impl Pen {
-    /// Canvas pixels of `v` output pixels, at least 1.
-    pub(super) fn px(&self, v: f64) -> u32 {
-        (v * self.s).round().max(1.0) as u32
-    }
-
-    /// The font at nominal size `size`. ab_glyph scales DejaVu to an em of
-    /// size / 1.164 (ascent + descent = size), the SVG backend writes
-    /// size / 1.24: SVG sizes are raised so both have the same em.
-    pub(super) fn font(&self, size: f64) -> TextStyle<'static> {
-        let k = if self.svg { 1.24 / 1.164 } else { 1.0 };
-        FontDesc::new(FontFamily::Name(FONT), size * self.s * k, FontStyle::Normal).color(&TEXT)
-    }
-
-    /// Width of `text` in canvas pixels, as plotters estimates it.
-    fn width(&self, text: &str, size: f64) -> f64 {
-        self.font(size)
-            .font
-            .box_size(text)
-            .map_or(0.0, |(w, _)| f64::from(w))
-    }
-
-    /// How far plotters' vertically centred text must move down to centre
-    /// its capitals: ab_glyph draws the baseline size / 2 under the top of a
-    /// size / 1.24 box, the SVG backend at 0.5 ex under the anchor.
-    pub(super) fn centre_dy(&self, size: f64) -> i32 {
-        let k = if self.svg { 0.08 } else { 0.216 };
-        (k * size * self.s).round() as i32
-    }
-
-    /// Draws `text` centred at `at` (canvas pixels).
-    pub(super) fn centred<DB: DrawingBackend>(
-        &self,
-        area: &DrawingArea<DB, Shift>,
-        text: &str,
-        (size, grey): (f64, u8),
-        at: (f64, f64),
-    ) -> Result<()> {
-        let grey = RGBColor(grey, grey, grey);
-        let style = self.font(size).color(&grey);
-        let style = style.pos(Pos::new(HPos::Center, VPos::Center));
-        let at = (at.0 as i32, at.1 as i32 + self.centre_dy(size));
-        area.draw_text(text, &style, at).map_err(drawing)
-    }
-}
-
-/// `text` shortened to [`MAX_LABEL`] characters.
-pub(super) fn ellipsize(text: &str) -> String {
-    match text.char_indices().nth(MAX_LABEL - 1) {
-        Some((i, _)) => format!("{}…", &text[..i]),
-        None => text.to_string(),
-    }
-}
 
 /// An axis: range and plotters' key points (at most `n`) as ticks.
 #[derive(Debug, Clone)]
 pub(super) struct Axis {
     pub(super) range: (f64, f64),
-    n: usize,
+    pub(super) n: usize,
     step: f64,
     pub(super) ticks: Vec<f64>,
 }
@@ -308,11 +185,11 @@ impl<'a> Spec<'a> {
 /// A chart's place and content in its drawing area, in canvas pixels.
 pub(super) struct Layout {
     /// Margins (top with the title, right) and label area sizes.
-    top: u32,
-    right: u32,
+    pub(super) top: u32,
+    pub(super) right: u32,
     pub(super) left: u32,
-    bottom: u32,
-    title_h: f64,
+    pub(super) bottom: u32,
+    pub(super) title_h: f64,
     pub(super) x: Axis,
     pub(super) y: Axis,
     pub(super) map: Map,
@@ -521,202 +398,4 @@ fn clipped_length(a: P, b: P, (x0, y0, x1, y1): (f64, f64, f64, f64)) -> f64 {
         }
     }
     (t1 - t0).max(0.0) * dx.hypot(dy)
-}
-
-/// The chart of a layout on `area` (draws nothing).
-pub(super) fn build<'b, DB: DrawingBackend>(
-    area: &'b DrawingArea<DB, Shift>,
-    lay: &Layout,
-    pen: &Pen,
-) -> Result<ChartContext<'b, DB, Coord>> {
-    let m = pen.px(MARGIN);
-    let (x, y) = (lay.x.range, lay.y.range);
-    let mut builder = ChartBuilder::on(area);
-    builder
-        .margin_top(lay.top)
-        .margin_right(lay.right)
-        .margin_bottom(m)
-        .margin_left(m);
-    builder.set_label_area_size(LabelAreaPosition::Left, lay.left);
-    builder.set_label_area_size(LabelAreaPosition::Bottom, lay.bottom);
-    builder
-        .build_cartesian_2d(x.0..x.1, y.0..y.1)
-        .map_err(drawing)
-}
-
-/// Draws the runs of one series.
-pub(super) fn draw_runs<DB: DrawingBackend>(
-    chart: &mut ChartContext<DB, Coord>,
-    runs: &[Vec<P>],
-    (kind, colour): (LineKind, RGBColor),
-    pen: &Pen,
-) -> Result<()> {
-    let style = colour.stroke_width(pen.px(LINE));
-    let dot = |p: &P| Circle::new(*p, pen.px(MARKER), colour.filled());
-    // plotters' pixel mapping overflows far outside the axes: clamp there
-    // (and leave out non-finite samples of overlays).
-    let (xr, yr) = (chart.x_range(), chart.y_range());
-    let band = |v: f64, r: &std::ops::Range<f64>| {
-        v.clamp(11.0 * r.start - 10.0 * r.end, 11.0 * r.end - 10.0 * r.start)
-    };
-    let clamped = |r: &Vec<P>| {
-        let finite = r.iter().filter(|p| p.0.is_finite() && p.1.is_finite());
-        finite
-            .map(|p| (band(p.0, &xr), band(p.1, &yr)))
-            .collect::<Vec<P>>()
-    };
-    for run in runs.iter().map(clamped) {
-        let pts = run.iter().copied();
-        match (kind, &run[..]) {
-            (LineKind::Points, _) | (_, [_]) => chart.draw_series(run.iter().map(dot)),
-            (LineKind::Dashed, _) => chart.draw_series(DashedLineSeries::new(
-                pts,
-                DASH.0 * pen.s,
-                DASH.1 * pen.s,
-                style,
-            )),
-            (LineKind::Solid, _) if pen.svg => chart.draw_series(LineSeries::new(pts, style)),
-            // plotters fills a thick polyline as one even-odd polygon, with
-            // holes where a path crosses itself: segments, discs at joints.
-            (LineKind::Solid, _) => {
-                let segments = run.windows(2).map(|s| PathElement::new(s.to_vec(), style));
-                chart.draw_series(segments).map_err(drawing)?;
-                let joint = (pen.px(LINE) / 2).max(1);
-                chart.draw_series(pts.map(|p| Circle::new(p, joint, colour.filled())))
-            }
-        }
-        .map_err(drawing)?;
-    }
-    Ok(())
-}
-
-/// Draws `text` centred at `(cx, cy)` (kept inside the area), shrunk to fit.
-pub(super) fn title<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    text: &str,
-    size: f64,
-    (cx, cy): (f64, f64),
-    pen: &Pen,
-) -> Result<()> {
-    let (text, margin) = (ellipsize(text), MARGIN * pen.s);
-    let (full, room) = (
-        pen.width(&text, size),
-        f64::from(area.dim_in_pixel().0) - 2.0 * margin,
-    );
-    let half = 0.5 * full.min(room);
-    let cx = cx.clamp(margin + half, (margin + room - half).max(margin + half));
-    pen.centred(
-        area,
-        &text,
-        (size * (room / full).clamp(0.4, 1.0), 0x1a),
-        (cx, cy),
-    )
-}
-
-/// Draws a planned chart: title, mesh, data, frame, legend.
-pub(super) fn draw<DB: DrawingBackend>(
-    area: &DrawingArea<DB, Shift>,
-    spec: &Spec,
-    lay: &Layout,
-    pen: &Pen,
-) -> Result<()> {
-    let (fig, s) = (spec.fig, pen.s);
-    if !fig.title.is_empty() {
-        let cx = f64::from(pen.px(MARGIN) + lay.left) + 0.5 * lay.map.w;
-        title(
-            area,
-            fig.title,
-            spec.title_size,
-            (cx, MARGIN * s + 0.5 * lay.title_h),
-            pen,
-        )?;
-    }
-    let mut chart = build(area, lay, pen)?;
-    let (x, y) = (&lay.x, &lay.y);
-    let x_fmt = |v: &f64| {
-        if spec.x_labels {
-            x.label(*v)
-        } else {
-            String::new()
-        }
-    };
-    let (x_desc, y_desc) = (ellipsize(fig.x_label), ellipsize(fig.y_label));
-    chart
-        .configure_mesh()
-        .bold_line_style(GRID.stroke_width(pen.px(1.0)))
-        .max_light_lines(0)
-        .axis_style(FRAME.stroke_width(pen.px(FRAME_LINE)))
-        .set_all_tick_mark_size(pen.px(TICK))
-        .label_style(pen.font(TICK_LABEL))
-        .axis_desc_style(pen.font(AXIS_LABEL))
-        .x_desc(if spec.x_labels { x_desc.as_str() } else { "" })
-        .y_desc(y_desc.as_str())
-        .x_label_formatter(&x_fmt)
-        .y_label_formatter(&|v| y.label(*v))
-        .y_label_offset(pen.centre_dy(TICK_LABEL))
-        .x_labels(x.n)
-        .y_labels(y.n)
-        .draw()
-        .map_err(drawing)?;
-    let (len, dy, r) = (
-        pen.px(LEGEND_SAMPLE - 9.0) as i32,
-        pen.centre_dy(LEGEND),
-        pen.px(MARKER),
-    );
-    for Key(label, kind, colour) in &spec.keys {
-        let colour = PALETTE[colour % PALETTE.len()];
-        let style = colour.stroke_width(pen.px(LINE));
-        let (on, off) = (DASH.0 * s, DASH.1 * s);
-        let anno = chart
-            .draw_series(std::iter::empty::<Circle<P, u32>>())
-            .map_err(drawing)?;
-        let line = move |(x, y): (i32, i32)| vec![(x, y - dy), (x + len, y - dy)];
-        match kind {
-            LineKind::Solid => anno.legend(move |p| PathElement::new(line(p), style)),
-            LineKind::Dashed => {
-                anno.legend(move |p| DashedPathElement::new(line(p), on, off, style))
-            }
-            LineKind::Points => {
-                anno.legend(move |(x, y)| Circle::new((x + len / 2, y - dy), r, colour.filled()))
-            }
-        }
-        .label(label.as_str());
-    }
-    // Dashed series (references, limits) last: their gaps show what is under.
-    for dashed in [false, true] {
-        for (i, (ser, runs)) in fig.series.iter().zip(&lay.drawn).enumerate() {
-            if (ser.style == LineKind::Dashed) == dashed {
-                draw_runs(
-                    &mut chart,
-                    runs,
-                    (ser.style, PALETTE[i % PALETTE.len()]),
-                    pen,
-                )?;
-            }
-        }
-    }
-    let plot = chart.plotting_area().strip_coord_spec();
-    let (pw, ph) = plot.dim_in_pixel();
-    let frame = Rectangle::new(
-        [(0, 0), (pw as i32 - 1, ph as i32 - 1)],
-        FRAME.stroke_width(pen.px(FRAME_LINE)),
-    );
-    plot.draw(&frame).map_err(drawing)?;
-    if spec.runs.iter().all(|r| r.is_empty()) && spec.bounds.is_empty() {
-        let at = (f64::from(pw / 2), f64::from(ph / 2));
-        pen.centred(&plot, "no finite data to plot", (21.0, 0x70), at)?;
-    }
-    if let (Some(at), false) = (lay.legend, spec.keys.is_empty()) {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::Coordinate(at.0, at.1.abs()))
-            .margin(pen.px(LEGEND_PAD))
-            .legend_area_size(pen.px(LEGEND_SAMPLE))
-            .border_style(RGBColor(0xb0, 0xb0, 0xb0).stroke_width(pen.px(1.0)))
-            .background_style(WHITE.filled())
-            .label_font(pen.font(LEGEND))
-            .draw()
-            .map_err(drawing)?;
-    }
-    Ok(())
 }

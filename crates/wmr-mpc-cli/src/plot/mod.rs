@@ -31,14 +31,17 @@
 //!   Sans, embedded in the binary and registered with plotters' `ab_glyph`
 //!   font table (no system fonts), its size corrected so SVG and PNG match.
 //!
-//! Files: [`chart`] lays out and draws one chart, [`decimate`] reduces the
-//! data, [`render`] arranges panels and writes files and frames,
-//! [`histogram`] builds histograms on a [`Figure`].
+//! Files: [`chart`] lays out one chart and [`draw`] draws it, [`style`]
+//! holds sizes, colours and the font, [`decimate`] reduces the data,
+//! [`render`] arranges panels and writes files and frames, [`histogram`]
+//! builds histograms on a [`Figure`].
 
 mod chart;
 mod decimate;
+mod draw;
 pub mod histogram;
 mod render;
+mod style;
 #[cfg(test)]
 mod tests;
 
@@ -48,9 +51,9 @@ use anyhow::Result;
 
 // The wheel_limits example includes this module and uses part of it.
 #[allow(unused_imports)]
-pub use chart::PALETTE;
-#[allow(unused_imports)]
 pub use render::{Backdrop, Overlay};
+#[allow(unused_imports)]
+pub use style::PALETTE;
 
 /// Samples `(x, y)` of a line or the corners of a shape, in data units.
 pub type Points = Vec<(f64, f64)>;

@@ -9,8 +9,10 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::chart::{self, build, draw, draw_runs, plan, Key, Pen, Spec, PALETTE, SUBTITLE, TITLE};
+use super::chart::{self, plan, Key, Spec};
 use super::decimate::{Ink, P};
+use super::draw::{self, build, draw, draw_runs};
+use super::style::{drawing, register_font, Coord, Pen, PALETTE, SUBTITLE, TITLE};
 use super::{Figure, LineKind, Points};
 
 /// Canvas pixels per SVG pixel.
@@ -46,7 +48,7 @@ impl Layout<'_> {
         area: &DrawingArea<DB, Shift>,
         pen: &Pen,
     ) -> Result<()> {
-        area.fill(&WHITE).map_err(chart::drawing)?;
+        area.fill(&WHITE).map_err(drawing)?;
         let (title, panels, cols, stacked) = match self {
             Layout::Single(fig) => {
                 let spec = Spec::new(fig, TITLE);
@@ -114,14 +116,14 @@ impl Layout<'_> {
         let cy = 0.5 * f64::from(top) + 8.0 * pen.s;
         match title.is_empty() {
             true => Ok(()),
-            false => chart::title(&head, title, TITLE, (cx, cy), pen),
+            false => draw::title(&head, title, TITLE, (cx, cy), pen),
         }
     }
 }
 
 /// Writes `<stem>.svg` and, if `png`, `<stem>.png` of `layout` into `dir`.
 pub(super) fn write_files(layout: &Layout, dir: &Path, stem: &str, png: bool) -> Result<()> {
-    chart::register_font()?;
+    register_font()?;
     std::fs::create_dir_all(dir)
         .with_context(|| format!("creating figure directory {}", dir.display()))?;
     let path = dir.join(format!("{stem}.svg"));
@@ -146,7 +148,7 @@ fn svg(layout: &Layout) -> Result<String> {
                 s: f64::from(k),
             },
         )?;
-        area.present().map_err(chart::drawing)?;
+        area.present().map_err(drawing)?;
     }
     // plotters writes integer coordinates: the canvas is `SVG_SCALE` times
     // the nominal size, which the viewBox brings back.
@@ -167,7 +169,7 @@ where
         .map_err(|e| anyhow!("creating the raster canvas: {e}"))?
         .into_drawing_area();
     paint(&area)?;
-    area.present().map_err(chart::drawing)
+    area.present().map_err(drawing)
 }
 
 /// Draws at up to 3× and box-filters down (plotters' raster lines are not
@@ -240,7 +242,7 @@ impl Backdrop {
         bounds: Vec<Vec<P>>,
         size: (u32, u32),
     ) -> Result<Self> {
-        chart::register_font()?;
+        register_font()?;
         let pen = Pen { svg: false, s: 2.0 };
         let mut spec = Spec::new(fig, TITLE);
         (spec.bounds, spec.max_headroom) = (bounds, 0.25);
@@ -277,7 +279,7 @@ impl Backdrop {
         let colour = |i: &usize| PALETTE[i % PALETTE.len()];
         paint(&mut big, (w, h), |area| {
             let mut chart = build(area, &self.lay, pen)?;
-            let lines = |chart: &mut ChartContext<'_, _, chart::Coord>, markers: bool| {
+            let lines = |chart: &mut ChartContext<'_, _, Coord>, markers: bool| {
                 let lines = overlay
                     .lines
                     .iter()
@@ -304,7 +306,7 @@ impl Backdrop {
                     .into_dyn(),
                     PathElement::new(closed, c.stroke_width(pen.px(1.5))).into_dyn(),
                 ];
-                chart.draw_series(shape).map_err(chart::drawing)?;
+                chart.draw_series(shape).map_err(drawing)?;
             }
             lines(&mut chart, true)?;
             let style = pen
@@ -314,8 +316,7 @@ impl Backdrop {
                 (f64::from(w) - 16.0 * pen.s) as i32,
                 (16.0 + 0.75 * TITLE) as i32 * 2 + pen.centre_dy(TITLE * 0.8),
             );
-            area.draw_text(&overlay.stamp, &style, at)
-                .map_err(chart::drawing)
+            area.draw_text(&overlay.stamp, &style, at).map_err(drawing)
         })?;
         Ok(downsample(&big, w as usize, 2))
     }

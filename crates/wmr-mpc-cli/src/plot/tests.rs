@@ -2,8 +2,9 @@
 
 use std::path::{Path, PathBuf};
 
-use super::chart::{equalize, plan, Pen, Spec, TITLE};
+use super::chart::{equalize, plan, Spec};
 use super::decimate::{decimate, finite_runs, Map, P};
+use super::style::{Pen, TITLE};
 use super::*;
 
 /// A fresh directory under the system temp dir.
@@ -295,7 +296,7 @@ fn nothing_is_clipped() {
     let (a, b) = ([-123_456.5, 98_765.25], [-0.000_123, 12_345.678]);
     let (c, d) = ([-1.0e7 + 0.5, 1.0e7], [-3.0e-5, -1.0e-5]);
     let title = "a title long enough to need shrinking to fit the width of the figure";
-    super::chart::register_font().unwrap();
+    super::style::register_font().unwrap();
     for (x, y) in [(&a, &b), (&c, &d), (&b, &a)] {
         let mut f = fig(
             vec![Series::solid("a series, long legend label", x, y)],
