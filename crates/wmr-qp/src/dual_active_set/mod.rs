@@ -212,11 +212,13 @@ pub struct DualActiveSet {
     gh: RowMatrix,
     /// Columns `first..last` holding the nonzeros of each row of `G`.
     span: Vec<(usize, usize)>,
-    /// Normalised rows of `L^{-1} G'` (row-major m x n).
+    /// Scratch (m x n): `compute_rows` forms `L^{-1} G_i' / nu_i` of a row
+    /// there on the way to `zc`, [`Self::update_hessian`] the transpose of
+    /// `zc` for the Gram matrix; nothing reads it later.
     mh: Vec<f64>,
     /// `H^{-1} G_i' / nu_i`, one block of n per row.
     zc: Vec<f64>,
-    /// `P = Mh Mh'` (m x m).
+    /// `P = Mh Mh' = Gh H^{-1} Gh'` (m x m, exactly symmetric).
     gram: Vec<f64>,
     // Per-solve data in normalised units.
     /// Normalised bounds `lo_i / nu_i`, `hi_i / nu_i`.
@@ -499,10 +501,15 @@ impl DualActiveSet {
             self.scale_row(i);
         }
         self.rows_changed();
+        // P_ij = G_j (H^{-1} Gh_i') / nu_j over the columns of row j only.
         for i in 0..m {
             for j in i..m {
                 if self.mark[i] || self.mark[j] {
-                    let p = dot(&self.mh[i * n..(i + 1) * n], &self.mh[j * n..(j + 1) * n]);
+                    let (a, b) = self.span[j];
+                    let p = dot(
+                        &self.g_raw[j * n + a..j * n + b],
+                        &self.zc[i * n + a..i * n + b],
+                    ) * self.inv_norm[j];
                     self.gram[i * m + j] = p;
                     self.gram[j * m + i] = p;
                 }
@@ -519,6 +526,12 @@ impl DualActiveSet {
         let hard = self.kind[i] == Kind::Hard && nu > 0.0;
         self.bounds
             .set_row(i, &self.g_raw[i * n..(i + 1) * n], self.span[i], hard);
+        self.scale_penalties(i);
+    }
+
+    /// Row `i`'s normalised penalties from its `nu_i`.
+    fn scale_penalties(&mut self, i: usize) {
+        let nu = self.norm[i];
         self.r1_base[i] = if nu > 0.0 { self.rho1[i] * nu } else { 0.0 };
         self.rho2h[i] = self.rho2[i] * nu * nu;
         self.cq[i] = if self.rho2h[i] > 0.0 {
