@@ -7,9 +7,11 @@
 //! `y' = v sin phi`, `phi' = omega`. Its reference is the reference robot of
 //! [`super::kinematic`] (pose `x_r = (x*, y*, phi*)`, inputs
 //! `u_r = (v*, omega*)`, predicted over the horizon by integrating the
-//! reference robot at steps of `dt`). Linearized about the reference and
-//! discretized by Euler with step `T = dt`, the error `x~ = x - x_r`
-//! (world frame, heading wrapped) and `u~ = u - u_r` obey
+//! reference robot at steps of `dt`; when the control period is a whole
+//! number of prediction steps, the last step's prediction is shifted and
+//! only its end is integrated afresh, module `preview`). Linearized about
+//! the reference and discretized by Euler with step `T = dt`, the error
+//! `x~ = x - x_r` (world frame, heading wrapped) and `u~ = u - u_r` obey
 //!
 //! ```text
 //! x~_{k+1} = A_k x~_k + B_k u~_k,
@@ -56,6 +58,8 @@
 //! of Kuhne et al. and stays fixed, as do the speed and acceleration
 //! bounds; the horizon, `R` and the wheel-speed gain come from
 //! `wmr-mpc tune` (docs/tuning.md).
+
+mod preview;
 
 use std::time::Instant;
 
@@ -192,6 +196,8 @@ pub struct LtvMpc {
     inner: InnerLoop,
     /// Reference over the horizon, `N + 1` entries.
     refs: Vec<PoseRef>,
+    /// What the next step can reuse of `refs` (module `preview`).
+    preview: preview::Preview,
     /// `Bbar` (3N x 2N; blocks above the diagonal stay zero).
     b_bar: DMatrix<f64>,
     /// Per stage `(a02, a12, sin phi*, cos phi*)` of `A_k`, `B_k`.
@@ -254,6 +260,7 @@ impl LtvMpc {
             reference_robot: robot,
             inner: InnerLoop::new(model, settings.wheel_gain, "controller.ltv_mpc.wheel_gain")?,
             refs: vec![zero_ref; n + 1],
+            preview: preview::Preview::new(n, settings.dt, robot),
             b_bar: DMatrix::zeros(3 * n, m),
             lin: vec![(0.0, 0.0, 0.0, 1.0); n],
             s_mat: vec![[[0.0; 3]; 3]; n],
@@ -397,11 +404,8 @@ impl LtvMpc {
         reference: &dyn Reference,
     ) -> (Vector2<f64>, Option<Vector2<f64>>, QpReport) {
         let s = self.settings;
-        self.refs[0] = self.reference_robot.advance_to(t, reference);
-        let mut probe = self.reference_robot;
-        for k in 1..=s.horizon {
-            self.refs[k] = probe.advance_to(t + k as f64 * s.dt, reference);
-        }
+        self.preview
+            .update(&mut self.refs, &mut self.reference_robot, t, reference);
         let pose = axle_pose(self.inner.model(), state);
         let r0 = self.refs[0].pose;
         let x0 = [
@@ -485,6 +489,7 @@ impl Controller for LtvMpc {
 
     fn reset(&mut self) {
         self.reference_robot.reset();
+        self.preview.reset();
         self.inner.reset();
         self.previous = None;
         if let Some(qp) = &mut self.qp {
