@@ -34,7 +34,10 @@ impl CholeskyFactor {
     /// Factors `h = L L'` into this factor's buffers (same n), refusing a
     /// pivot below `pivot_tolerance` of its diagonal as in the set-up:
     /// `Err((row, L_ii^2 / H_ii))`, the factor then holds garbage. No
-    /// allocation.
+    /// allocation. Row by row, four entries of a row at a time
+    /// (`L_rc = (H_rc - L_r[..c] . L_c[..c]) / L_cc`: the four dot products
+    /// over `..c` share the reads of row `r`, the few terms left within the
+    /// block follow one by one).
     pub(super) fn refactor(
         &mut self,
         h: &nalgebra::DMatrix<f64>,
@@ -42,33 +45,80 @@ impl CholeskyFactor {
     ) -> Result<(), (usize, f64)> {
         let n = self.n;
         for r in 0..n {
-            for c in 0..=r {
-                let s = h[(r, c)] - dot(&self.l[r * n..r * n + c], &self.l[c * n..c * n + c]);
-                if c < r {
-                    self.l[r * n + c] = s / self.l[c * n + c];
-                } else {
-                    let relative = s / h[(r, r)];
-                    let d = s.sqrt();
-                    if !(relative >= pivot_tolerance && d.is_finite()) {
-                        return Err((r, relative));
-                    }
-                    self.l[r * n + r] = d;
+            let (done, rest) = self.l.split_at_mut(r * n);
+            let lr = &mut rest[..n];
+            let mut c = 0;
+            while c + 4 <= r {
+                let prefix = |k: usize| &done[k * n..k * n + c];
+                let d = dot4(
+                    [prefix(c), prefix(c + 1), prefix(c + 2), prefix(c + 3)],
+                    &lr[..c],
+                );
+                for (j, dj) in d.iter().enumerate() {
+                    let k = c + j;
+                    let lk = &done[k * n..k * n + k + 1];
+                    let s = h[(r, k)] - dj - dot(&lr[c..k], &lk[c..k]);
+                    lr[k] = s / lk[k];
                 }
+                c += 4;
             }
-            self.first[r] = (0..r).find(|&c| self.l[r * n + c] != 0.0).unwrap_or(r);
+            for k in c..r {
+                let lk = &done[k * n..k * n + k + 1];
+                lr[k] = (h[(r, k)] - dot(&lr[..k], &lk[..k])) / lk[k];
+            }
+            let s = h[(r, r)] - dot(&lr[..r], &lr[..r]);
+            let relative = s / h[(r, r)];
+            let d = s.sqrt();
+            if !(relative >= pivot_tolerance && d.is_finite()) {
+                return Err((r, relative));
+            }
+            lr[r] = d;
+            self.first[r] = (0..r).find(|&c| lr[c] != 0.0).unwrap_or(r);
         }
         Ok(())
     }
 
-    /// Overwrites `x` with `L^{-1} e_c` (`x[..c]` must be zero on entry and
-    /// stays zero), skipping the zero leading part.
-    pub(super) fn solve_lower_unit_from(&self, c: usize, x: &mut [f64]) {
+    /// Writes `X = L^{-1}` into `out` column by column (column `c` at
+    /// `out[c * n..]`, zero above `c`). Four columns at a time: row `r` of
+    /// the forward substitution, `X_rc = -(L_r[a..r] . X_c[a..r]) / L_rr`,
+    /// reads `L_r` once for the four (from the block's first column on;
+    /// the entries of a column above its own index are zero).
+    pub(super) fn inverse_lower(&self, out: &mut [f64]) {
         let n = self.n;
-        x[c] = 1.0 / self.l[c * n + c];
-        for r in c + 1..n {
-            let a = self.first[r].max(c);
-            let s = dot(&self.l[r * n + a..r * n + r], &x[a..r]);
-            x[r] = -s / self.l[r * n + r];
+        let mut c0 = 0;
+        while c0 < n {
+            let w = (n - c0).min(4);
+            for c in c0..c0 + w {
+                let col = &mut out[c * n..(c + 1) * n];
+                col[..c].fill(0.0);
+                col[c] = 1.0 / self.l[c * n + c];
+            }
+            // Rows inside the block: one column at a time.
+            for c in c0..c0 + w {
+                for r in c + 1..c0 + w {
+                    let a = self.first[r].max(c);
+                    let s = dot(&self.l[r * n + a..r * n + r], &out[c * n + a..c * n + r]);
+                    out[c * n + r] = -s / self.l[r * n + r];
+                }
+            }
+            for r in c0 + w..n {
+                let a = self.first[r].max(c0);
+                let lr = &self.l[r * n + a..r * n + r];
+                let inv = 1.0 / self.l[r * n + r];
+                if w == 4 {
+                    let col = |c: usize| &out[c * n + a..c * n + r];
+                    let d = dot4([col(c0), col(c0 + 1), col(c0 + 2), col(c0 + 3)], lr);
+                    for (j, dj) in d.iter().enumerate() {
+                        out[(c0 + j) * n + r] = -dj * inv;
+                    }
+                } else {
+                    for c in c0..c0 + w {
+                        let s = dot(lr, &out[c * n + a..c * n + r]);
+                        out[c * n + r] = -s * inv;
+                    }
+                }
+            }
+            c0 += w;
         }
     }
 
@@ -286,6 +336,34 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// Four dot products `rows[r] . x` (each row at least as long as `x`),
+/// reading `x` once; four accumulators per row as in [`dot`].
+pub(super) fn dot4(rows: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
+    let len = x.len();
+    let body = len - len % 4;
+    let mut acc = [[0.0; 4]; 4];
+    for k in (0..body).step_by(4) {
+        let xs = &x[k..k + 4];
+        for (a, row) in acc.iter_mut().zip(&rows) {
+            let r = &row[k..k + 4];
+            a[0] += r[0] * xs[0];
+            a[1] += r[1] * xs[1];
+            a[2] += r[2] * xs[2];
+            a[3] += r[3] * xs[3];
+        }
+    }
+    let mut out = [0.0; 4];
+    for ((o, a), row) in out.iter_mut().zip(&acc).zip(&rows) {
+        let tail: f64 = row[body..len]
+            .iter()
+            .zip(&x[body..])
+            .map(|(r, x)| r * x)
+            .sum();
+        *o = (a[0] + a[1]) + (a[2] + a[3]) + tail;
+    }
+    out
+}
+
 /// `y += a x` for equally long slices.
 #[inline]
 pub(super) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
@@ -391,6 +469,54 @@ mod tests {
         for r in 0..4 {
             assert!((z[r] - x[r]).abs() < 1e-12);
         }
+    }
+
+    /// The blocked factor and inverse against nalgebra's Cholesky factor,
+    /// for sizes around the block width and a block-diagonal `H`.
+    #[test]
+    fn refactor_and_inverse_lower_match_nalgebra() {
+        for (k, blocks) in [
+            (1, false),
+            (3, false),
+            (4, false),
+            (7, false),
+            (13, false),
+            (12, true),
+        ] {
+            let mut a = nalgebra::DMatrix::from_row_slice(k, k, &spd(k, k as u64 + 1));
+            if blocks {
+                for r in 0..k {
+                    for c in 0..k {
+                        if (r < 5) != (c < 5) {
+                            a[(r, c)] = 0.0;
+                        }
+                    }
+                }
+            }
+            let l = nalgebra::Cholesky::new(a.clone()).unwrap().l();
+            let mut f = CholeskyFactor::from_lower(&nalgebra::DMatrix::identity(k, k));
+            f.refactor(&a, 1e-14).unwrap();
+            for r in 0..k {
+                for c in 0..=r {
+                    let d = (f.l[r * k + c] - l[(r, c)]).abs();
+                    assert!(d < 1e-12, "k={k}: L[{r}][{c}] differs by {d:e}");
+                }
+            }
+            let mut x = vec![f64::NAN; k * k];
+            f.inverse_lower(&mut x);
+            let want = l.try_inverse().unwrap();
+            for r in 0..k {
+                for c in 0..k {
+                    let d = (x[c * k + r] - want[(r, c)]).abs();
+                    assert!(d < 1e-12, "k={k}: X[{r}][{c}] differs by {d:e}");
+                }
+            }
+        }
+        // A pivot below the tolerance is refused at its row.
+        let mut a = nalgebra::DMatrix::from_row_slice(6, 6, &spd(6, 9));
+        a[(5, 5)] = -1.0;
+        let mut f = CholeskyFactor::from_lower(&nalgebra::DMatrix::identity(6, 6));
+        assert_eq!(f.refactor(&a, 1e-14).unwrap_err().0, 5);
     }
 
     #[test]

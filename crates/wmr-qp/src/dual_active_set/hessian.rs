@@ -36,7 +36,7 @@
 
 use nalgebra::DMatrix;
 
-use super::factor::{axpy, dot};
+use super::factor::{axpy, dot, dot4};
 use super::DualActiveSet;
 use crate::problem::{check_matrix, check_symmetric, QpError};
 
@@ -77,11 +77,7 @@ impl DualActiveSet {
     /// `h_inv` and the spans of its columns.
     fn inverse_from_factor(&mut self) {
         let n = self.n;
-        for c in 0..n {
-            let col = &mut self.l_inv[c * n..(c + 1) * n];
-            col[..c].fill(0.0);
-            self.chol.solve_lower_unit_from(c, col);
-        }
+        self.chol.inverse_lower(&mut self.l_inv);
         // (X'X)_ij = X_j[j..] . X_i[j..] for i <= j (X_i is zero above i).
         let x = &self.l_inv;
         for j in 0..n {
@@ -239,34 +235,6 @@ fn check_hessian(h: &DMatrix<f64>) -> Result<(), QpError> {
         check_symmetric(h)?;
     }
     Ok(())
-}
-
-/// Four dot products `rows[r] . x` (each row as long as `x`), reading `x`
-/// once; four accumulators per row as in [`dot`].
-fn dot4(rows: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
-    let len = x.len();
-    let body = len - len % 4;
-    let mut acc = [[0.0; 4]; 4];
-    for k in (0..body).step_by(4) {
-        let xs = &x[k..k + 4];
-        for (a, row) in acc.iter_mut().zip(&rows) {
-            let r = &row[k..k + 4];
-            a[0] += r[0] * xs[0];
-            a[1] += r[1] * xs[1];
-            a[2] += r[2] * xs[2];
-            a[3] += r[3] * xs[3];
-        }
-    }
-    let mut out = [0.0; 4];
-    for ((o, a), row) in out.iter_mut().zip(&acc).zip(&rows) {
-        let tail: f64 = row[body..len]
-            .iter()
-            .zip(&x[body..])
-            .map(|(r, x)| r * x)
-            .sum();
-        *o = (a[0] + a[1]) + (a[2] + a[3]) + tail;
-    }
-    out
 }
 
 #[cfg(test)]
