@@ -151,8 +151,9 @@ impl DualActiveSet {
             self.norm[i] = if ok { nu } else { 0.0 };
             self.inv_norm[i] = inv;
             if ok {
-                self.gh
-                    .set_row_divided(i, &self.g_raw[i * n..(i + 1) * n], nu);
+                // Outside its span the row is zero in G and in Gh (set-up).
+                let raw = &self.g_raw[i * n..(i + 1) * n];
+                self.gh.set_row_span_divided(i, raw, (a, b), nu);
             } else {
                 self.gh.clear_row(i);
             }

@@ -51,6 +51,20 @@ impl RowMatrix {
         }
     }
 
+    /// [`Self::set_row_divided`] on the columns `a..b` only, for a row whose
+    /// entries outside them are zero already (and are zero in `row`).
+    pub(super) fn set_row_span_divided(
+        &mut self,
+        i: usize,
+        row: &[f64],
+        (a, b): (usize, usize),
+        d: f64,
+    ) {
+        for (c, &x) in row.iter().enumerate().take(b).skip(a) {
+            self.values[c * self.m + i] = x / d;
+        }
+    }
+
     /// Sets row `i` to zero.
     pub(super) fn clear_row(&mut self, i: usize) {
         for c in 0..self.n {
