@@ -340,25 +340,26 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
 /// reading `x` once; four accumulators per row as in [`dot`].
 pub(super) fn dot4(rows: [&[f64]; 4], x: &[f64]) -> [f64; 4] {
     let len = x.len();
-    let body = len - len % 4;
+    let [r0, r1, r2, r3] = rows.map(|r| &r[..len]);
     let mut acc = [[0.0; 4]; 4];
-    for k in (0..body).step_by(4) {
-        let xs = &x[k..k + 4];
-        for (a, row) in acc.iter_mut().zip(&rows) {
-            let r = &row[k..k + 4];
-            a[0] += r[0] * xs[0];
-            a[1] += r[1] * xs[1];
-            a[2] += r[2] * xs[2];
-            a[3] += r[3] * xs[3];
+    let quads = x
+        .chunks_exact(4)
+        .zip(r0.chunks_exact(4))
+        .zip(r1.chunks_exact(4))
+        .zip(r2.chunks_exact(4))
+        .zip(r3.chunks_exact(4));
+    for ((((x, a), b), c), d) in quads {
+        for (acc, r) in acc.iter_mut().zip([a, b, c, d]) {
+            acc[0] += r[0] * x[0];
+            acc[1] += r[1] * x[1];
+            acc[2] += r[2] * x[2];
+            acc[3] += r[3] * x[3];
         }
     }
+    let body = len - len % 4;
     let mut out = [0.0; 4];
-    for ((o, a), row) in out.iter_mut().zip(&acc).zip(&rows) {
-        let tail: f64 = row[body..len]
-            .iter()
-            .zip(&x[body..])
-            .map(|(r, x)| r * x)
-            .sum();
+    for ((o, a), row) in out.iter_mut().zip(&acc).zip([r0, r1, r2, r3]) {
+        let tail: f64 = row[body..].iter().zip(&x[body..]).map(|(r, x)| r * x).sum();
         *o = (a[0] + a[1]) + (a[2] + a[3]) + tail;
     }
     out
