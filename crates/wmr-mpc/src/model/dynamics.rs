@@ -51,6 +51,11 @@ pub struct RobotModel {
     /// `S' M S`, constant in `q` (the kinetic energy does not depend on the pose).
     reduced_mass: Matrix2<f64>,
     reduced_mass_inv: Matrix2<f64>,
+    /// `c = r / (2b)` of [`RobotParams::c`], kept: the integrator's
+    /// right-hand side uses it at every stage.
+    c: f64,
+    /// `c mu r` of [`reduced_velocity_terms`](Self::reduced_velocity_terms).
+    velocity_gain: f64,
 }
 
 impl RobotModel {
@@ -61,10 +66,13 @@ impl RobotModel {
         let reduced_mass_inv = reduced_mass
             .try_inverse()
             .expect("S'MS is positive definite once the parameters are valid");
+        let mu = params.mass() * params.d - params.coupling_coefficient();
         Ok(RobotModel {
             params,
             reduced_mass,
             reduced_mass_inv,
+            c: params.c(),
+            velocity_gain: params.c() * mu * params.r,
         })
     }
 
@@ -99,12 +107,11 @@ impl RobotModel {
 
     fn null_space_of(p: &RobotParams, phi: f64) -> Matrix5x2 {
         let (s, co) = phi.sin_cos();
-        Self::null_space_at(p, s, co)
+        Self::null_space_at(p, p.c(), s, co)
     }
 
-    /// `S` for the heading whose sine and cosine are `s`, `co`.
-    fn null_space_at(p: &RobotParams, s: f64, co: f64) -> Matrix5x2 {
-        let c = p.c();
+    /// `S` for the heading whose sine and cosine are `s`, `co` (`c = r / (2b)`).
+    fn null_space_at(p: &RobotParams, c: f64, s: f64, co: f64) -> Matrix5x2 {
         let (b, d) = (p.b, p.d);
         Matrix5x2::new(
             c * (b * co - d * s),
@@ -145,7 +152,8 @@ impl RobotModel {
 
     /// Null-space matrix `S(q)` with `A(q) S(q) = 0` and `q' = S(q) nu`.
     pub fn null_space(&self, phi: f64) -> Matrix5x2 {
-        Self::null_space_of(&self.params, phi)
+        let (s, co) = phi.sin_cos();
+        Self::null_space_at(&self.params, self.c, s, co)
     }
 
     /// Time derivative `S'(q, q') = dS/dphi * phi'`.
@@ -172,7 +180,7 @@ impl RobotModel {
 
     /// Heading rate `phi' = r/(2b) (nu_r - nu_l)`.
     pub fn heading_rate(&self, nu: &Vector2<f64>) -> f64 {
-        self.params.c() * (nu[0] - nu[1])
+        self.c * (nu[0] - nu[1])
     }
 
     /// Body speeds `(v, omega)`: forward speed of the axle midpoint and yaw rate.
@@ -203,9 +211,7 @@ impl RobotModel {
     /// with `S'` lose every `phi`). They do no work: `nu' S'(M S' nu + V) = 0`.
     /// `tests/model_identities.rs` checks the form against the matrices.
     pub fn reduced_velocity_terms(&self, nu: &Vector2<f64>) -> Vector2<f64> {
-        let p = &self.params;
-        let mu = p.mass() * p.d - p.coupling_coefficient();
-        let k = p.c() * mu * p.r * self.heading_rate(nu);
+        let k = self.velocity_gain * self.heading_rate(nu);
         Vector2::new(k * nu[1], -k * nu[0])
     }
 
@@ -232,17 +238,19 @@ impl RobotModel {
         )
     }
 
-    /// [`derivative`](Self::derivative) with the sine and cosine of the
-    /// heading given (`(sin phi, cos phi)`), for integrators that have them.
+    /// [`derivative`](Self::derivative) at wheel speeds `nu` with the sine
+    /// and cosine of the heading given (`(sin phi, cos phi)`), for
+    /// integrators that have them (the derivative depends on the state
+    /// through `nu` and the heading only).
     pub(crate) fn derivative_at(
         &self,
-        state: &RobotState,
+        nu: &Vector2<f64>,
         tau: &Vector2<f64>,
         (s, c): (f64, f64),
     ) -> (Vector5<f64>, Vector2<f64>) {
         (
-            Self::null_space_at(&self.params, s, c) * state.nu,
-            self.wheel_acceleration(state, tau),
+            Self::null_space_at(&self.params, self.c, s, c) * nu,
+            self.reduced_mass_inv * (tau - self.reduced_velocity_terms(nu)),
         )
     }
 

@@ -173,12 +173,16 @@ impl Plant {
     }
 
     /// Advances `state` by `h` with `tau` (already saturated) held constant,
-    /// on the nominal model: no motor lag, no disturbances.
+    /// on the nominal model: no motor lag, no disturbances. The heading's
+    /// sine and cosine are evaluated once, at the start; every substep takes
+    /// its own from them by [`rotated`] (so rounding does not accumulate
+    /// over the substeps).
     pub fn advance(&self, state: &RobotState, tau: &Vector2<f64>, h: f64) -> RobotState {
         let dt = h / self.substeps as f64;
+        let (phi0, start) = (state.phi(), state.phi().sin_cos());
         let mut x = *state;
         for _ in 0..self.substeps {
-            x = rk4_step(&self.model, &x, tau, dt);
+            x = rk4_step_from(&self.model, &x, tau, dt, rotated(start, phi0, x.phi()));
         }
         x
     }
@@ -333,13 +337,32 @@ fn rk4(
 /// from it by `delta = phi - phi_0` (a fraction of `dt phi'`), whose sine and
 /// cosine come from `small_angle` (a series) and the addition theorems.
 pub fn rk4_step(model: &RobotModel, x: &RobotState, tau: &Vector2<f64>, dt: f64) -> RobotState {
-    let phi0 = x.phi();
-    let start = phi0.sin_cos();
-    let f = |s: &Augmented, _| {
-        let trig = rotated(start, phi0, s.0.phi());
-        (model.derivative_at(&s.0, tau, trig), Vector2::zeros())
-    };
-    rk4(&(*x, Vector2::zeros()), dt, f).0
+    rk4_step_from(model, x, tau, dt, x.phi().sin_cos())
+}
+
+/// [`rk4_step`] given `(sin phi_0, cos phi_0)` of the start's heading. The
+/// right-hand side depends on the state through the wheel speeds and the
+/// heading only, so the stages shift just those; the step adds the four
+/// slopes to the whole state.
+fn rk4_step_from(
+    model: &RobotModel,
+    x: &RobotState,
+    tau: &Vector2<f64>,
+    dt: f64,
+    start: (f64, f64),
+) -> RobotState {
+    let (phi0, nu0) = (x.phi(), x.nu);
+    let f = |nu: &Vector2<f64>, phi: f64| model.derivative_at(nu, tau, rotated(start, phi0, phi));
+    let half = 0.5 * dt;
+    let (q1, n1) = f(&nu0, phi0);
+    let (q2, n2) = f(&(nu0 + n1 * half), phi0 + q1[2] * half);
+    let (q3, n3) = f(&(nu0 + n2 * half), phi0 + q2[2] * half);
+    let (q4, n4) = f(&(nu0 + n3 * dt), phi0 + q3[2] * dt);
+    let w = dt / 6.0;
+    RobotState {
+        q: x.q + (q1 + 2.0 * q2 + 2.0 * q3 + q4) * w,
+        nu: nu0 + (n1 + 2.0 * n2 + 2.0 * n3 + n4) * w,
+    }
 }
 
 /// `(sin phi, cos phi)` from `(sin phi_0, cos phi_0)`: by the addition
@@ -356,18 +379,35 @@ fn rotated((s0, c0): (f64, f64), phi0: f64, phi: f64) -> (f64, f64) {
     }
 }
 
-/// `(sin d, cos d)` by their Taylor series for `|d| <= 0.1`: the first
-/// omitted terms, `d^11 / 11!` and `d^12 / 12!`, are below `2.6e-19`, far
-/// below the rounding of the result. `None` for larger angles.
+/// `(sin d, cos d)` by their Taylor series for `|d| <= 0.25` (a period's
+/// turn at up to 5 rad/s): the first omitted terms, `d^13 / 13!` and
+/// `d^14 / 14!`, are below `2.5e-18`, far below the rounding of the result.
+/// `None` for larger angles. The series run in `d^2` by Horner's rule with
+/// the coefficients `(-1)^k / (2k+1)!` and `(-1)^k / (2k)!` rounded once
+/// (multiplications only: a division per term would cost more than the
+/// rest of an RK4 stage).
 fn small_angle(d: f64) -> Option<(f64, f64)> {
-    if d.abs() > 0.1 {
+    const S: [f64; 5] = [
+        -1.0 / 6.0,
+        1.0 / 120.0,
+        -1.0 / 5040.0,
+        1.0 / 362_880.0,
+        -1.0 / 39_916_800.0,
+    ];
+    const C: [f64; 6] = [
+        -0.5,
+        1.0 / 24.0,
+        -1.0 / 720.0,
+        1.0 / 40_320.0,
+        -1.0 / 3_628_800.0,
+        1.0 / 479_001_600.0,
+    ];
+    if d.abs() > 0.25 {
         return None;
     }
     let d2 = d * d;
-    // Horner forms of sin d / d and cos d in d^2.
-    let sin = d * (1.0 - d2 / 6.0 * (1.0 - d2 / 20.0 * (1.0 - d2 / 42.0 * (1.0 - d2 / 72.0))));
-    let cos = 1.0
-        - d2 / 2.0 * (1.0 - d2 / 12.0 * (1.0 - d2 / 30.0 * (1.0 - d2 / 56.0 * (1.0 - d2 / 90.0))));
+    let sin = d + d * d2 * (S[0] + d2 * (S[1] + d2 * (S[2] + d2 * (S[3] + d2 * S[4]))));
+    let cos = 1.0 + d2 * (C[0] + d2 * (C[1] + d2 * (C[2] + d2 * (C[3] + d2 * (C[4] + d2 * C[5])))));
     Some((sin, cos))
 }
 
@@ -377,7 +417,7 @@ mod tests {
 
     #[test]
     fn small_angles_are_exact_to_rounding() {
-        for i in -1000..=1000 {
+        for i in -2500..=2500 {
             let d = 1e-4 * i as f64;
             let (s, c) = small_angle(d).unwrap();
             assert!(
@@ -386,13 +426,69 @@ mod tests {
             );
             assert!((c - d.cos()).abs() <= 2.0 * f64::EPSILON, "cos {d}");
         }
-        assert!(small_angle(0.1001).is_none());
+        assert!(small_angle(0.2501).is_none() && small_angle(-0.2501).is_none());
         // Rotation from a far heading agrees with evaluating it directly.
         let phi0: f64 = 123.456;
-        for delta in [0.0, 1e-9, -0.03, 0.0999, 0.5] {
+        for delta in [0.0, 1e-9, -0.03, 0.0999, 0.2499, -0.25, 0.5] {
             let (s, c) = rotated(phi0.sin_cos(), phi0, phi0 + delta);
             let (es, ec) = (phi0 + delta).sin_cos();
             assert!((s - es).abs() < 4.0 * f64::EPSILON && (c - ec).abs() < 4.0 * f64::EPSILON);
         }
+    }
+}
+
+#[cfg(test)]
+mod nominal_path {
+    use super::*;
+    use crate::model::RobotParams;
+    use crate::sim::ForcePulse;
+
+    /// The nominal path (`advance`: one `sin_cos` per period, the stages'
+    /// by rotation, the derivative from the wheel speeds and heading only)
+    /// against the general one of the same plant (`piece`: `sin_cos` and the
+    /// matrices `S(q)`, `S'(M S' nu + V)` at every stage), which it takes
+    /// when a pulse is scheduled, here one that starts long after the end.
+    #[test]
+    fn advance_agrees_with_the_general_integration_to_rounding() {
+        let model = RobotModel::new(RobotParams::default()).unwrap();
+        let fast = Plant::new(model, Some(20.0), 10);
+        let late = ForcePulse {
+            start: 1e6,
+            force: [1.0, 0.0],
+            ..ForcePulse::default()
+        };
+        let general = fast
+            .clone()
+            .with_disturbances(Disturbances::new(&[late], &[]));
+        let h = 0.05;
+        let start = RobotState {
+            q: nalgebra::Vector5::new(0.3, -0.2, 40.0, 1.0, -2.0),
+            nu: Vector2::new(3.0, -1.0),
+        };
+        let (mut a, mut b) = (fast.initial_state(start), general.initial_state(start));
+        let (mut worst, mut turn): (f64, f64) = (0.0, 0.0);
+        for k in 0..600 {
+            let t = k as f64 * h;
+            // Turning hard both ways (headings change up to ~0.3 rad per
+            // period, past the series' range) and speeding up.
+            let tau = Vector2::new(19.0 * (0.9 * t).sin(), -19.0 * (0.4 * t).cos());
+            let input = DriveInput::Torque(fast.applied_torque(&tau, &a.robot.nu));
+            let phi = a.robot.q[2];
+            a = fast.step(t, &a, &input, h);
+            turn = turn.max((a.robot.q[2] - phi).abs());
+            b = general.step(t, &b, &input, h);
+            let scale = 1.0 + b.robot.q.amax() + b.robot.nu.amax();
+            let gap = (a.robot.q - b.robot.q)
+                .amax()
+                .max((a.robot.nu - b.robot.nu).amax());
+            worst = worst.max(gap / scale);
+        }
+        assert!(worst < 1e-12, "relative gap {worst}");
+        assert!(turn > 0.25, "never past the series' range: {turn} rad");
+        assert!(
+            a.robot.nu.amax() > 5.0,
+            "the run went nowhere: {:?}",
+            a.robot
+        );
     }
 }
