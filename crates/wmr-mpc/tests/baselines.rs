@@ -172,18 +172,21 @@ fn ltv_mpc_tracks_paper_circle() {
 }
 
 /// NMPC, paper circle: largest error over the last 5 s below 1e-4 m
-/// (measured 4.9e-6 m, near the PANOC tolerance; IAE 0.253 m s, settling time
-/// 1.20 s; 596 of 600 solves converged).
+/// (measured 5.4e-6 m, near the PANOC tolerance; IAE 0.246 m s, settling time
+/// 1.15 s; all 600 solves converged).
 #[test]
 fn nmpc_tracks_paper_circle() {
     let m = nominal(Box::new(
         Nmpc::new(model(), point(), NmpcSettings::default()).unwrap(),
     ));
     assert!(m.max_error_last_5s < 1e-4, "{}", m.max_error_last_5s);
-    // The tuned terminal weights are stiff: a few solves of the start,
-    // where the error is largest, stop at PANOC's iteration cap.
-    let solved = m.qp_status.get("solved").copied().unwrap_or(0);
-    assert!(100 * solved >= 99 * m.steps, "{:?}", m.qp_status);
+    // The iteration cap is above what the stiff terminal weights need.
+    assert_eq!(
+        m.qp_status.get("solved"),
+        Some(&m.steps),
+        "{:?}",
+        m.qp_status
+    );
 }
 
 /// Pure pursuit, paper circle: largest error over the last 5 s below 1e-4 m

@@ -29,7 +29,7 @@ const SHIPPED: &[(ControllerKind, f64)] = &[
     (ControllerKind::FlMpcWheel, 2.0706513127241206),
     (ControllerKind::FlPd, 3.103901192564769),
     (ControllerKind::Kanayama, 2.867570354350705),
-    (ControllerKind::Nmpc, 3.321730834965187),
+    (ControllerKind::Nmpc, 3.3299502108348986),
     (ControllerKind::PurePursuit, 5.627618745416421),
     (ControllerKind::LtvMpc, 3.0779378977546266),
 ];

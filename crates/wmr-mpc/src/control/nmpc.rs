@@ -43,6 +43,21 @@
 //! (e.g. a NaN state), `iterations` are PANOC iterations, `active_rows` the
 //! inputs at a bound.
 //!
+//! **Iterations.** The iteration count grows with the horizon more than
+//! in proportion (the terminal penalty couples every input, and its weight
+//! is about 10^3 times the stage weights): on `fast-circle`, where the
+//! torque envelope keeps the robot metres behind the reference, PANOC
+//! with the default weights needs 17.5 iterations on average at `N = 7`
+//! and 93 at the tuned `N = 17` (p90 37 and 188, most 76 and 333); on the
+//! five tuning scenarios at most 173. A cap of 100, chosen when the
+//! horizon was 7, stopped 53 % of the `fast-circle` solves before they
+//! converged (with the weights tuned under that cap). The problem has box constraints only, so it is always
+//! feasible; PANOC converges on every step of the suite when let run. The
+//! cap (1000) is set well above what the suite needs (the counts move
+//! with the run: a change of the plant's rounding by 1e-15 moved the most
+//! on `fast-circle` from 393 to 583 with earlier weights), so that
+//! `max_iterations` means a solve that did not converge.
+//!
 //! **Tuning.** Stage weights `q = (1, 0.5)` and `R = 0.1 I` as the LTV-MPC
 //! (Kuhne et al.'s values) and the bounds stay fixed; the horizon, the
 //! terminal weights and the wheel-speed gain come from `wmr-mpc tune`
@@ -72,10 +87,10 @@ pub const NMPC_MAX_HORIZON: usize = 200;
 ///
 /// Defaults: `N = 17`, `dt = 0.05 s`, stage weights `q_position = 1`,
 /// `q_heading = 0.5`, `r = [0.1, 0.1]`, terminal weights
-/// `terminal_position = 1689`, `terminal_heading = 605`, `v_max = 4 m/s`,
-/// `omega_max = 4 rad/s`, PANOC tolerance `1e-6`, at most 100 iterations,
+/// `terminal_position = 1144`, `terminal_heading = 678`, `v_max = 4 m/s`,
+/// `omega_max = 4 rad/s`, PANOC tolerance `1e-6`, at most 1000 iterations,
 /// L-BFGS memory 10, reference pose `feasible`, wheel-speed gain
-/// `10.3 1/s`. The horizon, terminal weights and wheel-speed gain were
+/// `11.2 1/s`. The horizon, terminal weights and wheel-speed gain were
 /// found by `wmr-mpc tune --controller nmpc --budget 200` on the tuning
 /// scenarios [`crate::tuning::SCENARIOS`] (docs/tuning.md).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -96,9 +111,9 @@ pub struct NmpcSettings {
         serde(deserialize_with = "crate::fixed_array::exact")
     )]
     pub r: [f64; 2],
-    /// Terminal weight on the squared position error (1/m^2). Default 1689.
+    /// Terminal weight on the squared position error (1/m^2). Default 1144.
     pub terminal_position: f64,
-    /// Terminal weight on the heading term. Default 605.
+    /// Terminal weight on the heading term. Default 678.
     pub terminal_heading: f64,
     /// Bound on the forward speed `|v|` (m/s). Default 4.
     pub v_max: f64,
@@ -106,14 +121,16 @@ pub struct NmpcSettings {
     pub omega_max: f64,
     /// PANOC tolerance on the fixed-point residual. Default `1e-6`.
     pub tolerance: f64,
-    /// PANOC iteration cap. Default 100.
+    /// PANOC iteration cap. Default 1000: at the tuned `N = 17` PANOC
+    /// needs up to 173 iterations on the tuning scenarios and 333 on
+    /// `fast-circle` (module docs, **Iterations**).
     pub max_iterations: usize,
     /// L-BFGS memory. Default 10.
     pub lbfgs_memory: usize,
     /// How the pose reference is built from the output point's reference.
     /// Default `feasible`.
     pub reference_pose: ReferencePose,
-    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 10.3.
+    /// Gain `k_w` of the wheel-speed inner loop (1/s). Default 11.2.
     pub wheel_gain: f64,
 }
 
@@ -128,15 +145,15 @@ impl Default for NmpcSettings {
             q_position: 1.0,
             q_heading: 0.5,
             r: [0.1, 0.1],
-            terminal_position: 1689.2989740002088,
-            terminal_heading: 604.5532471424276,
+            terminal_position: 1144.2702442181271,
+            terminal_heading: 678.2854925461652,
             v_max: 4.0,
             omega_max: 4.0,
             tolerance: 1e-6,
-            max_iterations: 100,
+            max_iterations: 1000,
             lbfgs_memory: 10,
             reference_pose: ReferencePose::Feasible,
-            wheel_gain: 10.252372259465261,
+            wheel_gain: 11.22101169548473,
         }
     }
 }
