@@ -178,6 +178,11 @@ impl AxisQp {
             self.lo[j] = -self.a_max - shift;
             self.hi[j] = self.a_max - shift;
         }
+        if self.position.is_none() && self.velocity.is_none() {
+            // No output bounds: the offsets below would go unused.
+            self.z0 = z0;
+            return z0;
+        }
         // Predicted absolute states without the inputs' contribution.
         for j in 0..n {
             for c in 0..2 {
