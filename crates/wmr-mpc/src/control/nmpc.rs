@@ -51,12 +51,15 @@
 //! and 93 at the tuned `N = 17` (p90 37 and 188, most 76 and 333); on the
 //! five tuning scenarios at most 173. A cap of 100, chosen when the
 //! horizon was 7, stopped 53 % of the `fast-circle` solves before they
-//! converged (with the weights tuned under that cap). The problem has box constraints only, so it is always
-//! feasible; PANOC converges on every step of the suite when let run. The
-//! cap (1000) is set well above what the suite needs (the counts move
-//! with the run: a change of the plant's rounding by 1e-15 moved the most
-//! on `fast-circle` from 393 to 583 with earlier weights), so that
-//! `max_iterations` means a solve that did not converge.
+//! converged (with the weights tuned under that cap). The problem has box
+//! constraints only, so it is always feasible; PANOC converges on every
+//! step of the suite when let run. The cap (1000) is set well above what
+//! the suite needs (the counts move with the run: a change of the plant's
+//! rounding by 1e-15 moved the most on `fast-circle` from 393 to 583 with
+//! earlier weights), so that `max_iterations` means a solve that did not
+//! converge. The counts are the `qp_iterations` column of `log.csv` from
+//! `wmr-mpc run` of each suite scenario with `kind = "nmpc"` and
+//! `max_iterations = 100000` (`horizon = 7` for the `N = 7` figures).
 //!
 //! **Tuning.** Stage weights `q = (1, 0.5)` and `R = 0.1 I` as the LTV-MPC
 //! (Kuhne et al.'s values) and the bounds stay fixed; the horizon, the
