@@ -14,17 +14,31 @@
 //! bounds come from stationarity, `y_i = -(H u + f)_c / g_i`. If every
 //! multiplier has the sign of its side, every other row holds and the final
 //! check passes, that is the solution: no Gram matrix, no factor updates,
-//! O(|F|^2 + |F||B| + n^2 + nnz(G)) (plus O(|F|^3) when `F` changed). Else
-//! the solve goes on along the dual active-set iteration, warm-started from
-//! the same prediction. This is the shape of MPC solves whose warm start
-//! is right: input saturation predicted by the shifted working set, or
-//! nothing active.
+//! O(|F|^2 + |F||B| + n^2 + nnz(G)) (plus O(|F|^3) when `F` changed).
+//!
+//! **Passes.** When every row of `G` is a simple bound (an input-bounded
+//! MPC) a wrong prediction is corrected in place, as a primal-dual active
+//! set method on the box (Hintermueller, Ito and Kunisch, SIAM J. Optim.
+//! 13(3), 2003): the bounds whose multiplier has the wrong sign are
+//! released, the violated bounds are fixed (at the violated side), and the
+//! reduced system is solved again, up to [`MAX_PASSES`] times. A point that
+//! passes is a KKT point (and passes the final check like any other); one
+//! that still fails after the last pass, or a prediction that is wrong on a
+//! general row, leaves the solve to the dual active-set iteration,
+//! warm-started from the original prediction. Every release and fix counts
+//! as one working-set change (the passes stop short of
+//! [`DualActiveSetSettings::max_iterations`](super::DualActiveSetSettings::max_iterations)). This is the shape of MPC solves whose warm
+//! start is right or nearly right: input saturation predicted by the
+//! shifted working set, or nothing active.
 
 use super::{DualActiveSet, RowState, Side};
 use crate::problem::{QpStatus, SolveInfo};
 
 /// No row / no column.
 const NONE: usize = usize::MAX;
+
+/// Most reduced solves of one bounds-path attempt (the first one included).
+pub(super) const MAX_PASSES: u32 = 4;
 
 /// Set-up data and buffers of the bounds path (sized once).
 #[derive(Clone, Debug)]
@@ -33,11 +47,13 @@ pub(super) struct BoundsPath {
     /// else [`NONE`]; and that nonzero.
     col: Vec<usize>,
     coef: Vec<f64>,
-    /// Per variable: the working bound row fixing it, or [`NONE`].
+    /// Per variable: the working bound row fixing it, or [`NONE`], and the
+    /// side it is fixed at.
     var_row: Vec<usize>,
-    /// Per row: whether it is a working bound of this solve.
+    var_side: Vec<Side>,
+    /// Per row: whether it is a working bound of this pass.
     working: Vec<bool>,
-    /// Free and fixed variables of this solve.
+    /// Free and fixed variables of this pass.
     free: Vec<usize>,
     fixed: Vec<usize>,
     /// The free set of `factor`, and whether `factor` holds it.
@@ -48,7 +64,7 @@ pub(super) struct BoundsPath {
     /// Right-hand side / solution of the reduced system.
     rhs: Vec<f64>,
     /// Whether every row is a hard simple bound (then `G u` needs no
-    /// product with `G`).
+    /// product with `G`, and wrong predictions are corrected by passes).
     all_simple: bool,
 }
 
@@ -58,6 +74,7 @@ impl BoundsPath {
             col: vec![NONE; m],
             coef: vec![0.0; m],
             var_row: vec![NONE; n],
+            var_side: vec![Side::Lower; n],
             working: vec![false; m],
             free: Vec::with_capacity(n),
             fixed: Vec::with_capacity(n),
@@ -84,25 +101,24 @@ impl BoundsPath {
     }
 }
 
-/// Dot product of two short slices (a plain loop: the systems here are a
-/// few rows, too short for [`super::factor::dot`]'s four accumulators).
-#[inline]
-fn short_dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 /// Cholesky factorization in place of the row-major `k x k` matrix `a`
-/// (lower triangle). Returns false if a pivot is not positive.
+/// (lower triangle), row by row. Returns false if a pivot is not positive.
 fn cholesky_in_place(a: &mut [f64], k: usize) -> bool {
     for j in 0..k {
         let (head, tail) = a.split_at_mut(j * k);
-        let row_j = &mut tail[..k];
+        let row_j = &mut tail[..=j];
         for i in 0..j {
             let row_i = &head[i * k..i * k + i + 1];
-            let s = short_dot(&row_i[..i], &row_j[..i]);
-            row_j[i] = (row_j[i] - s) / row_i[i];
+            let mut s = row_j[i];
+            for t in 0..i {
+                s -= row_i[t] * row_j[t];
+            }
+            row_j[i] = s / row_i[i];
         }
-        let d = row_j[j] - short_dot(&row_j[..j], &row_j[..j]);
+        let mut d = row_j[j];
+        for &x in &row_j[..j] {
+            d -= x * x;
+        }
         // NaN fails too.
         if d.is_nan() || d <= 0.0 {
             return false;
@@ -114,34 +130,48 @@ fn cholesky_in_place(a: &mut [f64], k: usize) -> bool {
 
 /// Solves `L L' x = b` in place for the row-major lower factor `l` (`k x k`).
 fn cholesky_solve(l: &[f64], k: usize, x: &mut [f64]) {
+    let x = &mut x[..k];
     for r in 0..k {
-        let s = short_dot(&l[r * k..r * k + r], &x[..r]);
-        x[r] = (x[r] - s) / l[r * k + r];
+        let row = &l[r * k..r * k + r + 1];
+        let mut s = x[r];
+        for t in 0..r {
+            s -= row[t] * x[t];
+        }
+        x[r] = s / row[r];
     }
     for r in (0..k).rev() {
-        x[r] /= l[r * k + r];
-        let xr = x[r];
-        for (xc, lc) in x[..r].iter_mut().zip(&l[r * k..r * k + r]) {
-            *xc -= lc * xr;
+        let row = &l[r * k..r * k + r + 1];
+        let xr = x[r] / row[r];
+        x[r] = xr;
+        for t in 0..r {
+            x[t] -= row[t] * xr;
         }
     }
+}
+
+/// What one pass of the bounds path found.
+enum Pass {
+    /// Every multiplier has its sign and every row holds.
+    Optimal(u32),
+    /// This many bounds were released or fixed for the next pass.
+    Changed(u32),
+    /// Not for this path (a general row is violated, a variable would be
+    /// fixed twice, `H_FF` did not factor).
+    Decline,
 }
 
 impl DualActiveSet {
     /// Solves along the bounds path if the prediction in `state_prev` has
     /// only working simple bounds on their hard piece (module docs).
-    /// `None`: not applicable, or the prediction was wrong; nothing the
-    /// dual path needs has been changed.
+    /// `None`: not applicable, or the prediction could not be corrected;
+    /// nothing the dual path needs has been changed.
     pub(super) fn bounds_path(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Option<SolveInfo> {
         if self.special {
             return None;
         }
-        let (n, m) = (self.n, self.m);
         let bp = &mut self.bounds;
         bp.var_row.fill(NONE);
-        bp.working.fill(false);
-        bp.fixed.clear();
-        for i in 0..m {
+        for i in 0..self.m {
             match self.state_prev[i] {
                 RowState::Inactive => {}
                 RowState::Working { side, quad: false } => {
@@ -150,80 +180,119 @@ impl DualActiveSet {
                         return None;
                     }
                     bp.var_row[c] = i;
-                    bp.working[i] = true;
-                    bp.fixed.push(c);
-                    let b = if side == Side::Upper { hi[i] } else { lo[i] };
-                    self.u[c] = b / bp.coef[i];
+                    bp.var_side[c] = side;
                 }
                 _ => return None,
             }
         }
-        bp.free.clear();
-        bp.free.extend((0..n).filter(|&c| bp.var_row[c] == NONE));
-        let k = bp.free.len();
-        let h = self.check.h();
-        // Reduced right-hand side -(f_F + H_FB u_B) (not needed when
-        // nothing is fixed).
-        let fixed_any = k < n;
-        for (t, &r) in bp.free.iter().enumerate().filter(|_| fixed_any) {
-            let row = &h[r * n..(r + 1) * n];
-            let coupled: f64 = bp.fixed.iter().map(|&c| row[c] * self.u[c]).sum();
-            bp.rhs[t] = -(f[r] + coupled);
+        let passes = if bp.all_simple { MAX_PASSES } else { 1 };
+        let mut changes = 0;
+        for _ in 0..passes {
+            match self.bounds_pass(f, lo, hi) {
+                Pass::Optimal(active) => return self.bounds_accept(f, lo, hi, active, changes),
+                // The passes stay within the iteration cap; beyond it the
+                // dual path takes over (and keeps the cap itself).
+                Pass::Changed(c) if changes + c < self.settings.max_iterations => changes += c,
+                Pass::Changed(_) => return None,
+                Pass::Decline => return None,
+            }
         }
+        None
+    }
+
+    /// One reduced solve with the variables of `bounds.var_row` fixed; on
+    /// a wrong sign or a violated bound, the fixed set of the next pass.
+    fn bounds_pass(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Pass {
+        let (n, m) = (self.n, self.m);
+        let bp = &mut self.bounds;
+        bp.working.fill(false);
+        bp.fixed.clear();
+        bp.free.clear();
+        for c in 0..n {
+            let i = bp.var_row[c];
+            if i == NONE {
+                bp.free.push(c);
+            } else {
+                bp.working[i] = true;
+                bp.fixed.push(c);
+                let b = if bp.var_side[c] == Side::Upper {
+                    hi[i]
+                } else {
+                    lo[i]
+                };
+                self.u[c] = b / bp.coef[i];
+            }
+        }
+        let k = bp.free.len();
         let unconstrained = k == n;
-        if unconstrained {
+        if unconstrained && !self.u0_fresh {
             // Nothing fixed: the unconstrained minimiser (the dual path
             // reuses it if this path declines).
             self.unconstrained(f);
+        }
+        let bp = &mut self.bounds;
+        let h = self.check.h();
+        if unconstrained {
+            self.u.copy_from_slice(&self.u0);
         } else if k > 0 {
+            // Reduced right-hand side -(f_F + H_FB u_B).
+            for (t, &r) in bp.free.iter().enumerate() {
+                let row = &h[r * n..(r + 1) * n];
+                let mut coupled = 0.0;
+                for &c in &bp.fixed {
+                    coupled += row[c] * self.u[c];
+                }
+                bp.rhs[t] = -(f[r] + coupled);
+            }
             if !(bp.factor_valid && bp.factored == bp.free) {
                 for (t, &r) in bp.free.iter().enumerate() {
+                    let row = &h[r * n..(r + 1) * n];
                     for (s, &c) in bp.free.iter().enumerate() {
-                        bp.factor[t * k + s] = h[r * n + c];
+                        bp.factor[t * k + s] = row[c];
                     }
                 }
                 bp.factored.clear();
                 bp.factored.extend_from_slice(&bp.free);
                 bp.factor_valid = cholesky_in_place(&mut bp.factor[..k * k], k);
                 if !bp.factor_valid {
-                    return None;
+                    return Pass::Decline;
                 }
             }
             cholesky_solve(&bp.factor[..k * k], k, &mut bp.rhs[..k]);
-        }
-        let bp = &mut self.bounds;
-        if unconstrained {
-            self.u.copy_from_slice(&self.u0);
-        } else {
             for (t, &r) in bp.free.iter().enumerate() {
                 self.u[r] = bp.rhs[t];
             }
         }
-        // Gradient H u + f and the multipliers of the fixed variables.
+        // Gradient H u + f (kept for the final check) and the multipliers
+        // of the fixed variables.
         if !unconstrained {
-            // Kept for the final check (the multipliers need it anyway).
             self.check.gradient(&self.u, f);
         }
         self.y.fill(0.0);
         self.s.fill(0.0);
         let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         let dtol = self.settings.dual_tolerance;
-        for &c in &bp.fixed {
+        let mut changes = 0;
+        for t in 0..bp.fixed.len() {
+            let c = bp.fixed[t];
             let i = bp.var_row[c];
             let grad = self.check.gradient_entry(c);
             let mut y = -grad / bp.coef[i];
-            let wrong = match self.state_prev[i] {
-                _ if lo[i] == hi[i] => false,
-                RowState::Working {
-                    side: Side::Upper, ..
-                } => y < 0.0,
-                _ => y > 0.0,
-            };
+            let wrong = lo[i] != hi[i]
+                && match bp.var_side[c] {
+                    Side::Upper => y < 0.0,
+                    Side::Lower => y > 0.0,
+                };
             if wrong {
                 // A multiplier of the wrong sign at rounding level is zero.
                 let scale = 1.0 + f[c].abs() + self.check.h_l1(c) * umax;
                 if grad.abs() > dtol * scale {
-                    return None;
+                    if !bp.all_simple {
+                        return Pass::Decline;
+                    }
+                    // Released for the next pass.
+                    bp.var_row[c] = NONE;
+                    changes += 1;
                 }
                 y = 0.0;
             }
@@ -252,9 +321,49 @@ impl DualActiveSet {
             ok &= working | !violated;
             active += u32::from(working | near_l | near_h);
         }
-        if !ok {
-            return None;
+        if ok && changes == 0 {
+            return Pass::Optimal(active);
         }
+        if !bp.all_simple {
+            return Pass::Decline;
+        }
+        // Fix the violated bounds at their violated side.
+        for i in 0..m {
+            let (w, l, h) = (self.w[i], self.lo_s[i], self.hi_s[i]);
+            let side = if bp.working[i] {
+                continue;
+            } else if w - h > ptol * (1.0 + h.abs()) {
+                Side::Upper
+            } else if l - w > ptol * (1.0 + l.abs()) {
+                Side::Lower
+            } else {
+                continue;
+            };
+            let c = bp.col[i];
+            if bp.var_row[c] != NONE && bp.var_row[c] != i {
+                // Another row of the same variable is fixed: two bounds on
+                // one variable are left to the dual path.
+                return Pass::Decline;
+            }
+            bp.var_row[c] = i;
+            bp.var_side[c] = side;
+            changes += 1;
+        }
+        Pass::Changed(changes)
+    }
+
+    /// The point of the last pass passed the signs and the rows: runs the
+    /// final check and, if it passes, makes its working set the next warm
+    /// start.
+    fn bounds_accept(
+        &mut self,
+        f: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+        active: u32,
+        changes: u32,
+    ) -> Option<SolveInfo> {
+        let unconstrained = self.bounds.fixed.is_empty();
         self.residual = if unconstrained {
             self.unconstrained_residual(f, lo, hi)
         } else {
@@ -269,14 +378,17 @@ impl DualActiveSet {
         self.factor_valid = false;
         for &c in &self.bounds.fixed {
             let i = self.bounds.var_row[c];
-            self.state[i] = self.state_prev[i];
+            self.state[i] = RowState::Working {
+                side: self.bounds.var_side[c],
+                quad: false,
+            };
             self.yh[i] = self.y[i] * self.norm[i];
             self.ws.push(i);
         }
         self.n_hard = self.ws.len();
         Some(SolveInfo {
             status: QpStatus::Solved,
-            iterations: 0,
+            iterations: changes,
             active_rows: active,
         })
     }
