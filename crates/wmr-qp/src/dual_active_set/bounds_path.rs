@@ -225,6 +225,8 @@ impl DualActiveSet {
         }
         let k = bp.free.len();
         let unconstrained = k == n;
+        // `u` is formed here, not by the dual path's `primal`.
+        self.u_err = f64::INFINITY;
         if unconstrained && !self.u0_fresh {
             // Nothing fixed: the unconstrained minimiser (the dual path
             // reuses it if this path declines).

@@ -126,6 +126,7 @@ use nalgebra::DMatrix;
 use crate::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
 mod bounds_path;
+mod cost_basis;
 mod factor;
 mod hessian;
 mod row_matrix;
@@ -290,6 +291,31 @@ pub struct DualActiveSet {
     residual: f64,
     /// Whether `u0`, `w0` belong to this solve's `f` already.
     u0_fresh: bool,
+    /// `max |u0_j|` of the last `unconstrained`, and the terms of the
+    /// bound on its `H u0 + f`.
+    u0_max: f64,
+    u0_bound: cost_basis::Bound,
+    /// Recent cost directions and their minimisers.
+    basis: cost_basis::CostBasis,
+    /// Bounds on the rounding error of `u` against `u0 - sum_j c_j zc_j`
+    /// (max norm; `c_j` the coefficients applied to `zc_j` since `u` was
+    /// last formed from `u0`) and on `sum_j |gh_j|_inf |c_j - yh_j|`, kept
+    /// by `primal` and `refine` for the stationarity bound of the final
+    /// check (verify module docs); `u_err` is infinite when `u` was formed
+    /// otherwise.
+    u_err: f64,
+    coef_err: f64,
+}
+
+/// `out = -X x` for the stored symmetric `X = H^{-1}` (row-major, the
+/// nonzeros of column `c` in rows `span[c]`): a sum of its columns.
+fn minus_inverse_times(x_inv: &[f64], span: &[(usize, usize)], x: &[f64], out: &mut [f64]) {
+    let n = out.len();
+    out.fill(0.0);
+    for (c, xc) in x.iter().enumerate() {
+        let (a, b) = span[c];
+        axpy(-xc, &x_inv[c * n + a..c * n + b], &mut out[a..b]);
+    }
 }
 
 /// The Cholesky factor of `h`, refused when a pivot is below
@@ -421,6 +447,11 @@ impl DualActiveSet {
             has_certificate: false,
             residual: f64::INFINITY,
             u0_fresh: false,
+            u0_max: 0.0,
+            u0_bound: cost_basis::Bound::default(),
+            basis: cost_basis::CostBasis::new(n, m),
+            u_err: f64::INFINITY,
+            coef_err: 0.0,
         };
         solver.hard = solver.kind.iter().map(|k| *k == Kind::Hard).collect();
         solver.soft_rows = (0..m).filter(|&i| !solver.hard[i]).collect();
@@ -489,6 +520,7 @@ impl DualActiveSet {
                 }
                 self.chol.solve_upper(zc);
                 self.gh.set_row_divided(i, raw, nu);
+                self.check.set_zc_row(i, zc, raw, 1.0 / nu);
             } else {
                 self.norm[i] = 0.0;
                 self.inv_norm[i] = 0.0;
@@ -596,16 +628,41 @@ impl DualActiveSet {
     }
 
     /// The unconstrained minimiser `u0 = -H^{-1} f` and its normalised row
-    /// values `w0`.
+    /// values `w0`, from the cache of cost directions when `f` lies in its
+    /// span (`cost_basis`), and the terms of the bound on `H u0 + f`.
     fn unconstrained(&mut self, f: &[f64]) {
-        let n = self.n;
-        // A sum of columns of the symmetric H^{-1}.
-        self.u0.fill(0.0);
-        for (c, fc) in f.iter().enumerate() {
-            let (a, b) = self.h_inv_span[c];
-            axpy(-fc, &self.h_inv[c * n + a..c * n + b], &mut self.u0[a..b]);
+        let f_max = f.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let mut residual = self.basis.project(f, self.check.generation());
+        let in_span = residual <= cost_basis::IN_SPAN * f_max;
+        if !in_span {
+            match self.basis.add_residual() {
+                Some(slot) => {
+                    let q = self.basis.direction(slot);
+                    minus_inverse_times(&self.h_inv, &self.h_inv_span, q, &mut self.u0);
+                    self.gh.mul(&self.u0, &mut self.w0);
+                    self.basis.set_products(slot, &self.u0, &self.w0);
+                    residual = 0.0;
+                }
+                None => {
+                    minus_inverse_times(&self.h_inv, &self.h_inv_span, f, &mut self.u0);
+                    self.gh.mul(&self.u0, &mut self.w0);
+                    self.u0_bound = cost_basis::Bound {
+                        f_scale: f_max,
+                        ..Default::default()
+                    };
+                    self.unconstrained_done();
+                    return;
+                }
+            }
         }
-        self.gh.mul(&self.u0, &mut self.w0);
+        self.u0_bound = self
+            .basis
+            .combine(&mut self.u0, &mut self.w0, f_max, residual);
+        self.unconstrained_done();
+    }
+
+    fn unconstrained_done(&mut self) {
+        self.u0_max = self.u0.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         self.u0_fresh = true;
     }
 
@@ -798,6 +855,7 @@ impl QpSolver for DualActiveSet {
             self.clear_working_set();
             self.u.copy_from_slice(&self.u0);
             self.w.copy_from_slice(&self.w0);
+            (self.u_err, self.coef_err) = (0.0, 0.0);
             return self.finish(QpStatus::Solved, 0, f, lo, hi);
         }
         self.warm_start(cold);

@@ -24,12 +24,35 @@
 //! `|H u0 + f|_i <= (sum_j |R_ij| + 2 gamma_n (|H| |X| 1)_i) max_j |f_j|`.
 //! Only if that bound exceeds the tolerance is `H u0 + f` formed.
 //!
+//! **Dual path.** Its `u` is `fl(u0 - sum_j c_j zc_j)` with
+//! `zc_j = fl(H^{-1} G_j' / nu_j)` over the working and fixed rows (then
+//! possibly moved in place by refinement, `c_j` the coefficients applied),
+//! and its multipliers are `y_j = fl(yh_j / nu_j)`. So
+//!
+//! ```text
+//! H u + f + G' y = (H u0 + f) - sum_j c_j d_j + sum_j G_j' (y_j - c_j / nu_j) + H e
+//! ```
+//!
+//! with `d_j = H zc_j - G_j' / nu_j` (formed once per row at set-up, plus
+//! the rounding of forming it) and `e` the rounding error of the sums that
+//! formed `u` (`|e| <= gamma_{k+2} (|u0| + sum_j |c_j| |zc_j|)`, kept by the
+//! solver as it forms `u`). Every term is bounded in O(n + k) per solve:
+//! the first as above, the second by `sum_j |yh_j| |d_j|_inf`, the third
+//! by the rounding of `yh_j / nu_j` and of the refinement's coefficients,
+//! the last by `|H_i|_1 |e|_inf`. The sum, doubled, replaces the formed
+//! residual when it is within the tolerance (over the scale without the
+//! `G' y` term, which makes the test stricter); else the residual is
+//! formed as for any other point. An `H` or a row set that rounding
+//! distorts (`d_j` large, `H^{-1}` inaccurate) makes the bound large, so
+//! such points are always checked in full.
+//!
 //! `|H_i|_1 umax` bounds `sum_j |H_ij u_j|`, the size of the terms whose
 //! rounding the residual sees (likewise for the rows; `G_i u` is the row
 //! value the solver formed from the final `u`, times `nu_i`). A soft row with
 //! `lo > hi` is checked as its equivalent soft equality row at the midpoint
-//! (as [`crate::kkt_residual`] does). O(n^2 + m) per solve, plus
-//! O(n) per row with a nonzero multiplier.
+//! (as [`crate::kkt_residual`] does). O(n + m) per solve when the
+//! stationarity is bounded (below), else O(n^2 + m) plus O(n) per row with
+//! a nonzero multiplier.
 //!
 //! **Dual ray.** `r` (one entry per row, zero on soft rows) certifies that
 //! the hard rows admit no point when `G' r = 0` and
@@ -63,8 +86,19 @@ pub(super) struct Check {
     /// `H u + f` of the last check (length n).
     grad: Vec<f64>,
     /// Per row of `H`, the bound on `|H u0 + f|_i` per unit of `max |f|`
-    /// ([`inverse_residual_bound`]).
+    /// ([`inverse_residual_bound`]); infinite after a new `H`.
     residual_bound: Vec<f64>,
+    /// Per row `j` of `G`: `|H zc_j - gh_j'|_inf` (the residual of the
+    /// computed `zc_j = H^{-1} gh_j'`), `|zc_j|_inf` and `|gh_j|_inf`, for
+    /// the bound on the stationarity residual of the dual path (module
+    /// docs). Formed with the set-up `H` ([`Self::set_zc_row`]); only used
+    /// while `residual_bound` is finite, i.e. while that `H` is the one in
+    /// use.
+    zc_residual: Vec<f64>,
+    zc_max: Vec<f64>,
+    gh_max: Vec<f64>,
+    /// Counts the changes of `H` and `G` (for the cost cache).
+    generation: u64,
 }
 
 impl Check {
@@ -90,6 +124,10 @@ impl Check {
             ray: vec![0.0; m],
             grad: vec![0.0; n],
             residual_bound,
+            zc_residual: vec![f64::INFINITY; m],
+            zc_max: vec![0.0; m],
+            gh_max: vec![0.0; m],
+            generation: 1,
         };
         check.set_rows(&problem.g);
         check
@@ -135,10 +173,47 @@ impl Check {
             self.h_l1[r] = self.h[r * n..(r + 1) * n].iter().map(|x| x.abs()).sum();
         }
         self.residual_bound.fill(f64::INFINITY);
+        self.generation += 1;
+    }
+
+    /// Records row `j`'s `zc_j = H^{-1} gh_j'` (length n) and `gh_j` for
+    /// the stationarity bound: forms `|H zc_j - gh_j'|_inf` with the `H`
+    /// held here. O(n^2), no allocation.
+    pub(super) fn set_zc_row(&mut self, j: usize, zc: &[f64], gh_row: &[f64], inv_norm: f64) {
+        let n = zc.len();
+        let unit = f64::EPSILON / 2.0;
+        let gamma = (n + 2) as f64 * unit / (1.0 - (n + 2) as f64 * unit);
+        let zc_max = zc.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let mut worst: f64 = 0.0;
+        for (r, &g) in gh_row.iter().enumerate() {
+            let hz = super::factor::dot(&self.h[r * n..(r + 1) * n], zc);
+            // The computed residual plus the rounding of computing it.
+            let rounding = gamma * (self.h_l1[r] * zc_max + (g * inv_norm).abs());
+            worst = worst.max((hz - g * inv_norm).abs() + rounding);
+        }
+        self.zc_residual[j] = if worst.is_nan() { f64::INFINITY } else { worst };
+        self.zc_max[j] = zc_max;
+        self.gh_max[j] = gh_row.iter().fold(0.0f64, |a, x| a.max(x.abs())) * inv_norm;
+    }
+
+    /// Changes whenever `H` or `G` changes.
+    pub(super) fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// `|zc_j|_inf` of [`Self::set_zc_row`].
+    pub(super) fn zc_max(&self, j: usize) -> f64 {
+        self.zc_max[j]
+    }
+
+    /// `|gh_j|_inf` of [`Self::set_zc_row`].
+    pub(super) fn gh_max(&self, j: usize) -> f64 {
+        self.gh_max[j]
     }
 
     /// Takes the rows of `g` (same shape). No allocation.
     pub(super) fn set_rows(&mut self, g: &DMatrix<f64>) {
+        self.generation += 1;
         self.problem.g.copy_from(g);
         for (i, l1) in self.g_l1.iter_mut().enumerate() {
             *l1 = g.row(i).iter().map(|x| x.abs()).sum();
@@ -197,29 +272,19 @@ impl DualActiveSet {
         hi: &[f64],
         gradient_ready: bool,
     ) -> f64 {
-        let (n, m) = (self.n, self.m);
-        if !gradient_ready {
-            self.check.gradient(&self.u, f);
-        }
         let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        let c = &mut self.check;
-        c.gy.fill(0.0);
-        c.gy_abs.fill(0.0);
-        for k in (0..m).filter(|&k| self.y[k] != 0.0) {
-            let (a, b) = self.span[k];
-            let yk = self.y[k];
-            let row = &self.g_raw[k * n + a..k * n + b];
-            for ((g, ga), x) in c.gy[a..b].iter_mut().zip(&mut c.gy_abs[a..b]).zip(row) {
-                *g += x * yk;
-                *ga += (x * yk).abs();
-            }
-        }
-        let mut worst: f64 = 0.0;
-        for i in 0..n {
-            let r = c.grad[i] + c.gy[i];
-            let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax + c.gy_abs[i];
-            worst = worst.max(r.abs() / scale);
-        }
+        let bounded = if gradient_ready || self.special {
+            f64::INFINITY
+        } else {
+            self.stationarity_bound(f, umax)
+        };
+        let mut worst = if bounded <= self.settings.check_tolerance {
+            bounded
+        } else {
+            self.stationarity_residual(f, umax, gradient_ready)
+        };
+        let m = self.m;
+        let c = &self.check;
         if self.special {
             for k in 0..m {
                 worst = worst.max(self.row_residual(k, lo, hi, umax));
@@ -266,12 +331,13 @@ impl DualActiveSet {
     /// tolerance; then the rows, in one pass. O(n + m).
     pub(super) fn unconstrained_residual(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
         let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        let fmax = f.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let b = self.u0_bound;
         let c = &self.check;
         let mut worst: f64 = 0.0;
         for i in 0..self.n {
             let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax;
-            worst = worst.max(c.residual_bound[i] * fmax / scale);
+            let bound = c.residual_bound[i] * b.f_scale + b.residual + c.h_l1[i] * b.u_error;
+            worst = worst.max(bound / scale);
         }
         if worst.is_nan() || worst > self.settings.check_tolerance {
             return self.final_residual(f, lo, hi, false);
@@ -281,6 +347,67 @@ impl DualActiveSet {
             let scale = 1.0 + c.g_l1[k] * umax;
             let (l, h) = (lo[k], hi[k]);
             worst = worst.max(row_violation(l, h, gu, scale));
+        }
+        if worst.is_nan() {
+            f64::INFINITY
+        } else {
+            worst
+        }
+    }
+
+    /// The relative stationarity residual of `u`, `y`, formed: `H u + f`
+    /// (unless `gradient_ready`: already in the check's buffer) plus `G' y`.
+    /// O(n^2 + nnz of the rows with a multiplier).
+    fn stationarity_residual(&mut self, f: &[f64], umax: f64, gradient_ready: bool) -> f64 {
+        let (n, m) = (self.n, self.m);
+        if !gradient_ready {
+            self.check.gradient(&self.u, f);
+        }
+        let c = &mut self.check;
+        c.gy.fill(0.0);
+        c.gy_abs.fill(0.0);
+        for k in (0..m).filter(|&k| self.y[k] != 0.0) {
+            let (a, b) = self.span[k];
+            let yk = self.y[k];
+            let row = &self.g_raw[k * n + a..k * n + b];
+            for ((g, ga), x) in c.gy[a..b].iter_mut().zip(&mut c.gy_abs[a..b]).zip(row) {
+                *g += x * yk;
+                *ga += (x * yk).abs();
+            }
+        }
+        let mut worst: f64 = 0.0;
+        for i in 0..n {
+            let r = c.grad[i] + c.gy[i];
+            let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax + c.gy_abs[i];
+            worst = worst.max(r.abs() / scale);
+        }
+        worst
+    }
+
+    /// A bound on the relative stationarity residual of the dual path's
+    /// `u`, `y` (module docs, "Dual path"), infinite where it does not
+    /// apply. O(n + k) for k rows with a multiplier.
+    fn stationarity_bound(&self, f: &[f64], umax: f64) -> f64 {
+        let c = &self.check;
+        let unit = f64::EPSILON / 2.0;
+        let mut rows = 0.0;
+        if !self.u_err.is_finite() {
+            return f64::INFINITY;
+        }
+        for &j in self.ws.iter().chain(&self.fixed) {
+            let y = self.yh[j].abs();
+            rows += y * (c.zc_residual[j] + 8.0 * unit * c.gh_max[j]);
+        }
+        // Twice: a margin for the rounding of the bound itself.
+        let rows = 2.0 * (rows + self.coef_err);
+        let b = self.u0_bound;
+        let e = 2.0 * self.u_err + b.u_error;
+        let rows = rows + b.residual;
+        let mut worst: f64 = 0.0;
+        for i in 0..self.n {
+            let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax;
+            let bound = c.residual_bound[i] * b.f_scale + rows + c.h_l1[i] * e;
+            worst = worst.max(bound / scale);
         }
         if worst.is_nan() {
             f64::INFINITY
@@ -364,7 +491,115 @@ impl DualActiveSet {
 #[cfg(test)]
 mod tests {
     use super::super::factor::CholeskyFactor;
+    use super::super::DualActiveSet;
     use super::*;
+
+    /// `sum_k a_k b_k` to about twice the working precision (Ogita, Rump
+    /// and Oishi's Dot2: error-free products and sums).
+    fn dot2(a: &[f64], b: &[f64]) -> f64 {
+        let (mut s, mut c) = (0.0f64, 0.0f64);
+        for (x, y) in a.iter().zip(b) {
+            let p = x * y;
+            let pe = x.mul_add(*y, -p);
+            let t = s + p;
+            let z = t - s;
+            let se = (s - (t - z)) + (p - z);
+            s = t;
+            c += pe + se;
+        }
+        s + c
+    }
+
+    #[test]
+    fn the_bound_on_the_dual_paths_stationarity_holds() {
+        // Random QPs with general rows (so the dual path runs), H with
+        // condition numbers 1 to 1e10; the bound, wherever it is finite,
+        // must cover the stationarity residual formed in twice the
+        // working precision.
+        let mut used = 0;
+        for (case, t) in [1.0, 1e-3, 1e-6, 1e-10].iter().enumerate() {
+            for seed in 0..6u64 {
+                let (n, m) = (10, 16);
+                let v = |i: usize, j: usize| {
+                    (((i * 31 + j * 17) as u64 + seed * 7) as f64 * 0.61).sin()
+                };
+                let b = DMatrix::from_fn(n, n, v);
+                let h = &b * b.transpose() + DMatrix::identity(n, n) * *t;
+                let h = (&h + h.transpose()) * 0.5;
+                let g = DMatrix::from_fn(m, n, |i, j| {
+                    if i < n {
+                        f64::from(u8::from(i == j))
+                    } else {
+                        v(i + 50, j)
+                    }
+                });
+                let soft = (0..m)
+                    .map(|i| {
+                        (i % 5 == 4).then_some(crate::problem::SoftPenalty {
+                            linear: 2.0,
+                            quadratic: if i % 2 == 0 { 0.0 } else { 1.0 },
+                        })
+                    })
+                    .collect();
+                let p = QpProblem {
+                    h: h.clone(),
+                    g: g.clone(),
+                    soft,
+                };
+                let settings = crate::DualActiveSetSettings {
+                    warm_start: false,
+                    ..Default::default()
+                };
+                let mut qp = DualActiveSet::new(&p, settings).unwrap();
+                // A small cost: the rows, pushed away from 0, set the
+                // multipliers, so the terms of the bound beyond the
+                // unconstrained point's carry it.
+                let f: Vec<f64> = (0..n).map(|i| 1e-6 * v(i + 99, 3)).collect();
+                let lo: Vec<f64> = (0..m)
+                    .map(|i| {
+                        if i < n {
+                            0.5 + 0.1 * (i % 3) as f64
+                        } else {
+                            -50.0
+                        }
+                    })
+                    .collect();
+                let hi: Vec<f64> = (0..m).map(|i| if i < n { 3.0 } else { 50.0 }).collect();
+                let info = crate::QpSolver::solve(&mut qp, &f, &lo, &hi);
+                if info.status != crate::QpStatus::Solved || qp.ws.is_empty() {
+                    continue;
+                }
+                let umax = qp.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                let bound = qp.stationarity_bound(&f, umax);
+                if !bound.is_finite() {
+                    continue;
+                }
+                used += 1;
+                let mut worst: f64 = 0.0;
+                for i in 0..n {
+                    let hrow: Vec<f64> = (0..n).map(|j| h[(i, j)]).collect();
+                    let grow: Vec<f64> = (0..m).map(|k| g[(k, i)]).collect();
+                    let mut a = hrow.clone();
+                    a.extend(&grow);
+                    a.push(1.0);
+                    let mut x = qp.u.clone();
+                    x.extend(&qp.y);
+                    x.push(f[i]);
+                    let r = dot2(&a, &x);
+                    let scale = 1.0 + f[i].abs() + qp.check.h_l1[i] * umax;
+                    worst = worst.max(r.abs() / scale);
+                }
+                assert!(
+                    worst <= bound,
+                    "case {case} seed {seed}: residual {worst:e} above the bound {bound:e}"
+                );
+            }
+        }
+        assert!(
+            used >= 10,
+            "only {used} dual-path solves with a finite bound"
+        );
+    }
 
     #[test]
     fn the_bound_on_the_unconstrained_residual_holds() {

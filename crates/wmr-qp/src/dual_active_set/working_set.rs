@@ -25,6 +25,13 @@ const REFINE_BEFORE_ADD: f64 = 1e-3;
 /// treated as zero.
 const NULL_DIRECTION_TOLERANCE: f64 = 1e-11;
 
+/// `gamma_k = k u / (1 - k u)` with the unit roundoff `u` (Higham, Section
+/// 3.1): the relative error bound of a sum of `k` rounded terms.
+fn gamma(k: usize) -> f64 {
+    let ku = k as f64 * f64::EPSILON / 2.0;
+    ku / (1.0 - ku)
+}
+
 /// Why a working-set change failed.
 enum AddError {
     Infeasible,
@@ -614,9 +621,15 @@ impl DualActiveSet {
     pub(super) fn primal(&mut self) {
         let n = self.n;
         self.u.copy_from_slice(&self.u0);
+        let (mut terms, mut size) = (0usize, self.u0_max);
         for &j in self.ws.iter().chain(&self.fixed) {
             axpy(-self.yh[j], &self.zc[j * n..(j + 1) * n], &mut self.u);
+            terms += 1;
+            size += self.yh[j].abs() * self.check.zc_max(j);
         }
+        // A sum of `u0` and `terms` rounded products (Higham, Section 3.1).
+        self.u_err = gamma(terms + 2) * size;
+        self.coef_err = 0.0;
         self.row_values();
     }
 
@@ -700,6 +713,8 @@ impl DualActiveSet {
         // difference of the rounded multipliers (which is zero when the
         // correction is below the spacing of floats at |yh|).
         let n = self.n;
+        let unit = f64::EPSILON / 2.0;
+        let mut size = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         for q in 0..k {
             let j = self.ws[q];
             let (a, b) = self.interval(j);
@@ -707,8 +722,14 @@ impl DualActiveSet {
             let y = (y0 + dy).clamp(a, b);
             let step = if y == y0 + dy { dy } else { y - y0 };
             axpy(-step, &self.zc[j * n..(j + 1) * n], &mut self.u);
+            size += step.abs() * self.check.zc_max(j);
+            // The multiplier kept (`y`, rounded) and the coefficient that
+            // `u` moved by (`step`) differ by the rounding of `y0 + dy` or
+            // of `y - y0`.
+            self.coef_err += 2.0 * unit * (y.abs() + y0.abs()) * self.check.gh_max(j);
             self.yh[j] = y;
         }
+        self.u_err += gamma(k + 2) * size;
         self.row_values();
         true
     }
