@@ -6,8 +6,8 @@
 //! successive `f` lie in a subspace of small dimension. The solver keeps an
 //! orthonormal basis `q_1 .. q_r` (`r <=` [`CAPACITY`]) of recent costs with
 //! `U_j = -fl(X q_j)` (`X` the stored `H^{-1}`) and `W_j = fl(Gh U_j)`.
-//! A new `f` is projected, twice (classical Gram-Schmidt with
-//! reorthogonalisation): `f = sum_j c_j q_j + r`. If `|r|_inf <=`
+//! A new `f` is projected (Gram-Schmidt, a second sweep when the first
+//! leaves it outside the span): `f = sum_j c_j q_j + r`. If `|r|_inf <=`
 //! [`IN_SPAN`]` |f|_inf`, then
 //!
 //! ```text
@@ -100,17 +100,33 @@ impl CostBasis {
             self.generation = generation;
         }
         self.clock += 1;
-        let n = self.n;
         self.r.copy_from_slice(f);
         self.c[..self.len].fill(0.0);
-        for _ in 0..2 {
-            for j in 0..self.len {
-                let q = &self.q[j * n..(j + 1) * n];
-                let d = dot(q, &self.r);
-                self.c[j] += d;
-                axpy(-d, q, &mut self.r);
-            }
+        self.sweep();
+        let r_max = self.max_residual();
+        let f_max = f.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        if r_max <= IN_SPAN * f_max || self.len == 0 {
+            return r_max;
         }
+        // Not in the span: reorthogonalise (the residual becomes the next
+        // direction, which must be orthogonal to working precision).
+        self.sweep();
+        self.max_residual()
+    }
+
+    /// One Gram-Schmidt sweep of `r` against the directions, adding the
+    /// components to `c`.
+    fn sweep(&mut self) {
+        let n = self.n;
+        for j in 0..self.len {
+            let q = &self.q[j * n..(j + 1) * n];
+            let d = dot(q, &self.r);
+            self.c[j] += d;
+            axpy(-d, q, &mut self.r);
+        }
+    }
+
+    fn max_residual(&self) -> f64 {
         self.r.iter().fold(0.0f64, |a, x| a.max(x.abs()))
     }
 
