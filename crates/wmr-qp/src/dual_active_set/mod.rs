@@ -82,7 +82,9 @@
 //! `L^{-1} G'`, `H^{-1} G'` and the Gram matrix); [`QpSolver::update_rows`]:
 //! O(m n) to find the changed rows plus O(c n^2 + c m n) for c changed rows.
 //! A solve: O(n^2 + nnz(G)) for the unconstrained point `u0 = -H^{-1} f`
-//! (a product with the stored `H^{-1}`) and its row values, then per
+//! (a product with the stored `H^{-1}`) and its row values, or O(r (n + m))
+//! when `f` lies in the span of the r <= 3 cost directions of recent solves,
+//! whose minimisers are kept (`cost_basis`: MPC costs `f = F z0` do), then per
 //! working-set change O(k^2) for the factor and the dual step, plus
 //! O(nnz(G)) for the primal check after each full step. The normalised rows
 //! are stored column by column with the runs of nonzero rows of each column
@@ -105,12 +107,18 @@
 //! **Bounds path.** Before any of this, a predicted working set (the
 //! warm start above) made of simple bounds only (hard rows with one
 //! nonzero), or empty, is tried in one shot from the reduced system of the
-//! free variables (`bounds_path`); the dual iteration runs only if that
-//! point fails a multiplier sign, a row or the final check.
+//! free variables (`bounds_path`); when every row is a simple bound, a
+//! wrong prediction is corrected by up to four primal-dual active-set
+//! passes (release the bounds with a wrong-sign multiplier, fix the violated
+//! ones, solve again). The dual iteration runs only if the point still
+//! fails a multiplier sign, a row or the final check.
 //!
 //! **Final check.** `Solved` is reported only after the final point passed
 //! a check of the KKT conditions in the problem's own units (`verify`;
-//! tolerance [`DualActiveSetSettings::check_tolerance`]), else
+//! tolerance [`DualActiveSetSettings::check_tolerance`]; the stationarity
+//! of the dual iteration's point is bounded in O(n + k) from the set-up
+//! residuals of `H^{-1} G'` and the rounding of forming `u`, and formed only
+//! when that bound exceeds the tolerance), else
 //! [`QpStatus::Inaccurate`]; an infeasibility found by the iteration is
 //! reported only with its dual ray verified
 //! ([`DualActiveSet::certificate`]), else [`QpStatus::NumericalError`]. At
@@ -461,8 +469,9 @@ impl DualActiveSet {
     }
 
     /// The largest relative KKT residual of the last solve's final check
-    /// (verify module docs); infinite when the last solve did not end in a
-    /// check (any status but `Solved` and `Inaccurate`).
+    /// (verify module docs; where the stationarity was bounded rather than
+    /// formed, the bound stands for it); infinite when the last solve did
+    /// not end in a check (any status but `Solved` and `Inaccurate`).
     pub fn last_residual(&self) -> f64 {
         self.residual
     }
