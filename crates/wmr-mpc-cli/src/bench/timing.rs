@@ -380,15 +380,17 @@ mod tests {
     /// recorded instances of `wmr-mpc bench` (30 s, both axes), pinned: the
     /// iteration counts are deterministic, so a change of the method that
     /// makes them grow shows here, where timing cannot (DAQP's habit). The
-    /// numbers are those of the base solver (51135d3) and of today's, from
-    /// `crates/wmr-qp/bench-vs-base/run.sh` (column "changes").
+    /// numbers are today's, from `crates/wmr-qp/bench-vs-base/run.sh`
+    /// (column "changes"); class (b) counts the bounds path's passes (each
+    /// release or fix of a bound), which the base solver (51135d3: 46, 98)
+    /// did in its dual iteration with fewer but dearer changes.
     #[test]
     fn working_set_changes_on_the_recorded_instances_are_pinned() {
         for (class, n, pinned) in [
             (Class::OutputBounds, 10, 144),
             (Class::OutputBounds, 20, 154),
-            (Class::Saturation, 10, 46),
-            (Class::Saturation, 20, 98),
+            (Class::Saturation, 10, 79),
+            (Class::Saturation, 20, 139),
         ] {
             let rec = record(&class.scenario(n, 30.0)).unwrap();
             let mut solvers: Vec<_> = rec
