@@ -191,9 +191,15 @@ impl CostBasis {
         w0.fill(0.0);
         let unit = f64::EPSILON / 2.0;
         let (mut f_scale, mut size, mut q_size) = (0.0, 0.0, 0.0);
+        // Components at rounding level (a direction that entered through
+        // rounding alone) join the residual instead (`|q_j|_inf <= 1`):
+        // at most `IN_SPAN |f|_inf` in all.
+        let negligible = IN_SPAN * f_max / CAPACITY as f64;
+        let mut residual = residual;
         for j in 0..self.len {
             let c = self.c[j];
-            if c == 0.0 {
+            if c.abs() <= negligible {
+                residual += c.abs() * self.q_max[j];
                 continue;
             }
             self.stamp[j] = self.clock;
