@@ -53,11 +53,16 @@ pub(super) struct BoundsPath {
     var_side: Vec<Side>,
     /// Per row: whether it is a working bound of this pass.
     working: Vec<bool>,
-    /// Free and fixed variables of this pass.
+    /// Free and fixed variables of this pass (the first `n_free`,
+    /// `n_fixed` entries; plain arrays: no capacity checks per entry).
     free: Vec<usize>,
     fixed: Vec<usize>,
-    /// The free set of `factor`, and whether `factor` holds it.
+    n_free: usize,
+    n_fixed: usize,
+    /// The free set of `factor` (first `n_factored` entries), and whether
+    /// `factor` holds it.
     factored: Vec<usize>,
+    n_factored: usize,
     factor_valid: bool,
     /// Cholesky factor of `H_FF` (row-major, stride `|F|`).
     factor: Vec<f64>,
@@ -76,9 +81,12 @@ impl BoundsPath {
             var_row: vec![NONE; n],
             var_side: vec![Side::Lower; n],
             working: vec![false; m],
-            free: Vec::with_capacity(n),
-            fixed: Vec::with_capacity(n),
-            factored: Vec::with_capacity(n),
+            free: vec![0; n],
+            fixed: vec![0; n],
+            n_free: 0,
+            n_fixed: 0,
+            factored: vec![0; n],
+            n_factored: 0,
             factor_valid: false,
             factor: vec![0.0; n * n],
             rhs: vec![0.0; n],
@@ -109,11 +117,12 @@ fn cholesky_in_place(a: &mut [f64], k: usize) -> bool {
         let row_j = &mut tail[..=j];
         for i in 0..j {
             let row_i = &head[i * k..i * k + i + 1];
-            let mut s = row_j[i];
-            for t in 0..i {
-                s -= row_i[t] * row_j[t];
+            let (done, rest) = row_j.split_at_mut(i);
+            let mut s = rest[0];
+            for (a, b) in row_i[..i].iter().zip(done.iter()) {
+                s -= a * b;
             }
-            row_j[i] = s / row_i[i];
+            rest[0] = s / row_i[i];
         }
         let mut d = row_j[j];
         for &x in &row_j[..j] {
@@ -133,18 +142,20 @@ fn cholesky_solve(l: &[f64], k: usize, x: &mut [f64]) {
     let x = &mut x[..k];
     for r in 0..k {
         let row = &l[r * k..r * k + r + 1];
-        let mut s = x[r];
-        for t in 0..r {
-            s -= row[t] * x[t];
+        let (done, rest) = x.split_at_mut(r);
+        let mut s = rest[0];
+        for (a, b) in row[..r].iter().zip(done.iter()) {
+            s -= a * b;
         }
-        x[r] = s / row[r];
+        rest[0] = s / row[r];
     }
     for r in (0..k).rev() {
         let row = &l[r * k..r * k + r + 1];
-        let xr = x[r] / row[r];
-        x[r] = xr;
-        for t in 0..r {
-            x[t] -= row[t] * xr;
+        let (head, rest) = x.split_at_mut(r);
+        let xr = rest[0] / row[r];
+        rest[0] = xr;
+        for (a, b) in head.iter_mut().zip(&row[..r]) {
+            *a -= b * xr;
         }
     }
 }
@@ -206,15 +217,16 @@ impl DualActiveSet {
         let (n, m) = (self.n, self.m);
         let bp = &mut self.bounds;
         bp.working.fill(false);
-        bp.fixed.clear();
-        bp.free.clear();
+        let (mut n_free, mut n_fixed) = (0, 0);
         for c in 0..n {
             let i = bp.var_row[c];
             if i == NONE {
-                bp.free.push(c);
+                bp.free[n_free] = c;
+                n_free += 1;
             } else {
                 bp.working[i] = true;
-                bp.fixed.push(c);
+                bp.fixed[n_fixed] = c;
+                n_fixed += 1;
                 let b = if bp.var_side[c] == Side::Upper {
                     hi[i]
                 } else {
@@ -223,7 +235,8 @@ impl DualActiveSet {
                 self.u[c] = b / bp.coef[i];
             }
         }
-        let k = bp.free.len();
+        (bp.n_free, bp.n_fixed) = (n_free, n_fixed);
+        let k = n_free;
         let unconstrained = k == n;
         // `u` is formed here, not by the dual path's `primal`.
         self.u_err = f64::INFINITY;
@@ -238,31 +251,34 @@ impl DualActiveSet {
             self.u.copy_from_slice(&self.u0);
         } else if k > 0 {
             // Reduced right-hand side -(f_F + H_FB u_B).
-            for (t, &r) in bp.free.iter().enumerate() {
+            let (free, fixed) = (&bp.free[..k], &bp.fixed[..n_fixed]);
+            for (t, &r) in free.iter().enumerate() {
                 let row = &h[r * n..(r + 1) * n];
                 let mut coupled = 0.0;
-                for &c in &bp.fixed {
+                for &c in fixed {
                     coupled += row[c] * self.u[c];
                 }
                 bp.rhs[t] = -(f[r] + coupled);
             }
-            if !(bp.factor_valid && bp.factored == bp.free) {
-                for (t, &r) in bp.free.iter().enumerate() {
+            let same = bp.factor_valid && bp.n_factored == k && bp.factored[..k] == *free;
+            if !same {
+                for (t, &r) in free.iter().enumerate() {
                     let row = &h[r * n..(r + 1) * n];
-                    for (s, &c) in bp.free.iter().enumerate() {
-                        bp.factor[t * k + s] = row[c];
+                    let dst = &mut bp.factor[t * k..(t + 1) * k];
+                    for (d, &c) in dst.iter_mut().zip(free) {
+                        *d = row[c];
                     }
                 }
-                bp.factored.clear();
-                bp.factored.extend_from_slice(&bp.free);
+                bp.factored[..k].copy_from_slice(free);
+                bp.n_factored = k;
                 bp.factor_valid = cholesky_in_place(&mut bp.factor[..k * k], k);
                 if !bp.factor_valid {
                     return Pass::Decline;
                 }
             }
             cholesky_solve(&bp.factor[..k * k], k, &mut bp.rhs[..k]);
-            for (t, &r) in bp.free.iter().enumerate() {
-                self.u[r] = bp.rhs[t];
+            for (&r, &x) in bp.free[..k].iter().zip(&bp.rhs[..k]) {
+                self.u[r] = x;
             }
         }
         // Gradient H u + f (kept for the final check) and the multipliers
@@ -275,7 +291,7 @@ impl DualActiveSet {
         let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
         let dtol = self.settings.dual_tolerance;
         let mut changes = 0;
-        for t in 0..bp.fixed.len() {
+        for t in 0..n_fixed {
             let c = bp.fixed[t];
             let i = bp.var_row[c];
             let grad = self.check.gradient_entry(c);
@@ -365,7 +381,7 @@ impl DualActiveSet {
         active: u32,
         changes: u32,
     ) -> Option<SolveInfo> {
-        let unconstrained = self.bounds.fixed.is_empty();
+        let unconstrained = self.bounds.n_fixed == 0;
         self.residual = if unconstrained {
             self.unconstrained_residual(f, lo, hi)
         } else {
@@ -378,7 +394,7 @@ impl DualActiveSet {
         // dual path's Gram factor was not kept up: rebuilt when next used.
         self.clear_working_set();
         self.factor_valid = false;
-        for &c in &self.bounds.fixed {
+        for &c in &self.bounds.fixed[..self.bounds.n_fixed] {
             let i = self.bounds.var_row[c];
             self.state[i] = RowState::Working {
                 side: self.bounds.var_side[c],
