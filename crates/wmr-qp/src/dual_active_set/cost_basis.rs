@@ -277,5 +277,17 @@ mod tests {
         for (x, y) in qp.solution().iter().zip(exact.iter()) {
             assert!((x - y).abs() <= 1e-13 * (1.0 + exact.amax()));
         }
+        // A new H: the cached minimisers belong to the old one and go.
+        let h2 = &p.h + DMatrix::identity(n, n) * 0.7;
+        qp.update_hessian(&h2).unwrap();
+        assert_eq!(qp.solve(&f, &lo, &hi).status, QpStatus::Solved);
+        assert_eq!(qp.basis.len, 1);
+        let exact = h2
+            .cholesky()
+            .unwrap()
+            .solve(&(-DVector::from_column_slice(&f)));
+        for (x, y) in qp.solution().iter().zip(exact.iter()) {
+            assert!((x - y).abs() <= 1e-13 * (1.0 + exact.amax()), "{x} vs {y}");
+        }
     }
 }
