@@ -47,6 +47,8 @@ pub(super) struct BoundsPath {
     /// else [`NONE`]; and that nonzero.
     col: Vec<usize>,
     coef: Vec<f64>,
+    /// `1 / coef` (zero where `coef` is).
+    inv_coef: Vec<f64>,
     /// Per variable: the working bound row fixing it, or [`NONE`], and the
     /// side it is fixed at.
     var_row: Vec<usize>,
@@ -78,6 +80,7 @@ impl BoundsPath {
         BoundsPath {
             col: vec![NONE; m],
             coef: vec![0.0; m],
+            inv_coef: vec![0.0; m],
             var_row: vec![NONE; n],
             var_side: vec![Side::Lower; n],
             working: vec![false; m],
@@ -105,12 +108,15 @@ impl BoundsPath {
         let simple = hard && b == a + 1 && raw[a] != 0.0;
         self.col[i] = if simple { a } else { NONE };
         self.coef[i] = if simple { raw[a] } else { 0.0 };
+        self.inv_coef[i] = if simple { 1.0 / raw[a] } else { 0.0 };
         self.all_simple = self.col.iter().all(|&c| c != NONE);
     }
 }
 
 /// Cholesky factorization in place of the row-major `k x k` matrix `a`
-/// (lower triangle), row by row. Returns false if a pivot is not positive.
+/// (lower triangle), row by row; the diagonal holds `1 / L_jj` (one
+/// division per row, none in the solves). Returns false if a pivot is not
+/// positive.
 fn cholesky_in_place(a: &mut [f64], k: usize) -> bool {
     for j in 0..k {
         let (head, tail) = a.split_at_mut(j * k);
@@ -122,7 +128,7 @@ fn cholesky_in_place(a: &mut [f64], k: usize) -> bool {
             for (a, b) in row_i[..i].iter().zip(done.iter()) {
                 s -= a * b;
             }
-            rest[0] = s / row_i[i];
+            rest[0] = s * row_i[i];
         }
         let mut d = row_j[j];
         for &x in &row_j[..j] {
@@ -132,12 +138,13 @@ fn cholesky_in_place(a: &mut [f64], k: usize) -> bool {
         if d.is_nan() || d <= 0.0 {
             return false;
         }
-        row_j[j] = d.sqrt();
+        row_j[j] = 1.0 / d.sqrt();
     }
     true
 }
 
-/// Solves `L L' x = b` in place for the row-major lower factor `l` (`k x k`).
+/// Solves `L L' x = b` in place for the row-major lower factor `l` (`k x k`,
+/// diagonal inverted) of [`cholesky_in_place`].
 fn cholesky_solve(l: &[f64], k: usize, x: &mut [f64]) {
     let x = &mut x[..k];
     for r in 0..k {
@@ -147,12 +154,12 @@ fn cholesky_solve(l: &[f64], k: usize, x: &mut [f64]) {
         for (a, b) in row[..r].iter().zip(done.iter()) {
             s -= a * b;
         }
-        rest[0] = s / row[r];
+        rest[0] = s * row[r];
     }
     for r in (0..k).rev() {
         let row = &l[r * k..r * k + r + 1];
         let (head, rest) = x.split_at_mut(r);
-        let xr = rest[0] / row[r];
+        let xr = rest[0] * row[r];
         rest[0] = xr;
         for (a, b) in head.iter_mut().zip(&row[..r]) {
             *a -= b * xr;
@@ -232,7 +239,7 @@ impl DualActiveSet {
                 } else {
                     lo[i]
                 };
-                self.u[c] = b / bp.coef[i];
+                self.u[c] = b * bp.inv_coef[i];
             }
         }
         (bp.n_free, bp.n_fixed) = (n_free, n_fixed);
@@ -295,7 +302,7 @@ impl DualActiveSet {
             let c = bp.fixed[t];
             let i = bp.var_row[c];
             let grad = self.check.gradient_entry(c);
-            let mut y = -grad / bp.coef[i];
+            let mut y = -grad * bp.inv_coef[i];
             let wrong = lo[i] != hi[i]
                 && match bp.var_side[c] {
                     Side::Upper => y < 0.0,
