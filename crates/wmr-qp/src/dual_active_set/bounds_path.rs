@@ -180,27 +180,36 @@ enum Pass {
 
 impl DualActiveSet {
     /// Solves along the bounds path if the prediction in `state_prev` has
-    /// only working simple bounds on their hard piece (module docs).
-    /// `None`: not applicable, or the prediction could not be corrected;
-    /// nothing the dual path needs has been changed.
-    pub(super) fn bounds_path(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Option<SolveInfo> {
+    /// only working simple bounds on their hard piece (module docs); `cold`:
+    /// the prediction is empty (no need to read it). `None`: not
+    /// applicable, or the prediction could not be corrected; nothing the
+    /// dual path needs has been changed.
+    pub(super) fn bounds_path(
+        &mut self,
+        f: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+        cold: bool,
+    ) -> Option<SolveInfo> {
         if self.special {
             return None;
         }
         let bp = &mut self.bounds;
         bp.var_row.fill(NONE);
-        for i in 0..self.m {
-            match self.state_prev[i] {
-                RowState::Inactive => {}
-                RowState::Working { side, quad: false } => {
-                    let c = bp.col[i];
-                    if c == NONE || bp.var_row[c] != NONE {
-                        return None;
+        if !cold {
+            for i in 0..self.m {
+                match self.state_prev[i] {
+                    RowState::Inactive => {}
+                    RowState::Working { side, quad: false } => {
+                        let c = bp.col[i];
+                        if c == NONE || bp.var_row[c] != NONE {
+                            return None;
+                        }
+                        bp.var_row[c] = i;
+                        bp.var_side[c] = side;
                     }
-                    bp.var_row[c] = i;
-                    bp.var_side[c] = side;
+                    _ => return None,
                 }
-                _ => return None,
             }
         }
         let passes = if bp.all_simple { MAX_PASSES } else { 1 };

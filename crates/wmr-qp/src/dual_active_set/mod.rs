@@ -854,7 +854,7 @@ impl QpSolver for DualActiveSet {
         }
         self.u0_fresh = false;
         let cold = self.predict();
-        if let Some(info) = self.bounds_path(f, lo, hi) {
+        if let Some(info) = self.bounds_path(f, lo, hi, cold) {
             return info;
         }
         if !self.u0_fresh {
