@@ -24,8 +24,10 @@
 //! ```
 //!
 //! (`rb_i` the set-up bound per unit of `max |f|` of the verify module;
-//! `|r|_inf` with the rounding of forming it), which the solver keeps as
-//! three numbers per solve ([`Bound`]). The cache is dropped whenever `H`
+//! `r = f - sum_j c_j q_j` formed again from `f` when combining, with the
+//! rounding of forming it, so that the bound does not rest on the cache's
+//! bookkeeping), which the solver keeps as three numbers per solve
+//! ([`Bound`]). The cache is dropped whenever `H`
 //! or `G` changes (a new generation of the checked problem data).
 
 use super::factor::{axpy, dot};
@@ -177,25 +179,40 @@ impl CostBasis {
     }
 
     /// `u0 = sum_j c_j U_j`, `w0 = sum_j c_j W_j` and the bound terms of
-    /// this solve, given `|f|_inf` and the max norm of the residual left
-    /// out.
+    /// this solve for the cost `f` (`|f|_inf = f_max`). `projected`: the
+    /// coefficients and the residual are those of the last
+    /// [`Self::project`] (its return value), whose residual
+    /// `f - sum_j c_j q_j` was formed from `f` with exactly these `c_j`;
+    /// `None` (a direction was added since):
+    /// the residual is formed again here from `f`, so that the bound never
+    /// rests on the cache's bookkeeping.
     pub(super) fn combine(
         &mut self,
+        f: &[f64],
         u0: &mut [f64],
         w0: &mut [f64],
         f_max: f64,
-        residual: f64,
+        projected: Option<f64>,
     ) -> Bound {
         let (n, m) = (self.n, self.m);
         u0.fill(0.0);
         w0.fill(0.0);
+        let mut residual = match projected {
+            Some(r_max) => r_max,
+            None => {
+                self.r.copy_from_slice(f);
+                for j in 0..self.len {
+                    axpy(-self.c[j], &self.q[j * n..(j + 1) * n], &mut self.r);
+                }
+                self.max_residual()
+            }
+        };
         let unit = f64::EPSILON / 2.0;
-        let (mut f_scale, mut size, mut q_size) = (0.0, 0.0, 0.0);
+        let (mut f_scale, mut size) = (0.0, 0.0);
         // Components at rounding level (a direction that entered through
-        // rounding alone) join the residual instead (`|q_j|_inf <= 1`):
-        // at most `IN_SPAN |f|_inf` in all.
+        // rounding alone) join the residual instead (`|q_j|_inf <= 1`): at
+        // most `IN_SPAN |f|_inf` in all.
         let negligible = IN_SPAN * f_max / CAPACITY as f64;
-        let mut residual = residual;
         for j in 0..self.len {
             let c = self.c[j];
             if c.abs() <= negligible {
@@ -207,14 +224,15 @@ impl CostBasis {
             axpy(c, &self.w[j * m..(j + 1) * m], w0);
             f_scale += c.abs() * self.q_max[j];
             size += c.abs() * self.u_max[j];
-            q_size += c.abs() * self.q_max[j];
         }
+        // Two sweeps and the combination: at most 2 r + 4 rounded terms
+        // per entry.
         let k = (2 * self.len + 4) as f64;
         let gamma = k * unit / (1.0 - k * unit);
         Bound {
             f_scale,
             // The residual as formed plus the rounding of forming it.
-            residual: residual + gamma * (f_max + q_size),
+            residual: residual + gamma * (f_max + f_scale),
             u_error: gamma * size,
         }
     }
@@ -266,6 +284,22 @@ mod tests {
             }
         }
         assert_eq!(qp.basis.len, 3);
+        // A fourth direction: the least recently used one makes room, and
+        // every minimiser stays exact.
+        let f4: Vec<f64> = (0..n).map(|i| ((i * i) as f64 * 0.3).cos()).collect();
+        for k in 0..20 {
+            let (a, b) = ((k as f64 * 0.4).cos(), 1.0 + 0.1 * k as f64);
+            let f: Vec<f64> = (0..n).map(|i| a * f1[i] + b * f4[i]).collect();
+            assert_eq!(qp.solve(&f, &lo, &hi).status, QpStatus::Solved);
+            let exact = chol.solve(&(-DVector::from_column_slice(&f)));
+            for (x, y) in qp.solution().iter().zip(exact.iter()) {
+                assert!(
+                    (x - y).abs() <= 1e-13 * (1.0 + exact.amax()),
+                    "f4 {k}: {x} vs {y}"
+                );
+            }
+            assert_eq!(qp.basis.len, 3);
+        }
         // New rows (same shape): the cache is dropped and rebuilt.
         let mut g = p.g.clone();
         g[(0, 0)] += 0.5;

@@ -641,8 +641,11 @@ impl DualActiveSet {
     /// span (`cost_basis`), and the terms of the bound on `H u0 + f`.
     fn unconstrained(&mut self, f: &[f64]) {
         let f_max = f.iter().fold(0.0f64, |a, x| a.max(x.abs()));
-        let mut residual = self.basis.project(f, self.check.generation());
+        let residual = self.basis.project(f, self.check.generation());
         let in_span = residual <= cost_basis::IN_SPAN * f_max;
+        // Whether the projection's residual belongs to the coefficients
+        // used (not after a direction was added).
+        let projected = in_span.then_some(residual);
         if !in_span {
             match self.basis.add_residual() {
                 Some(slot) => {
@@ -650,7 +653,6 @@ impl DualActiveSet {
                     minus_inverse_times(&self.h_inv, &self.h_inv_span, q, &mut self.u0);
                     self.gh.mul(&self.u0, &mut self.w0);
                     self.basis.set_products(slot, &self.u0, &self.w0);
-                    residual = 0.0;
                 }
                 None => {
                     minus_inverse_times(&self.h_inv, &self.h_inv_span, f, &mut self.u0);
@@ -666,7 +668,7 @@ impl DualActiveSet {
         }
         self.u0_bound = self
             .basis
-            .combine(&mut self.u0, &mut self.w0, f_max, residual);
+            .combine(f, &mut self.u0, &mut self.w0, f_max, projected);
         self.unconstrained_done();
     }
 
