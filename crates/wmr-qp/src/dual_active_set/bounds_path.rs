@@ -31,6 +31,7 @@
 //! start is right or nearly right: input saturation predicted by the
 //! shifted working set, or nothing active.
 
+use super::factor::max_abs;
 use super::{DualActiveSet, RowState, Side};
 use crate::problem::{QpStatus, SolveInfo};
 
@@ -304,7 +305,7 @@ impl DualActiveSet {
         }
         self.y.fill(0.0);
         self.s.fill(0.0);
-        let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let umax = max_abs(&self.u);
         let dtol = self.settings.dual_tolerance;
         let mut changes = 0;
         for t in 0..n_fixed {

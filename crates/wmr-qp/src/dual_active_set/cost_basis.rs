@@ -30,7 +30,7 @@
 //! ([`Bound`]). The cache is dropped whenever `H`
 //! or `G` changes (a new generation of the checked problem data).
 
-use super::factor::{axpy, dot};
+use super::factor::{axpy, dot, max_abs};
 
 /// Most cost directions kept.
 pub(super) const CAPACITY: usize = 3;
@@ -106,7 +106,7 @@ impl CostBasis {
         self.c[..self.len].fill(0.0);
         self.sweep();
         let r_max = self.max_residual();
-        let f_max = f.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let f_max = max_abs(f);
         if r_max <= IN_SPAN * f_max || self.len == 0 {
             return r_max;
         }
@@ -129,7 +129,7 @@ impl CostBasis {
     }
 
     fn max_residual(&self) -> f64 {
-        self.r.iter().fold(0.0f64, |a, x| a.max(x.abs()))
+        max_abs(&self.r)
     }
 
     /// Adds `r / |r|_2` of the last [`Self::project`] as a direction (in

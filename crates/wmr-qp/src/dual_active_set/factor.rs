@@ -286,6 +286,33 @@ pub(super) fn dot(a: &[f64], b: &[f64]) -> f64 {
     (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
+/// `max_i |v_i|` (0 for an empty slice; NaN entries are passed over, as by
+/// `f64::max`), with four independent compare-and-select chains instead of
+/// one chain of `f64::max`.
+#[inline]
+pub(super) fn max_abs(v: &[f64]) -> f64 {
+    #[inline]
+    fn bigger(a: f64, b: f64) -> f64 {
+        if b > a {
+            b
+        } else {
+            a
+        }
+    }
+    let mut m = [0.0f64; 4];
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for k in 0..4 {
+            m[k] = bigger(m[k], c[k].abs());
+        }
+    }
+    for &x in rest {
+        m[0] = bigger(m[0], x.abs());
+    }
+    bigger(bigger(m[0], m[1]), bigger(m[2], m[3]))
+}
+
 /// `y += a x` for equally long slices.
 #[inline]
 pub(super) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
@@ -391,6 +418,18 @@ mod tests {
         for r in 0..4 {
             assert!((z[r] - x[r]).abs() < 1e-12);
         }
+    }
+
+    #[test]
+    fn max_abs_is_the_largest_magnitude() {
+        assert_eq!(max_abs(&[]), 0.0);
+        for n in 0..11 {
+            let v: Vec<f64> = (0..n).map(|i| ((i * 7) as f64 * 0.9).sin() * 3.0).collect();
+            let want = v.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+            assert_eq!(max_abs(&v), want, "n = {n}");
+        }
+        assert_eq!(max_abs(&[1.0, f64::NAN, -4.0, 2.0, 0.5]), 4.0);
+        assert_eq!(max_abs(&[-f64::INFINITY, 1.0]), f64::INFINITY);
     }
 
     #[test]

@@ -146,7 +146,7 @@ mod working_set;
 
 pub use settings::DualActiveSetSettings;
 
-use factor::{axpy, dot, CholeskyFactor, GramFactor};
+use factor::{axpy, dot, max_abs, CholeskyFactor, GramFactor};
 use row_matrix::RowMatrix;
 
 /// How a row's slack is priced.
@@ -640,7 +640,7 @@ impl DualActiveSet {
     /// values `w0`, from the cache of cost directions when `f` lies in its
     /// span (`cost_basis`), and the terms of the bound on `H u0 + f`.
     fn unconstrained(&mut self, f: &[f64]) {
-        let f_max = f.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let f_max = max_abs(f);
         let residual = self.basis.project(f, self.check.generation());
         let in_span = residual <= cost_basis::IN_SPAN * f_max;
         // Whether the projection's residual belongs to the coefficients
@@ -673,7 +673,7 @@ impl DualActiveSet {
     }
 
     fn unconstrained_done(&mut self) {
-        self.u0_max = self.u0.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        self.u0_max = max_abs(&self.u0);
         self.u0_fresh = true;
     }
 

@@ -63,7 +63,7 @@
 
 use nalgebra::DMatrix;
 
-use super::factor::axpy;
+use super::factor::{axpy, max_abs};
 use super::{DualActiveSet, Kind};
 use crate::problem::QpProblem;
 
@@ -249,6 +249,31 @@ pub(super) fn inverse_residual_bound(h: &DMatrix<f64>, x: &[f64]) -> Vec<f64> {
         .collect()
 }
 
+/// The largest of the values offered, by one compare-and-select each (a
+/// shorter dependency chain than `f64::max`'s NaN handling); a NaN makes it
+/// infinite.
+#[derive(Clone, Copy, Debug, Default)]
+struct Largest {
+    value: f64,
+    nan: bool,
+}
+
+impl Largest {
+    #[inline]
+    fn offer(&mut self, x: f64) {
+        self.nan |= x.is_nan();
+        self.value = if x > self.value { x } else { self.value };
+    }
+
+    fn get(self) -> f64 {
+        if self.nan {
+            f64::INFINITY
+        } else {
+            self.value
+        }
+    }
+}
+
 /// `max(lo - gu, gu - hi, 0)` relative to `scale + |bound|` (module docs),
 /// dividing only for a violated row (most rows hold: no division).
 #[inline]
@@ -272,7 +297,7 @@ impl DualActiveSet {
         hi: &[f64],
         gradient_ready: bool,
     ) -> f64 {
-        let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let umax = max_abs(&self.u);
         let bounded = if gradient_ready || self.special {
             f64::INFINITY
         } else {
@@ -294,12 +319,15 @@ impl DualActiveSet {
             // multiplier can have a slack or a complementarity gap (the
             // outputs are zero elsewhere): a branch-free scan of the row
             // bounds, then those rows in full.
+            let mut rows = Largest::default();
             for k in 0..m {
                 let gu = self.w[k] * self.norm[k];
                 let scale = 1.0 + c.g_l1[k] * umax;
                 let (l, h, s) = (lo[k], hi[k], self.s[k]);
-                worst = worst.max(row_violation(l - s, h + s, gu, scale));
+                rows.offer(row_violation(l - s, h + s, gu, scale));
             }
+            worst = worst.max(rows.get());
+            let mut gaps = Largest::default();
             for k in 0..m {
                 let y = self.y[k];
                 if self.hard[k] && y != 0.0 {
@@ -312,11 +340,12 @@ impl DualActiveSet {
                     } else {
                         1.0
                     };
-                    worst = worst.max(gap * y.abs() / (1.0 + y.abs()));
+                    gaps.offer(gap * y.abs() / (1.0 + y.abs()));
                 } else if y != 0.0 || self.s[k] != 0.0 {
                     worst = worst.max(self.row_residual(k, lo, hi, umax));
                 }
             }
+            worst = worst.max(gaps.get());
         }
         if worst.is_nan() {
             f64::INFINITY
@@ -330,29 +359,25 @@ impl DualActiveSet {
     /// bounded (module docs) and formed only if the bound exceeds the
     /// tolerance; then the rows, in one pass. O(n + m).
     pub(super) fn unconstrained_residual(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
-        let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let umax = max_abs(&self.u);
         let b = self.u0_bound;
         let c = &self.check;
-        let mut worst: f64 = 0.0;
+        let mut worst = Largest::default();
         for i in 0..self.n {
             let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax;
             let bound = c.residual_bound[i] * b.f_scale + b.residual + c.h_l1[i] * b.u_error;
-            worst = worst.max(bound / scale);
+            worst.offer(bound / scale);
         }
-        if worst.is_nan() || worst > self.settings.check_tolerance {
+        if worst.get() > self.settings.check_tolerance {
             return self.final_residual(f, lo, hi, false);
         }
         for k in 0..self.m {
             let gu = self.w[k] * self.norm[k];
             let scale = 1.0 + c.g_l1[k] * umax;
             let (l, h) = (lo[k], hi[k]);
-            worst = worst.max(row_violation(l, h, gu, scale));
+            worst.offer(row_violation(l, h, gu, scale));
         }
-        if worst.is_nan() {
-            f64::INFINITY
-        } else {
-            worst
-        }
+        worst.get()
     }
 
     /// The relative stationarity residual of `u`, `y`, formed: `H u + f`
@@ -375,13 +400,13 @@ impl DualActiveSet {
                 *ga += (x * yk).abs();
             }
         }
-        let mut worst: f64 = 0.0;
+        let mut worst = Largest::default();
         for i in 0..n {
             let r = c.grad[i] + c.gy[i];
             let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax + c.gy_abs[i];
-            worst = worst.max(r.abs() / scale);
+            worst.offer(r.abs() / scale);
         }
-        worst
+        worst.get()
     }
 
     /// A bound on the relative stationarity residual of the dual path's
@@ -403,17 +428,13 @@ impl DualActiveSet {
         let b = self.u0_bound;
         let e = 2.0 * self.u_err + b.u_error;
         let rows = rows + b.residual;
-        let mut worst: f64 = 0.0;
+        let mut worst = Largest::default();
         for i in 0..self.n {
             let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax;
             let bound = c.residual_bound[i] * b.f_scale + rows + c.h_l1[i] * e;
-            worst = worst.max(bound / scale);
+            worst.offer(bound / scale);
         }
-        if worst.is_nan() {
-            f64::INFINITY
-        } else {
-            worst
-        }
+        worst.get()
     }
 
     /// The residuals of row `k` (bounds, complementarity, slack; module

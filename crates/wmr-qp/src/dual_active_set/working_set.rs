@@ -2,7 +2,7 @@
 //! breakpoint ratio test, adding rows (with the null-space step for
 //! dependent rows), primal check and refinement.
 
-use super::factor::axpy;
+use super::factor::{axpy, max_abs};
 use super::{DualActiveSet, Kind, RowState, Side};
 use crate::problem::QpStatus;
 
@@ -714,7 +714,7 @@ impl DualActiveSet {
         // correction is below the spacing of floats at |yh|).
         let n = self.n;
         let unit = f64::EPSILON / 2.0;
-        let mut size = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let mut size = max_abs(&self.u);
         for q in 0..k {
             let j = self.ws[q];
             let (a, b) = self.interval(j);
