@@ -14,17 +14,32 @@
 //! bounds come from stationarity, `y_i = -(H u + f)_c / g_i`. If every
 //! multiplier has the sign of its side, every other row holds and the final
 //! check passes, that is the solution: no Gram matrix, no factor updates,
-//! O(|F|^2 + |F||B| + n^2 + nnz(G)) (plus O(|F|^3) when `F` changed). Else
-//! the solve goes on along the dual active-set iteration, warm-started from
-//! the same prediction. This is the shape of MPC solves whose warm start
-//! is right: input saturation predicted by the shifted working set, or
-//! nothing active.
+//! O(|F|^2 + |F||B| + n^2 + nnz(G)) (plus O(|F|^3) when `F` changed).
+//!
+//! **Passes.** When every row of `G` is a simple bound (an input-bounded
+//! MPC) a wrong prediction is corrected in place, as a primal-dual active
+//! set method on the box (Hintermueller, Ito and Kunisch, SIAM J. Optim.
+//! 13(3), 2003): the bounds whose multiplier has the wrong sign are
+//! released, the violated bounds are fixed (at the violated side), and the
+//! reduced system is solved again, up to [`MAX_PASSES`] times. A point that
+//! passes is a KKT point (and passes the final check like any other); one
+//! that still fails after the last pass, or a prediction that is wrong on a
+//! general row, leaves the solve to the dual active-set iteration,
+//! warm-started from the original prediction. Every release and fix counts
+//! as one working-set change (the passes stop short of
+//! [`DualActiveSetSettings::max_iterations`](super::DualActiveSetSettings::max_iterations)). This is the shape of MPC solves whose warm
+//! start is right or nearly right: input saturation predicted by the
+//! shifted working set, or nothing active.
 
+use super::factor::max_abs;
 use super::{DualActiveSet, RowState, Side};
 use crate::problem::{QpStatus, SolveInfo};
 
 /// No row / no column.
 const NONE: usize = usize::MAX;
+
+/// Most reduced solves of one bounds-path attempt (the first one included).
+pub(super) const MAX_PASSES: u32 = 4;
 
 /// Set-up data and buffers of the bounds path (sized once).
 #[derive(Clone, Debug)]
@@ -33,22 +48,31 @@ pub(super) struct BoundsPath {
     /// else [`NONE`]; and that nonzero.
     col: Vec<usize>,
     coef: Vec<f64>,
-    /// Per variable: the working bound row fixing it, or [`NONE`].
+    /// `1 / coef` (zero where `coef` is).
+    inv_coef: Vec<f64>,
+    /// Per variable: the working bound row fixing it, or [`NONE`], and the
+    /// side it is fixed at.
     var_row: Vec<usize>,
-    /// Per row: whether it is a working bound of this solve.
+    var_side: Vec<Side>,
+    /// Per row: whether it is a working bound of this pass.
     working: Vec<bool>,
-    /// Free and fixed variables of this solve.
+    /// Free and fixed variables of this pass (the first `n_free`,
+    /// `n_fixed` entries; plain arrays: no capacity checks per entry).
     free: Vec<usize>,
     fixed: Vec<usize>,
-    /// The free set of `factor`, and whether `factor` holds it.
+    n_free: usize,
+    n_fixed: usize,
+    /// The free set of `factor` (first `n_factored` entries), and whether
+    /// `factor` holds it.
     factored: Vec<usize>,
+    n_factored: usize,
     factor_valid: bool,
     /// Cholesky factor of `H_FF` (row-major, stride `|F|`).
     factor: Vec<f64>,
     /// Right-hand side / solution of the reduced system.
     rhs: Vec<f64>,
     /// Whether every row is a hard simple bound (then `G u` needs no
-    /// product with `G`).
+    /// product with `G`, and wrong predictions are corrected by passes).
     all_simple: bool,
 }
 
@@ -57,11 +81,16 @@ impl BoundsPath {
         BoundsPath {
             col: vec![NONE; m],
             coef: vec![0.0; m],
+            inv_coef: vec![0.0; m],
             var_row: vec![NONE; n],
+            var_side: vec![Side::Lower; n],
             working: vec![false; m],
-            free: Vec::with_capacity(n),
-            fixed: Vec::with_capacity(n),
-            factored: Vec::with_capacity(n),
+            free: vec![0; n],
+            fixed: vec![0; n],
+            n_free: 0,
+            n_fixed: 0,
+            factored: vec![0; n],
+            n_factored: 0,
             factor_valid: false,
             factor: vec![0.0; n * n],
             rhs: vec![0.0; n],
@@ -80,150 +109,225 @@ impl BoundsPath {
         let simple = hard && b == a + 1 && raw[a] != 0.0;
         self.col[i] = if simple { a } else { NONE };
         self.coef[i] = if simple { raw[a] } else { 0.0 };
+        self.inv_coef[i] = if simple { 1.0 / raw[a] } else { 0.0 };
         self.all_simple = self.col.iter().all(|&c| c != NONE);
     }
 }
 
-/// Dot product of two short slices (a plain loop: the systems here are a
-/// few rows, too short for [`super::factor::dot`]'s four accumulators).
-#[inline]
-fn short_dot(a: &[f64], b: &[f64]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
-}
-
 /// Cholesky factorization in place of the row-major `k x k` matrix `a`
-/// (lower triangle). Returns false if a pivot is not positive.
+/// (lower triangle), row by row; the diagonal holds `1 / L_jj` (one
+/// division per row, none in the solves). Returns false if a pivot is not
+/// positive.
 fn cholesky_in_place(a: &mut [f64], k: usize) -> bool {
     for j in 0..k {
         let (head, tail) = a.split_at_mut(j * k);
-        let row_j = &mut tail[..k];
+        let row_j = &mut tail[..=j];
         for i in 0..j {
             let row_i = &head[i * k..i * k + i + 1];
-            let s = short_dot(&row_i[..i], &row_j[..i]);
-            row_j[i] = (row_j[i] - s) / row_i[i];
+            let (done, rest) = row_j.split_at_mut(i);
+            let mut s = rest[0];
+            for (a, b) in row_i[..i].iter().zip(done.iter()) {
+                s -= a * b;
+            }
+            rest[0] = s * row_i[i];
         }
-        let d = row_j[j] - short_dot(&row_j[..j], &row_j[..j]);
+        let mut d = row_j[j];
+        for &x in &row_j[..j] {
+            d -= x * x;
+        }
         // NaN fails too.
         if d.is_nan() || d <= 0.0 {
             return false;
         }
-        row_j[j] = d.sqrt();
+        row_j[j] = 1.0 / d.sqrt();
     }
     true
 }
 
-/// Solves `L L' x = b` in place for the row-major lower factor `l` (`k x k`).
+/// Solves `L L' x = b` in place for the row-major lower factor `l` (`k x k`,
+/// diagonal inverted) of [`cholesky_in_place`].
 fn cholesky_solve(l: &[f64], k: usize, x: &mut [f64]) {
+    let x = &mut x[..k];
     for r in 0..k {
-        let s = short_dot(&l[r * k..r * k + r], &x[..r]);
-        x[r] = (x[r] - s) / l[r * k + r];
+        let row = &l[r * k..r * k + r + 1];
+        let (done, rest) = x.split_at_mut(r);
+        let mut s = rest[0];
+        for (a, b) in row[..r].iter().zip(done.iter()) {
+            s -= a * b;
+        }
+        rest[0] = s * row[r];
     }
     for r in (0..k).rev() {
-        x[r] /= l[r * k + r];
-        let xr = x[r];
-        for (xc, lc) in x[..r].iter_mut().zip(&l[r * k..r * k + r]) {
-            *xc -= lc * xr;
+        let row = &l[r * k..r * k + r + 1];
+        let (head, rest) = x.split_at_mut(r);
+        let xr = rest[0] * row[r];
+        rest[0] = xr;
+        for (a, b) in head.iter_mut().zip(&row[..r]) {
+            *a -= b * xr;
         }
     }
 }
 
+/// What one pass of the bounds path found.
+enum Pass {
+    /// Every multiplier has its sign and every row holds.
+    Optimal(u32),
+    /// This many bounds were released or fixed for the next pass.
+    Changed(u32),
+    /// Not for this path (a general row is violated, a variable would be
+    /// fixed twice, `H_FF` did not factor).
+    Decline,
+}
+
 impl DualActiveSet {
     /// Solves along the bounds path if the prediction in `state_prev` has
-    /// only working simple bounds on their hard piece (module docs).
-    /// `None`: not applicable, or the prediction was wrong; nothing the
+    /// only working simple bounds on their hard piece (module docs); `cold`:
+    /// the prediction is empty (no need to read it). `None`: not
+    /// applicable, or the prediction could not be corrected; nothing the
     /// dual path needs has been changed.
-    pub(super) fn bounds_path(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Option<SolveInfo> {
+    pub(super) fn bounds_path(
+        &mut self,
+        f: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+        cold: bool,
+    ) -> Option<SolveInfo> {
         if self.special {
             return None;
         }
-        let (n, m) = (self.n, self.m);
         let bp = &mut self.bounds;
         bp.var_row.fill(NONE);
-        bp.working.fill(false);
-        bp.fixed.clear();
-        for i in 0..m {
-            match self.state_prev[i] {
-                RowState::Inactive => {}
-                RowState::Working { side, quad: false } => {
-                    let c = bp.col[i];
-                    if c == NONE || bp.var_row[c] != NONE {
-                        return None;
+        if !cold {
+            for i in 0..self.m {
+                match self.state_prev[i] {
+                    RowState::Inactive => {}
+                    RowState::Working { side, quad: false } => {
+                        let c = bp.col[i];
+                        if c == NONE || bp.var_row[c] != NONE {
+                            return None;
+                        }
+                        bp.var_row[c] = i;
+                        bp.var_side[c] = side;
                     }
-                    bp.var_row[c] = i;
-                    bp.working[i] = true;
-                    bp.fixed.push(c);
-                    let b = if side == Side::Upper { hi[i] } else { lo[i] };
-                    self.u[c] = b / bp.coef[i];
+                    _ => return None,
                 }
-                _ => return None,
             }
         }
-        bp.free.clear();
-        bp.free.extend((0..n).filter(|&c| bp.var_row[c] == NONE));
-        let k = bp.free.len();
-        let h = self.check.h();
-        // Reduced right-hand side -(f_F + H_FB u_B) (not needed when
-        // nothing is fixed).
-        let fixed_any = k < n;
-        for (t, &r) in bp.free.iter().enumerate().filter(|_| fixed_any) {
-            let row = &h[r * n..(r + 1) * n];
-            let coupled: f64 = bp.fixed.iter().map(|&c| row[c] * self.u[c]).sum();
-            bp.rhs[t] = -(f[r] + coupled);
+        let passes = if bp.all_simple { MAX_PASSES } else { 1 };
+        let mut changes = 0;
+        for _ in 0..passes {
+            match self.bounds_pass(f, lo, hi) {
+                Pass::Optimal(active) => return self.bounds_accept(f, lo, hi, active, changes),
+                // The passes stay within the iteration cap; beyond it the
+                // dual path takes over (and keeps the cap itself).
+                Pass::Changed(c) if changes + c < self.settings.max_iterations => changes += c,
+                Pass::Changed(_) => return None,
+                Pass::Decline => return None,
+            }
         }
+        None
+    }
+
+    /// One reduced solve with the variables of `bounds.var_row` fixed; on
+    /// a wrong sign or a violated bound, the fixed set of the next pass.
+    fn bounds_pass(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Pass {
+        let (n, m) = (self.n, self.m);
+        let bp = &mut self.bounds;
+        bp.working.fill(false);
+        let (mut n_free, mut n_fixed) = (0, 0);
+        for c in 0..n {
+            let i = bp.var_row[c];
+            if i == NONE {
+                bp.free[n_free] = c;
+                n_free += 1;
+            } else {
+                bp.working[i] = true;
+                bp.fixed[n_fixed] = c;
+                n_fixed += 1;
+                let b = if bp.var_side[c] == Side::Upper {
+                    hi[i]
+                } else {
+                    lo[i]
+                };
+                self.u[c] = b * bp.inv_coef[i];
+            }
+        }
+        (bp.n_free, bp.n_fixed) = (n_free, n_fixed);
+        let k = n_free;
         let unconstrained = k == n;
-        if unconstrained {
+        // `u` is formed here, not by the dual path's `primal`.
+        self.u_err = f64::INFINITY;
+        if unconstrained && !self.u0_fresh {
             // Nothing fixed: the unconstrained minimiser (the dual path
             // reuses it if this path declines).
             self.unconstrained(f);
+        }
+        let bp = &mut self.bounds;
+        let h = self.check.h();
+        if unconstrained {
+            self.u.copy_from_slice(&self.u0);
         } else if k > 0 {
-            if !(bp.factor_valid && bp.factored == bp.free) {
-                for (t, &r) in bp.free.iter().enumerate() {
-                    for (s, &c) in bp.free.iter().enumerate() {
-                        bp.factor[t * k + s] = h[r * n + c];
+            // Reduced right-hand side -(f_F + H_FB u_B).
+            let (free, fixed) = (&bp.free[..k], &bp.fixed[..n_fixed]);
+            for (t, &r) in free.iter().enumerate() {
+                let row = &h[r * n..(r + 1) * n];
+                let mut coupled = 0.0;
+                for &c in fixed {
+                    coupled += row[c] * self.u[c];
+                }
+                bp.rhs[t] = -(f[r] + coupled);
+            }
+            let same = bp.factor_valid && bp.n_factored == k && bp.factored[..k] == *free;
+            if !same {
+                for (t, &r) in free.iter().enumerate() {
+                    let row = &h[r * n..(r + 1) * n];
+                    let dst = &mut bp.factor[t * k..(t + 1) * k];
+                    for (d, &c) in dst.iter_mut().zip(free) {
+                        *d = row[c];
                     }
                 }
-                bp.factored.clear();
-                bp.factored.extend_from_slice(&bp.free);
+                bp.factored[..k].copy_from_slice(free);
+                bp.n_factored = k;
                 bp.factor_valid = cholesky_in_place(&mut bp.factor[..k * k], k);
                 if !bp.factor_valid {
-                    return None;
+                    return Pass::Decline;
                 }
             }
             cholesky_solve(&bp.factor[..k * k], k, &mut bp.rhs[..k]);
-        }
-        let bp = &mut self.bounds;
-        if unconstrained {
-            self.u.copy_from_slice(&self.u0);
-        } else {
-            for (t, &r) in bp.free.iter().enumerate() {
-                self.u[r] = bp.rhs[t];
+            for (&r, &x) in bp.free[..k].iter().zip(&bp.rhs[..k]) {
+                self.u[r] = x;
             }
         }
-        // Gradient H u + f and the multipliers of the fixed variables.
+        // Gradient H u + f (kept for the final check) and the multipliers
+        // of the fixed variables.
         if !unconstrained {
-            // Kept for the final check (the multipliers need it anyway).
             self.check.gradient(&self.u, f);
         }
         self.y.fill(0.0);
         self.s.fill(0.0);
-        let umax = self.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        let umax = max_abs(&self.u);
         let dtol = self.settings.dual_tolerance;
-        for &c in &bp.fixed {
+        let mut changes = 0;
+        for t in 0..n_fixed {
+            let c = bp.fixed[t];
             let i = bp.var_row[c];
             let grad = self.check.gradient_entry(c);
-            let mut y = -grad / bp.coef[i];
-            let wrong = match self.state_prev[i] {
-                _ if lo[i] == hi[i] => false,
-                RowState::Working {
-                    side: Side::Upper, ..
-                } => y < 0.0,
-                _ => y > 0.0,
-            };
+            let mut y = -grad * bp.inv_coef[i];
+            let wrong = lo[i] != hi[i]
+                && match bp.var_side[c] {
+                    Side::Upper => y < 0.0,
+                    Side::Lower => y > 0.0,
+                };
             if wrong {
                 // A multiplier of the wrong sign at rounding level is zero.
                 let scale = 1.0 + f[c].abs() + self.check.h_l1(c) * umax;
                 if grad.abs() > dtol * scale {
-                    return None;
+                    if !bp.all_simple {
+                        return Pass::Decline;
+                    }
+                    // Released for the next pass.
+                    bp.var_row[c] = NONE;
+                    changes += 1;
                 }
                 y = 0.0;
             }
@@ -252,9 +356,49 @@ impl DualActiveSet {
             ok &= working | !violated;
             active += u32::from(working | near_l | near_h);
         }
-        if !ok {
-            return None;
+        if ok && changes == 0 {
+            return Pass::Optimal(active);
         }
+        if !bp.all_simple {
+            return Pass::Decline;
+        }
+        // Fix the violated bounds at their violated side.
+        for i in 0..m {
+            let (w, l, h) = (self.w[i], self.lo_s[i], self.hi_s[i]);
+            let side = if bp.working[i] {
+                continue;
+            } else if w - h > ptol * (1.0 + h.abs()) {
+                Side::Upper
+            } else if l - w > ptol * (1.0 + l.abs()) {
+                Side::Lower
+            } else {
+                continue;
+            };
+            let c = bp.col[i];
+            if bp.var_row[c] != NONE && bp.var_row[c] != i {
+                // Another row of the same variable is fixed: two bounds on
+                // one variable are left to the dual path.
+                return Pass::Decline;
+            }
+            bp.var_row[c] = i;
+            bp.var_side[c] = side;
+            changes += 1;
+        }
+        Pass::Changed(changes)
+    }
+
+    /// The point of the last pass passed the signs and the rows: runs the
+    /// final check and, if it passes, makes its working set the next warm
+    /// start.
+    fn bounds_accept(
+        &mut self,
+        f: &[f64],
+        lo: &[f64],
+        hi: &[f64],
+        active: u32,
+        changes: u32,
+    ) -> Option<SolveInfo> {
+        let unconstrained = self.bounds.n_fixed == 0;
         self.residual = if unconstrained {
             self.unconstrained_residual(f, lo, hi)
         } else {
@@ -267,16 +411,19 @@ impl DualActiveSet {
         // dual path's Gram factor was not kept up: rebuilt when next used.
         self.clear_working_set();
         self.factor_valid = false;
-        for &c in &self.bounds.fixed {
+        for &c in &self.bounds.fixed[..self.bounds.n_fixed] {
             let i = self.bounds.var_row[c];
-            self.state[i] = self.state_prev[i];
+            self.state[i] = RowState::Working {
+                side: self.bounds.var_side[c],
+                quad: false,
+            };
             self.yh[i] = self.y[i] * self.norm[i];
             self.ws.push(i);
         }
         self.n_hard = self.ws.len();
         Some(SolveInfo {
             status: QpStatus::Solved,
-            iterations: 0,
+            iterations: changes,
             active_rows: active,
         })
     }

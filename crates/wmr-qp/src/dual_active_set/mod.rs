@@ -82,7 +82,9 @@
 //! `L^{-1} G'`, `H^{-1} G'` and the Gram matrix); [`QpSolver::update_rows`]:
 //! O(m n) to find the changed rows plus O(c n^2 + c m n) for c changed rows.
 //! A solve: O(n^2 + nnz(G)) for the unconstrained point `u0 = -H^{-1} f`
-//! (a product with the stored `H^{-1}`) and its row values, then per
+//! (a product with the stored `H^{-1}`) and its row values, or O(r (n + m))
+//! when `f` lies in the span of the r <= 3 cost directions of recent solves,
+//! whose minimisers are kept (`cost_basis`: MPC costs `f = F z0` do), then per
 //! working-set change O(k^2) for the factor and the dual step, plus
 //! O(nnz(G)) for the primal check after each full step. The normalised rows
 //! are stored column by column with the runs of nonzero rows of each column
@@ -105,12 +107,18 @@
 //! **Bounds path.** Before any of this, a predicted working set (the
 //! warm start above) made of simple bounds only (hard rows with one
 //! nonzero), or empty, is tried in one shot from the reduced system of the
-//! free variables (`bounds_path`); the dual iteration runs only if that
-//! point fails a multiplier sign, a row or the final check.
+//! free variables (`bounds_path`); when every row is a simple bound, a
+//! wrong prediction is corrected by up to four primal-dual active-set
+//! passes (release the bounds with a wrong-sign multiplier, fix the violated
+//! ones, solve again). The dual iteration runs only if the point still
+//! fails a multiplier sign, a row or the final check.
 //!
 //! **Final check.** `Solved` is reported only after the final point passed
 //! a check of the KKT conditions in the problem's own units (`verify`;
-//! tolerance [`DualActiveSetSettings::check_tolerance`]), else
+//! tolerance [`DualActiveSetSettings::check_tolerance`]; the stationarity
+//! of the dual iteration's point is bounded in O(n + k) from the set-up
+//! residuals of `H^{-1} G'` and the rounding of forming `u`, and formed only
+//! when that bound exceeds the tolerance), else
 //! [`QpStatus::Inaccurate`]; an infeasibility found by the iteration is
 //! reported only with its dual ray verified
 //! ([`DualActiveSet::certificate`]), else [`QpStatus::NumericalError`]. At
@@ -126,6 +134,7 @@ use nalgebra::DMatrix;
 use crate::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
 mod bounds_path;
+mod cost_basis;
 mod factor;
 mod hessian;
 mod row_matrix;
@@ -137,7 +146,7 @@ mod working_set;
 
 pub use settings::DualActiveSetSettings;
 
-use factor::{axpy, dot, CholeskyFactor, GramFactor};
+use factor::{axpy, dot, max_abs, CholeskyFactor, GramFactor};
 use row_matrix::RowMatrix;
 
 /// How a row's slack is priced.
@@ -292,6 +301,31 @@ pub struct DualActiveSet {
     residual: f64,
     /// Whether `u0`, `w0` belong to this solve's `f` already.
     u0_fresh: bool,
+    /// `max |u0_j|` of the last `unconstrained`, and the terms of the
+    /// bound on its `H u0 + f`.
+    u0_max: f64,
+    u0_bound: cost_basis::Bound,
+    /// Recent cost directions and their minimisers.
+    basis: cost_basis::CostBasis,
+    /// Bounds on the rounding error of `u` against `u0 - sum_j c_j zc_j`
+    /// (max norm; `c_j` the coefficients applied to `zc_j` since `u` was
+    /// last formed from `u0`) and on `sum_j |gh_j|_inf |c_j - yh_j|`, kept
+    /// by `primal` and `refine` for the stationarity bound of the final
+    /// check (verify module docs); `u_err` is infinite when `u` was formed
+    /// otherwise.
+    u_err: f64,
+    coef_err: f64,
+}
+
+/// `out = -X x` for the stored symmetric `X = H^{-1}` (row-major, the
+/// nonzeros of column `c` in rows `span[c]`): a sum of its columns.
+fn minus_inverse_times(x_inv: &[f64], span: &[(usize, usize)], x: &[f64], out: &mut [f64]) {
+    let n = out.len();
+    out.fill(0.0);
+    for (c, xc) in x.iter().enumerate() {
+        let (a, b) = span[c];
+        axpy(-xc, &x_inv[c * n + a..c * n + b], &mut out[a..b]);
+    }
 }
 
 /// The Cholesky factor of `h`, refused when a pivot is below
@@ -423,6 +457,11 @@ impl DualActiveSet {
             has_certificate: false,
             residual: f64::INFINITY,
             u0_fresh: false,
+            u0_max: 0.0,
+            u0_bound: cost_basis::Bound::default(),
+            basis: cost_basis::CostBasis::new(n, m),
+            u_err: f64::INFINITY,
+            coef_err: 0.0,
         };
         solver.hard = solver.kind.iter().map(|k| *k == Kind::Hard).collect();
         solver.soft_rows = (0..m).filter(|&i| !solver.hard[i]).collect();
@@ -432,8 +471,9 @@ impl DualActiveSet {
     }
 
     /// The largest relative KKT residual of the last solve's final check
-    /// (verify module docs); infinite when the last solve did not end in a
-    /// check (any status but `Solved` and `Inaccurate`).
+    /// (verify module docs; where the stationarity was bounded rather than
+    /// formed, the bound stands for it); infinite when the last solve did
+    /// not end in a check (any status but `Solved` and `Inaccurate`).
     pub fn last_residual(&self) -> f64 {
         self.residual
     }
@@ -491,6 +531,7 @@ impl DualActiveSet {
                 }
                 self.chol.solve_upper(zc);
                 self.gh.set_row_divided(i, raw, nu);
+                self.check.set_zc_row(i, zc, raw, 1.0 / nu);
             } else {
                 self.norm[i] = 0.0;
                 self.inv_norm[i] = 0.0;
@@ -609,16 +650,43 @@ impl DualActiveSet {
     }
 
     /// The unconstrained minimiser `u0 = -H^{-1} f` and its normalised row
-    /// values `w0`.
+    /// values `w0`, from the cache of cost directions when `f` lies in its
+    /// span (`cost_basis`), and the terms of the bound on `H u0 + f`.
     fn unconstrained(&mut self, f: &[f64]) {
-        let n = self.n;
-        // A sum of columns of the symmetric H^{-1}.
-        self.u0.fill(0.0);
-        for (c, fc) in f.iter().enumerate() {
-            let (a, b) = self.h_inv_span[c];
-            axpy(-fc, &self.h_inv[c * n + a..c * n + b], &mut self.u0[a..b]);
+        let f_max = max_abs(f);
+        let residual = self.basis.project(f, self.check.generation());
+        let in_span = residual <= cost_basis::IN_SPAN * f_max;
+        // Whether the projection's residual belongs to the coefficients
+        // used (not after a direction was added).
+        let projected = in_span.then_some(residual);
+        if !in_span {
+            match self.basis.add_residual() {
+                Some(slot) => {
+                    let q = self.basis.direction(slot);
+                    minus_inverse_times(&self.h_inv, &self.h_inv_span, q, &mut self.u0);
+                    self.gh.mul(&self.u0, &mut self.w0);
+                    self.basis.set_products(slot, &self.u0, &self.w0);
+                }
+                None => {
+                    minus_inverse_times(&self.h_inv, &self.h_inv_span, f, &mut self.u0);
+                    self.gh.mul(&self.u0, &mut self.w0);
+                    self.u0_bound = cost_basis::Bound {
+                        f_scale: f_max,
+                        ..Default::default()
+                    };
+                    self.unconstrained_done();
+                    return;
+                }
+            }
         }
-        self.gh.mul(&self.u0, &mut self.w0);
+        self.u0_bound = self
+            .basis
+            .combine(f, &mut self.u0, &mut self.w0, f_max, projected);
+        self.unconstrained_done();
+    }
+
+    fn unconstrained_done(&mut self) {
+        self.u0_max = max_abs(&self.u0);
         self.u0_fresh = true;
     }
 
@@ -801,7 +869,7 @@ impl QpSolver for DualActiveSet {
         }
         self.u0_fresh = false;
         let cold = self.predict();
-        if let Some(info) = self.bounds_path(f, lo, hi) {
+        if let Some(info) = self.bounds_path(f, lo, hi, cold) {
             return info;
         }
         if !self.u0_fresh {
@@ -811,6 +879,7 @@ impl QpSolver for DualActiveSet {
             self.clear_working_set();
             self.u.copy_from_slice(&self.u0);
             self.w.copy_from_slice(&self.w0);
+            (self.u_err, self.coef_err) = (0.0, 0.0);
             return self.finish(QpStatus::Solved, 0, f, lo, hi);
         }
         self.warm_start(cold);
