@@ -3,14 +3,20 @@
 
 mod common;
 
-use common::{clarabel_reference, kkt_residual, random_instance, rel_diff, Instance, Rng};
+use common::{
+    clarabel_reference, clarabel_reference_with, kkt_residual, random_instance, rel_diff, Instance,
+    Rng,
+};
 use proptest::prelude::*;
 use wmr_qp::problem::{QpSolver, QpStatus};
 use wmr_qp::{DualActiveSet, DualActiveSetSettings};
 
 /// Solves cold, checks status, KKT (< 1e-9) and the distance to Clarabel
-/// (< 1e-7 relative, Clarabel's own accuracy). Returns that distance, or
-/// `None` if Clarabel did not solve the instance.
+/// (< 1e-7 relative, Clarabel's own accuracy). Clarabel's point at its
+/// tolerance `1e-13` can itself be that far off (the seed of
+/// [`clarabel_at_1e_13_can_be_the_inaccurate_one`]); then it is solved
+/// again at `1e-14`, and the nearer of the two references counts. Returns
+/// that distance, or `None` if Clarabel did not solve the instance.
 fn check(inst: &Instance) -> Result<Option<f64>, TestCaseError> {
     let mut qp = DualActiveSet::new(&inst.problem, DualActiveSetSettings::default()).unwrap();
     let info = qp.solve(&inst.f, &inst.lo, &inst.hi);
@@ -20,7 +26,12 @@ fn check(inst: &Instance) -> Result<Option<f64>, TestCaseError> {
     let Some(reference) = clarabel_reference(inst) else {
         return Ok(None);
     };
-    let d = rel_diff(qp.solution(), &reference);
+    let mut d = rel_diff(qp.solution(), &reference);
+    if d >= 1e-7 {
+        if let Some(tighter) = clarabel_reference_with(inst, 1e-14) {
+            d = d.min(rel_diff(qp.solution(), &tighter));
+        }
+    }
     prop_assert!(d < 1e-7, "distance to Clarabel {:e}", d);
     Ok(Some(d))
 }
@@ -69,4 +80,28 @@ fn distance_to_clarabel_over_a_sample() {
         100.0 * active as f64 / rows as f64
     );
     assert!(worst < 1e-7);
+}
+
+/// A seed that proptest found: the solver's point has KKT residual ~2e-15
+/// (independent check) while Clarabel's lies 2e-7 away at `1e-13`, and
+/// comes nearer as its tolerance tightens (6.7e-5, 6.1e-6, 5.1e-7 at
+/// `1e-8`, `1e-10`, `1e-12`; 2.4e-8 at `1e-14`): the distance is
+/// Clarabel's, and [`check`] passes on the tighter reference.
+#[test]
+fn clarabel_at_1e_13_can_be_the_inaccurate_one() {
+    let inst = random_instance(&mut Rng::new(3817213597656609283), 12, 12, 9);
+    let mut qp = DualActiveSet::new(&inst.problem, DualActiveSetSettings::default()).unwrap();
+    assert_eq!(
+        qp.solve(&inst.f, &inst.lo, &inst.hi).status,
+        QpStatus::Solved
+    );
+    let kkt = kkt_residual(&inst, qp.solution(), qp.multipliers(), qp.slacks());
+    assert!(kkt < 1e-12, "KKT residual {kkt:e}");
+    let distance = |eps| rel_diff(qp.solution(), &clarabel_reference_with(&inst, eps).unwrap());
+    let (loose, tight) = (distance(1e-13), distance(1e-14));
+    assert!(
+        tight < 1e-7 && tight < loose / 4.0,
+        "{loose:e} -> {tight:e}"
+    );
+    assert!(check(&inst).unwrap().is_some());
 }
