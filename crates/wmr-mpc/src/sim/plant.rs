@@ -175,7 +175,7 @@ impl Plant {
     /// Advances `state` by `h` with `tau` (already saturated) held constant,
     /// on the nominal model: no motor lag, no disturbances. The heading's
     /// sine and cosine are evaluated once, at the start; every substep takes
-    /// its own from them by [`rotated`] (so rounding does not accumulate
+    /// its own from them by `rotated` (so rounding does not accumulate
     /// over the substeps).
     pub fn advance(&self, state: &RobotState, tau: &Vector2<f64>, h: f64) -> RobotState {
         let dt = h / self.substeps as f64;
