@@ -490,7 +490,8 @@ pub trait QpSolver: Send {
     /// Slacks `s` of the last solve (length m; zero for hard rows).
     fn slacks(&self) -> &[f64];
 
-    /// Forgets the warm start (the next solve starts cold).
+    /// Forgets the warm start and anything else carried over from earlier
+    /// solves: the next solve is the one of a freshly set-up solver.
     fn reset(&mut self);
 
     /// Replaces the constraint matrix `G` (same shape, same soft rows) without

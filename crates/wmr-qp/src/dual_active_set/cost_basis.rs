@@ -93,6 +93,15 @@ impl CostBasis {
         }
     }
 
+    /// Drops every cached direction and the use counts: the state of
+    /// [`Self::new`] (so that a reset solver solves as a fresh one, bit for
+    /// bit).
+    pub(super) fn clear(&mut self) {
+        self.len = 0;
+        self.clock = 0;
+        self.stamp.fill(0);
+    }
+
     /// Projects `f` on the cache (dropped first if `generation` is not its
     /// own): the coefficients in `c`, the residual in `r`. Returns
     /// `|r|_inf`.
@@ -253,6 +262,38 @@ mod tests {
             g: DMatrix::from_fn(m, n, |i, j| v(i + 40, j)),
             soft: vec![None; m],
         }
+    }
+
+    /// After `reset` the solver solves as a fresh one, to the last bit: the
+    /// cached cost directions (which give `u0` equal only to rounding) go
+    /// with the warm start.
+    #[test]
+    fn a_reset_solver_solves_as_a_fresh_one() {
+        let (n, m) = (9, 5);
+        let p = problem(n, m);
+        let costs: Vec<Vec<f64>> = (0..6)
+            .map(|k| {
+                (0..n)
+                    .map(|i| ((i + k) as f64 * 0.9).cos() * (1.0 + k as f64))
+                    .collect()
+            })
+            .collect();
+        let (lo, hi) = (vec![-0.3; m], vec![0.4; m]);
+        let run = |qp: &mut DualActiveSet| -> Vec<f64> {
+            let mut out = vec![];
+            for f in &costs {
+                assert_eq!(qp.solve(f, &lo, &hi).status, QpStatus::Solved);
+                out.extend_from_slice(qp.solution());
+            }
+            out
+        };
+        let mut fresh = DualActiveSet::new(&p, Default::default()).unwrap();
+        let want = run(&mut fresh);
+        let mut used = DualActiveSet::new(&p, Default::default()).unwrap();
+        run(&mut used);
+        assert!(used.basis.len > 0, "the cache was used");
+        used.reset();
+        assert_eq!(run(&mut used), want);
     }
 
     #[test]

@@ -905,6 +905,7 @@ impl QpSolver for DualActiveSet {
 
     fn reset(&mut self) {
         self.clear_working_set();
+        self.basis.clear();
     }
 
     fn update_rows(&mut self, g: &DMatrix<f64>) -> Result<(), QpError> {
