@@ -98,6 +98,16 @@ impl BoundsPath {
         }
     }
 
+    /// Whether row `i` is a hard simple bound (a row this path can fix).
+    pub(super) fn is_simple(&self, i: usize) -> bool {
+        self.col[i] != NONE
+    }
+
+    /// Whether every row is a hard simple bound.
+    pub(super) fn all_simple(&self) -> bool {
+        self.all_simple
+    }
+
     /// Forgets the cached factor of `H_FF` (after `H` changed).
     pub(super) fn invalidate_factor(&mut self) {
         self.factor_valid = false;

@@ -30,10 +30,13 @@
 //! ([`Bound`]). The cache is dropped whenever `H`
 //! or `G` changes (a new generation of the checked problem data).
 
-use super::factor::{axpy, dot, max_abs};
+use super::factor::{dot, max_abs};
 
 /// Most cost directions kept.
 pub(super) const CAPACITY: usize = 3;
+
+// The combinations below are written out for three slots.
+const _: () = assert!(CAPACITY == 3);
 
 /// A cost is in the span of the cache when its residual is at most this
 /// share of `|f|_inf` (a few dozen units of rounding).
@@ -52,43 +55,104 @@ pub(super) struct Bound {
 }
 
 /// The cache (sized once; no allocation after [`CostBasis::new`]).
+///
+/// Projecting `f` and combining `U`, `W` take every slot at once, with a
+/// fixed number of terms per entry (unused and negligible slots get
+/// coefficient 0, their entries are finite): one pass over each buffer, in
+/// loops that vectorise.
 #[derive(Clone, Debug)]
 pub(super) struct CostBasis {
-    n: usize,
-    m: usize,
     len: usize,
     /// The data generation the cache belongs to.
     generation: u64,
-    /// `q_j`, `U_j` (n each) and `W_j` (m each), direction by direction.
+    /// `q_j`, `U_j` (n each) and `W_j` (m each), slot by slot.
     q: Vec<f64>,
     u: Vec<f64>,
     w: Vec<f64>,
     /// `|q_j|_inf`, `|U_j|_inf` and the solve that added or last used `q_j`.
-    q_max: Vec<f64>,
-    u_max: Vec<f64>,
-    stamp: Vec<u64>,
+    q_max: [f64; CAPACITY],
+    u_max: [f64; CAPACITY],
+    stamp: [u64; CAPACITY],
     clock: u64,
-    /// Coefficients of this solve and the residual `r` (length n).
-    c: Vec<f64>,
+    /// Coefficients of this solve (zero beyond `len`) and the residual
+    /// `r` (length n).
+    c: [f64; CAPACITY],
     r: Vec<f64>,
+}
+
+/// The `CAPACITY` slots of `src` (each `len` long, one after the other).
+#[inline]
+fn slots(src: &[f64], len: usize) -> (&[f64], &[f64], &[f64]) {
+    let (a, rest) = src.split_at(len);
+    let (b, c) = rest.split_at(len);
+    (a, b, &c[..len])
+}
+
+/// `out = sum_j c_j src_j` over the first `k` slots of `src` (zero for
+/// `k = 0`): one pass, one loop per `k` (they vectorise).
+#[inline]
+fn combine_into(c: &[f64; CAPACITY], k: usize, src: &[f64], out: &mut [f64]) {
+    let (s0, s1, s2) = slots(src, out.len());
+    match k {
+        0 => out.fill(0.0),
+        1 => {
+            for (o, a) in out.iter_mut().zip(s0) {
+                *o = c[0] * a;
+            }
+        }
+        2 => {
+            for ((o, a), b) in out.iter_mut().zip(s0).zip(s1) {
+                *o = c[0] * a + c[1] * b;
+            }
+        }
+        _ => {
+            for (((o, a), b), d) in out.iter_mut().zip(s0).zip(s1).zip(s2) {
+                *o = c[0] * a + c[1] * b + c[2] * d;
+            }
+        }
+    }
+}
+
+/// `r -= sum_j d_j q_j` over the first `k` slots of `q`; returns `|r|_inf`
+/// (NaN entries passed over, as by [`max_abs`]).
+#[inline]
+fn subtract_slots(d: &[f64; CAPACITY], k: usize, q: &[f64], r: &mut [f64]) -> f64 {
+    let (q0, q1, q2) = slots(q, r.len());
+    match k {
+        0 => {}
+        1 => {
+            for (ri, a) in r.iter_mut().zip(q0) {
+                *ri -= d[0] * a;
+            }
+        }
+        2 => {
+            for ((ri, a), b) in r.iter_mut().zip(q0).zip(q1) {
+                *ri = *ri - d[0] * a - d[1] * b;
+            }
+        }
+        _ => {
+            for (((ri, a), b), c) in r.iter_mut().zip(q0).zip(q1).zip(q2) {
+                *ri = *ri - d[0] * a - d[1] * b - d[2] * c;
+            }
+        }
+    }
+    max_abs(r)
 }
 
 impl CostBasis {
     /// An empty cache for `n` variables and `m` rows.
     pub(super) fn new(n: usize, m: usize) -> Self {
         CostBasis {
-            n,
-            m,
             len: 0,
             generation: 0,
             q: vec![0.0; CAPACITY * n],
             u: vec![0.0; CAPACITY * n],
             w: vec![0.0; CAPACITY * m],
-            q_max: vec![0.0; CAPACITY],
-            u_max: vec![0.0; CAPACITY],
-            stamp: vec![0; CAPACITY],
+            q_max: [0.0; CAPACITY],
+            u_max: [0.0; CAPACITY],
+            stamp: [0; CAPACITY],
             clock: 0,
-            c: vec![0.0; CAPACITY],
+            c: [0.0; CAPACITY],
             r: vec![0.0; n],
         }
     }
@@ -99,75 +163,81 @@ impl CostBasis {
     pub(super) fn clear(&mut self) {
         self.len = 0;
         self.clock = 0;
-        self.stamp.fill(0);
+        self.stamp = [0; CAPACITY];
     }
 
-    /// Projects `f` on the cache (dropped first if `generation` is not its
-    /// own): the coefficients in `c`, the residual in `r`. Returns
-    /// `|r|_inf`.
-    pub(super) fn project(&mut self, f: &[f64], generation: u64) -> f64 {
+    /// Projects `f` (`|f|_inf = f_max`) on the cache (dropped first if
+    /// `generation` is not its own): the coefficients in `c`, the residual
+    /// in `r`. Returns `|r|_inf`.
+    pub(super) fn project(&mut self, f: &[f64], f_max: f64, generation: u64) -> f64 {
         if generation != self.generation {
             self.len = 0;
             self.generation = generation;
         }
         self.clock += 1;
+        self.c = [0.0; CAPACITY];
         self.r.copy_from_slice(f);
-        self.c[..self.len].fill(0.0);
-        self.sweep();
-        let r_max = self.max_residual();
-        let f_max = max_abs(f);
-        if r_max <= IN_SPAN * f_max || self.len == 0 {
+        if self.len == 0 {
+            return f_max;
+        }
+        let r_max = self.sweep();
+        if r_max <= IN_SPAN * f_max {
             return r_max;
         }
         // Not in the span: reorthogonalise (the residual becomes the next
         // direction, which must be orthogonal to working precision).
-        self.sweep();
-        self.max_residual()
+        self.sweep()
     }
 
-    /// One Gram-Schmidt sweep of `r` against the directions, adding the
-    /// components to `c`.
-    fn sweep(&mut self) {
-        let n = self.n;
-        for j in 0..self.len {
-            let q = &self.q[j * n..(j + 1) * n];
-            let d = dot(q, &self.r);
-            self.c[j] += d;
-            axpy(-d, q, &mut self.r);
+    /// One classical Gram-Schmidt sweep of `r` against the directions
+    /// (`d_j = q_j' r` for every `j` in one pass, then `r -= sum_j d_j q_j`
+    /// in another), adding the components to `c`. Returns `|r|_inf`.
+    fn sweep(&mut self) -> f64 {
+        let n = self.r.len();
+        let mut d = [0.0; CAPACITY];
+        for (j, dj) in d.iter_mut().enumerate().take(self.len) {
+            *dj = dot(&self.q[j * n..(j + 1) * n], &self.r);
         }
-    }
-
-    fn max_residual(&self) -> f64 {
-        max_abs(&self.r)
+        let r_max = subtract_slots(&d, self.len, &self.q, &mut self.r);
+        for (c, d) in self.c.iter_mut().zip(&d) {
+            *c += d;
+        }
+        r_max
     }
 
     /// Adds `r / |r|_2` of the last [`Self::project`] as a direction (in
     /// place of the least recently used one if full: its share of `f`
     /// joins `r`, which stays orthogonal to the others), with coefficient
     /// `|r|_2`; the residual becomes zero. Returns the slot, whose
-    /// direction is to be turned into `U` and `W` ([`Self::set_products`]);
-    /// `None` (and an empty cache) if `r` is zero or not finite.
+    /// direction ([`Self::direction`]) is to be turned into `U` and `W`
+    /// ([`Self::set_products`]); `None` (and an empty cache) if `r` is zero
+    /// or not finite.
     pub(super) fn add_residual(&mut self) -> Option<usize> {
-        let n = self.n;
         let slot = if self.len < CAPACITY {
             self.len += 1;
             self.len - 1
         } else {
             let old = (0..CAPACITY).min_by_key(|&j| self.stamp[j]).unwrap_or(0);
-            axpy(self.c[old], &self.q[old * n..(old + 1) * n], &mut self.r);
+            let n = self.r.len();
+            let c = self.c[old];
+            for (ri, q) in self.r.iter_mut().zip(&self.q[old * n..(old + 1) * n]) {
+                *ri += c * q;
+            }
             old
         };
         let norm = dot(&self.r, &self.r).sqrt();
         if !(norm > 0.0 && norm.is_finite()) {
             self.len = 0;
+            self.c = [0.0; CAPACITY];
             return None;
         }
         let inv = 1.0 / norm;
+        let n = self.r.len();
         let q = &mut self.q[slot * n..(slot + 1) * n];
         for (qi, ri) in q.iter_mut().zip(&self.r) {
             *qi = ri * inv;
         }
-        self.q_max[slot] = q.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        self.q_max[slot] = max_abs(q);
         self.c[slot] = norm;
         self.stamp[slot] = self.clock;
         self.r.fill(0.0);
@@ -176,15 +246,16 @@ impl CostBasis {
 
     /// `q_j` of `slot`, to be multiplied by `-H^{-1}`.
     pub(super) fn direction(&self, slot: usize) -> &[f64] {
-        &self.q[slot * self.n..(slot + 1) * self.n]
+        let n = self.r.len();
+        &self.q[slot * n..(slot + 1) * n]
     }
 
     /// Stores `U = -fl(X q)` and `W = fl(Gh U)` of `slot`.
     pub(super) fn set_products(&mut self, slot: usize, u: &[f64], w: &[f64]) {
-        let (n, m) = (self.n, self.m);
+        let (n, m) = (u.len(), w.len());
         self.u[slot * n..(slot + 1) * n].copy_from_slice(u);
         self.w[slot * m..(slot + 1) * m].copy_from_slice(w);
-        self.u_max[slot] = u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+        self.u_max[slot] = max_abs(u);
     }
 
     /// `u0 = sum_j c_j U_j`, `w0 = sum_j c_j W_j` and the bound terms of
@@ -203,17 +274,11 @@ impl CostBasis {
         f_max: f64,
         projected: Option<f64>,
     ) -> Bound {
-        let (n, m) = (self.n, self.m);
-        u0.fill(0.0);
-        w0.fill(0.0);
         let mut residual = match projected {
             Some(r_max) => r_max,
             None => {
                 self.r.copy_from_slice(f);
-                for j in 0..self.len {
-                    axpy(-self.c[j], &self.q[j * n..(j + 1) * n], &mut self.r);
-                }
-                self.max_residual()
+                subtract_slots(&self.c, self.len, &self.q, &mut self.r)
             }
         };
         let unit = f64::EPSILON / 2.0;
@@ -222,18 +287,20 @@ impl CostBasis {
         // rounding alone) join the residual instead (`|q_j|_inf <= 1`): at
         // most `IN_SPAN |f|_inf` in all.
         let negligible = IN_SPAN * f_max / CAPACITY as f64;
+        let mut used = [0.0; CAPACITY];
         for j in 0..self.len {
             let c = self.c[j];
             if c.abs() <= negligible {
                 residual += c.abs() * self.q_max[j];
                 continue;
             }
+            used[j] = c;
             self.stamp[j] = self.clock;
-            axpy(c, &self.u[j * n..(j + 1) * n], u0);
-            axpy(c, &self.w[j * m..(j + 1) * m], w0);
             f_scale += c.abs() * self.q_max[j];
             size += c.abs() * self.u_max[j];
         }
+        combine_into(&used, self.len, &self.u, u0);
+        combine_into(&used, self.len, &self.w, w0);
         // Two sweeps and the combination: at most 2 r + 4 rounded terms
         // per entry.
         let k = (2 * self.len + 4) as f64;

@@ -392,6 +392,35 @@ pub(super) fn max_abs(v: &[f64]) -> f64 {
     bigger(bigger(m[0], m[1]), bigger(m[2], m[3]))
 }
 
+/// [`max_abs`] and whether every entry is finite (`x * 0` is zero for a
+/// finite `x`, NaN otherwise; four independent sums of those).
+#[inline]
+pub(super) fn max_abs_finite(v: &[f64]) -> (f64, bool) {
+    #[inline]
+    fn bigger(a: f64, b: f64) -> f64 {
+        if b > a {
+            b
+        } else {
+            a
+        }
+    }
+    let (mut m, mut z) = ([0.0f64; 4], [0.0f64; 4]);
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for k in 0..4 {
+            m[k] = bigger(m[k], c[k].abs());
+            z[k] += c[k] * 0.0;
+        }
+    }
+    for &x in rest {
+        m[0] = bigger(m[0], x.abs());
+        z[0] += x * 0.0;
+    }
+    let finite = (z[0] + z[1]) + (z[2] + z[3]) == 0.0;
+    (bigger(bigger(m[0], m[1]), bigger(m[2], m[3])), finite)
+}
+
 /// `y += a x` for equally long slices.
 #[inline]
 pub(super) fn axpy(a: f64, x: &[f64], y: &mut [f64]) {
@@ -545,6 +574,21 @@ mod tests {
         a[(5, 5)] = -1.0;
         let mut f = CholeskyFactor::from_lower(&nalgebra::DMatrix::identity(6, 6));
         assert_eq!(f.refactor(&a, 1e-14).unwrap_err().0, 5);
+    }
+
+    #[test]
+    fn max_abs_finite_tells_non_finite_entries() {
+        for len in 0..11 {
+            let v: Vec<f64> = (0..len).map(|i| (i as f64 - 4.5) * 1e300).collect();
+            assert_eq!(max_abs_finite(&v), (max_abs(&v), true), "len {len}");
+            for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+                for at in 0..len {
+                    let mut w = v.clone();
+                    w[at] = bad;
+                    assert!(!max_abs_finite(&w).1, "len {len}, {bad} at {at}");
+                }
+            }
+        }
     }
 
     #[test]

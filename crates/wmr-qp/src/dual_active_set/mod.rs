@@ -146,7 +146,7 @@ mod working_set;
 
 pub use settings::DualActiveSetSettings;
 
-use factor::{axpy, dot, max_abs, CholeskyFactor, GramFactor};
+use factor::{axpy, dot, max_abs, max_abs_finite, CholeskyFactor, GramFactor};
 use row_matrix::RowMatrix;
 
 /// How a row's slack is priced.
@@ -237,6 +237,9 @@ pub struct DualActiveSet {
     /// solve, and as set up (a soft row with `lo > hi` raises it).
     r1: Vec<f64>,
     r1_base: Vec<f64>,
+    /// Whether `r1` may differ from `r1_base` (a crossed soft row raised
+    /// it, or `r1_base` changed): then `prepare` copies it again.
+    r1_stale: bool,
     /// `rho2h = nu_i^2 rho2_i`.
     rho2h: Vec<f64>,
     /// `1 / rho2h`, zero if `rho2_i = 0`.
@@ -301,6 +304,11 @@ pub struct DualActiveSet {
     residual: f64,
     /// Whether `u0`, `w0` belong to this solve's `f` already.
     u0_fresh: bool,
+    /// Whether every entry of `u0` is finite.
+    u0_finite: bool,
+    /// Whether this solve's prediction has a row that is not a working
+    /// simple bound (then the bounds path does not apply).
+    predicted_general: bool,
     /// `max |u0_j|` of the last `unconstrained`, and the terms of the
     /// bound on its `H u0 + f`.
     u0_max: f64,
@@ -425,6 +433,7 @@ impl DualActiveSet {
             hi_s: vec![0.0; m],
             r1: vec![0.0; m],
             r1_base: vec![0.0; m],
+            r1_stale: true,
             rho2h: vec![0.0; m],
             cq: vec![0.0; m],
             hard: Vec::with_capacity(m),
@@ -457,6 +466,8 @@ impl DualActiveSet {
             has_certificate: false,
             residual: f64::INFINITY,
             u0_fresh: false,
+            u0_finite: true,
+            predicted_general: false,
             u0_max: 0.0,
             u0_bound: cost_basis::Bound::default(),
             basis: cost_basis::CostBasis::new(n, m),
@@ -574,6 +585,7 @@ impl DualActiveSet {
     fn scale_penalties(&mut self, i: usize) {
         let nu = self.norm[i];
         self.r1_base[i] = if nu > 0.0 { self.rho1[i] * nu } else { 0.0 };
+        self.r1_stale = true;
         self.rho2h[i] = self.rho2[i] * nu * nu;
         self.cq[i] = if self.rho2h[i] > 0.0 {
             1.0 / self.rho2h[i]
@@ -600,27 +612,40 @@ impl DualActiveSet {
         if f.len() != n || lo.len() != m || hi.len() != m {
             return Err(QpStatus::InvalidData);
         }
-        // Branch-free scans (they vectorise).
-        let bad_lo = lo
-            .iter()
-            .fold(false, |a, x| a | x.is_nan() | (*x == f64::INFINITY));
-        let bad_hi = hi
-            .iter()
-            .fold(false, |a, x| a | x.is_nan() | (*x == f64::NEG_INFINITY));
+        // One branch-free scan of the bounds (it vectorises): invalid
+        // bounds, contradictory hard rows, crossed soft rows, and the
+        // scaled bounds.
         let bad_cost = f.iter().fold(false, |a, x| a | !x.is_finite());
-        if bad_lo || bad_hi || bad_cost {
+        let (mut bad, mut crossing) = (bad_cost, false);
+        let rows = lo
+            .iter()
+            .zip(hi)
+            .zip(&self.inv_norm)
+            .zip(self.lo_s.iter_mut().zip(self.hi_s.iter_mut()));
+        for (((&l, &h), &inv), (ls, hs)) in rows {
+            // NaN, `lo = +inf` or `hi = -inf`.
+            bad |= l.is_nan() | h.is_nan() | (l == f64::INFINITY) | (h == f64::NEG_INFINITY);
+            crossing |= l > h;
+            *ls = l * inv;
+            *hs = h * inv;
+        }
+        if bad {
             return Err(QpStatus::InvalidData);
         }
-        let ptol = self.settings.primal_tolerance;
-        // Scaled bounds and the simple infeasibility tests, branch-free.
-        let mut infeasible = false;
-        for i in 0..m {
-            let (l, h) = (lo[i], hi[i]);
-            infeasible |= self.hard[i] & (l > h);
-            self.lo_s[i] = l * self.inv_norm[i];
-            self.hi_s[i] = h * self.inv_norm[i];
+        // Rows with `lo > hi` (rare): a hard one is infeasible, a soft one
+        // is handled below.
+        let (mut infeasible, mut crossed) = (false, false);
+        if crossing {
+            for ((&l, &h), &hard) in lo.iter().zip(hi).zip(&self.hard) {
+                infeasible |= hard & (l > h);
+                crossed |= !hard & (l > h);
+            }
         }
-        self.r1.copy_from_slice(&self.r1_base);
+        let ptol = self.settings.primal_tolerance;
+        if self.r1_stale {
+            self.r1.copy_from_slice(&self.r1_base);
+            self.r1_stale = false;
+        }
         self.special = !self.zero_rows.is_empty();
         for &i in &self.zero_rows {
             // A zero row: 0 must lie in [lo, hi] if it is hard.
@@ -630,9 +655,12 @@ impl DualActiveSet {
             }
             (self.lo_s[i], self.hi_s[i]) = (0.0, 0.0);
         }
-        for &i in &self.soft_rows {
+        // Only a soft row with `lo > hi` can have `lo_s > hi_s` (the
+        // scaling by `1 / nu_i > 0` is monotonic).
+        for &i in self.soft_rows.iter().filter(|_| crossed) {
             let (ls, hs) = (self.lo_s[i], self.hi_s[i]);
             if ls > hs && self.norm[i] > 0.0 {
+                self.r1_stale = true;
                 // lo - s <= Gu <= hi + s with lo > hi: the same as the equality
                 // row at the midpoint with rho1 raised by rho2 (lo - hi) / 2.
                 self.r1[i] += self.rho2h[i] * 0.5 * (ls - hs);
@@ -654,7 +682,7 @@ impl DualActiveSet {
     /// span (`cost_basis`), and the terms of the bound on `H u0 + f`.
     fn unconstrained(&mut self, f: &[f64]) {
         let f_max = max_abs(f);
-        let residual = self.basis.project(f, self.check.generation());
+        let residual = self.basis.project(f, f_max, self.check.generation());
         let in_span = residual <= cost_basis::IN_SPAN * f_max;
         // Whether the projection's residual belongs to the coefficients
         // used (not after a direction was added).
@@ -686,8 +714,47 @@ impl DualActiveSet {
     }
 
     fn unconstrained_done(&mut self) {
-        self.u0_max = max_abs(&self.u0);
+        (self.u0_max, self.u0_finite) = max_abs_finite(&self.u0);
         self.u0_fresh = true;
+    }
+
+    /// The unconstrained minimiser (formed, no special rows) as the
+    /// solution if it satisfies every row: the final check (its
+    /// stationarity bounded in O(n), verify module docs) and the outputs
+    /// in one scan of the rows. `None` if a row is violated.
+    fn accept_unconstrained(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Option<SolveInfo> {
+        if !self.u0_finite {
+            self.residual = f64::INFINITY;
+            return Some(self.fallback_unconstrained(QpStatus::NumericalError, 0));
+        }
+        let (feasible, active, rows) = self.unconstrained_rows(lo, hi);
+        if !feasible {
+            return None;
+        }
+        self.drop_working_set();
+        // `u`, `w` are `u0`, `w0` (which the next solve forms again).
+        std::mem::swap(&mut self.u, &mut self.u0);
+        std::mem::swap(&mut self.w, &mut self.w0);
+        self.u0_fresh = false;
+        (self.u_err, self.coef_err) = (0.0, 0.0);
+        self.y.fill(0.0);
+        self.s.fill(0.0);
+        let residual = self.unconstrained_stationarity(f).max(rows);
+        self.residual = if residual.is_nan() {
+            f64::INFINITY
+        } else {
+            residual
+        };
+        let status = if self.residual <= self.settings.check_tolerance {
+            QpStatus::Solved
+        } else {
+            QpStatus::Inaccurate
+        };
+        Some(SolveInfo {
+            status,
+            iterations: 0,
+            active_rows: active,
+        })
     }
 
     /// Whether the unconstrained minimiser satisfies every row.
@@ -701,6 +768,26 @@ impl DualActiveSet {
             ok &= (w - h <= ptol * (1.0 + h.abs())) & (l - w <= ptol * (1.0 + l.abs()));
         }
         ok
+    }
+
+    /// Forgets the working set in O(k): between solves only the working
+    /// and fixed rows are not inactive or have multipliers
+    /// (`state_consistent`).
+    fn drop_working_set(&mut self) {
+        for q in 0..self.ws.len() + self.fixed.len() {
+            let j = if q < self.ws.len() {
+                self.ws[q]
+            } else {
+                self.fixed[q - self.ws.len()]
+            };
+            self.state[j] = RowState::Inactive;
+            self.yh[j] = 0.0;
+        }
+        self.ws.clear();
+        self.fixed.clear();
+        self.factor.clear();
+        self.n_hard = 0;
+        debug_assert!(self.state_consistent());
     }
 
     /// Forgets the working set.
@@ -869,13 +956,32 @@ impl QpSolver for DualActiveSet {
         }
         self.u0_fresh = false;
         let cold = self.predict();
-        if let Some(info) = self.bounds_path(f, lo, hi, cold) {
-            return info;
+        // An empty prediction: the unconstrained minimiser first.
+        let tried = cold && !self.special;
+        if tried {
+            self.unconstrained(f);
+            if let Some(info) = self.accept_unconstrained(f, lo, hi) {
+                return info;
+            }
+        }
+        // The bounds path takes a prediction of simple bounds only, or an
+        // empty one when every row is a simple bound (its passes fix the
+        // violated ones); nothing else.
+        let bounds = !self.special
+            && if cold {
+                self.bounds.all_simple()
+            } else {
+                !self.predicted_general
+            };
+        if bounds {
+            if let Some(info) = self.bounds_path(f, lo, hi, cold) {
+                return info;
+            }
         }
         if !self.u0_fresh {
             self.unconstrained(f);
         }
-        if self.unconstrained_is_feasible() {
+        if !tried && self.unconstrained_is_feasible() {
             self.clear_working_set();
             self.u.copy_from_slice(&self.u0);
             self.w.copy_from_slice(&self.w0);

@@ -279,7 +279,7 @@ impl Largest {
 #[inline]
 fn row_violation(lo: f64, hi: f64, gu: f64, scale: f64) -> f64 {
     let (below, above) = (lo - gu, gu - hi);
-    if below > 0.0 || above > 0.0 {
+    if below.max(above) > 0.0 {
         (below.max(0.0) / (scale + lo.abs())).max(above.max(0.0) / (scale + hi.abs()))
     } else {
         0.0
@@ -378,6 +378,57 @@ impl DualActiveSet {
             worst.offer(row_violation(l, h, gu, scale));
         }
         worst.get()
+    }
+
+    /// The rows at the unconstrained minimiser (`u0`, `w0` of this solve,
+    /// no special rows), in one branch-free scan: whether every row holds
+    /// within the primal tolerance (normalised units, the solver's test),
+    /// the active rows (within the primal tolerance of a bound), and the
+    /// final check's largest row residual (problem units, module docs; a
+    /// point with `y = 0`, `s = 0` has no complementarity or slack
+    /// residual). O(m).
+    pub(super) fn unconstrained_rows(&self, lo: &[f64], hi: &[f64]) -> (bool, u32, f64) {
+        let ptol = self.settings.primal_tolerance;
+        let umax = self.u0_max;
+        let (mut ok, mut active, mut worst) = (true, 0u32, Largest::default());
+        let scaled = self.w0.iter().zip(&self.lo_s).zip(&self.hi_s);
+        let raw = self.norm.iter().zip(&self.check.g_l1).zip(lo).zip(hi);
+        for (((&w, &l), &h), (((&nu, &g_l1), &lo), &hi)) in scaled.zip(raw) {
+            let (tl, th) = (ptol * (1.0 + l.abs()), ptol * (1.0 + h.abs()));
+            // Distances to the bounds (infinite for an infinite bound).
+            let (dl, dh) = (w - l, h - w);
+            ok &= (dl >= -tl) & (dh >= -th);
+            // Given `ok`, `|dl| <= tl` is `dl <= tl`.
+            let near_l = (dl <= tl) & (dl < f64::INFINITY);
+            let near_h = (dh <= th) & (dh < f64::INFINITY);
+            active += u32::from(near_l | near_h);
+            worst.offer(row_violation(lo, hi, w * nu, 1.0 + g_l1 * umax));
+        }
+        (ok, active, worst.get())
+    }
+
+    /// The relative stationarity residual at `u = u0` (`y = 0`): bounded
+    /// (module docs) and formed only if the bound exceeds the tolerance.
+    /// O(n), or O(n^2) when formed.
+    pub(super) fn unconstrained_stationarity(&mut self, f: &[f64]) -> f64 {
+        let umax = self.u0_max;
+        let b = self.u0_bound;
+        let c = &self.check;
+        // `max_i bound_i / scale_i <= max_i bound_i / min_i scale_i`: one
+        // division (the bound stands for the residual, so a larger one is
+        // as sound).
+        let (mut worst, mut least) = (Largest::default(), f64::INFINITY);
+        for ((&fi, &h_l1), &rb) in f.iter().zip(&c.h_l1).zip(&c.residual_bound) {
+            let scale = 1.0 + fi.abs() + h_l1 * umax;
+            least = if scale < least { scale } else { least };
+            worst.offer(rb * b.f_scale + b.residual + h_l1 * b.u_error);
+        }
+        let bound = worst.get() / least;
+        if bound <= self.settings.check_tolerance {
+            bound
+        } else {
+            self.stationarity_residual(f, umax, false)
+        }
     }
 
     /// The relative stationarity residual of `u`, `y`, formed: `H u + f`

@@ -42,39 +42,77 @@ impl DualActiveSet {
     /// The predicted working set of this solve in `state_prev`: the
     /// previous one (shifted if asked), restricted to rows that are still
     /// valid with the current data; all inactive without warm start.
-    /// Returns whether it is empty (a cold start).
+    /// Returns whether it is empty (a cold start); then `state_prev` is
+    /// not written (it may hold an older prediction: readers treat a cold
+    /// start as all inactive). O(k) for the k previous working and fixed
+    /// rows, plus O(m) to clear `state_prev` when k > 0.
     pub(super) fn predict(&mut self) -> bool {
-        let m = self.m;
-        if !self.settings.warm_start {
-            self.state_prev.fill(RowState::Inactive);
+        // Between solves the rows that are not inactive are exactly the
+        // working and the fixed ones, with nonzero multipliers only there.
+        debug_assert!(self.state_consistent());
+        self.predicted_general = false;
+        if !self.settings.warm_start || (self.ws.is_empty() && self.fixed.is_empty()) {
             return true;
         }
+        let m = self.m;
         let stride = self.settings.shift_stride;
         let block = match self.settings.shift_block {
             0 => m,
             b => b,
         };
-        let mut cold = true;
-        // Block by block (no division per row): row i takes the state of
-        // row i + stride of its block, the last `stride` rows their own.
-        let mut start = 0;
-        while start < m {
+        self.state_prev.fill(RowState::Inactive);
+        let (mut cold, mut general) = (true, false);
+        // Row i takes the state of row i + stride of its block, the last
+        // `stride` rows of a block their own: so row j's state goes to
+        // row j - stride if that is in j's block, and stays at j if j is
+        // among the last `stride` rows of its block.
+        for q in 0..self.ws.len() + self.fixed.len() {
+            let j = if q < self.ws.len() {
+                self.ws[q]
+            } else {
+                self.fixed[q - self.ws.len()]
+            };
+            let start = j - j % block;
             let end = (start + block).min(m);
-            for i in start..end {
-                let src = if stride > 0 && i + stride < end {
-                    i + stride
-                } else {
-                    i
-                };
-                self.state_prev[i] = match self.state[src] {
-                    RowState::Inactive => RowState::Inactive,
-                    state => self.validated(i, state),
-                };
-                cold &= self.state_prev[i] == RowState::Inactive;
+            let state = self.state[j];
+            let mut predict_row = |i: usize| {
+                let target = self.validated(i, state);
+                self.state_prev[i] = target;
+                cold &= target == RowState::Inactive;
+                let simple = matches!(target, RowState::Working { quad: false, .. })
+                    && self.bounds.is_simple(i);
+                general |= target != RowState::Inactive && !simple;
+            };
+            if stride > 0 && j >= start + stride {
+                predict_row(j - stride);
             }
-            start = end;
+            if stride == 0 || j + stride >= end {
+                predict_row(j);
+            }
         }
+        self.predicted_general = general;
         cold
+    }
+
+    /// Whether the rows that are not inactive are exactly the working and
+    /// fixed ones and the multipliers are zero elsewhere (the invariant
+    /// between solves that [`Self::predict`] and
+    /// [`Self::drop_working_set`] rest on).
+    pub(super) fn state_consistent(&self) -> bool {
+        let listed = self.ws.len() + self.fixed.len();
+        let mut ok = self
+            .state
+            .iter()
+            .filter(|s| **s != RowState::Inactive)
+            .count()
+            == listed;
+        for &j in self.ws.iter().chain(&self.fixed) {
+            ok &= self.state[j] != RowState::Inactive;
+        }
+        for i in 0..self.m {
+            ok &= self.state[i] != RowState::Inactive || self.yh[i] == 0.0;
+        }
+        ok
     }
 
     /// Builds the starting working set from the prediction of
@@ -86,8 +124,12 @@ impl DualActiveSet {
     pub(super) fn warm_start(&mut self, cold: bool) {
         let m = self.m;
         let warm = self.settings.warm_start;
-        if cold && self.settings.seed_simple_bounds {
-            self.seed_simple_bounds();
+        if cold {
+            // `predict` left `state_prev` unwritten.
+            self.state_prev.fill(RowState::Inactive);
+            if self.settings.seed_simple_bounds {
+                self.seed_simple_bounds();
+            }
         }
         // `state` still describes the factor; `state_prev` is the target.
         self.factor_age += 1;
