@@ -390,10 +390,10 @@ impl DualActiveSet {
     pub(super) fn unconstrained_rows(&self, lo: &[f64], hi: &[f64]) -> (bool, u32, f64) {
         let ptol = self.settings.primal_tolerance;
         let umax = self.u0_max;
-        let (mut ok, mut active, mut worst) = (true, 0u32, Largest::default());
-        let scaled = self.w0.iter().zip(&self.lo_s).zip(&self.hi_s);
-        let raw = self.norm.iter().zip(&self.check.g_l1).zip(lo).zip(hi);
-        for (((&w, &l), &h), (((&nu, &g_l1), &lo), &hi)) in scaled.zip(raw) {
+        // Branch-free loops (they vectorise); the relative row residuals
+        // only if a row is outside its bounds at all (rare).
+        let (mut ok, mut active) = (true, 0u32);
+        for ((&w, &l), &h) in self.w0.iter().zip(&self.lo_s).zip(&self.hi_s) {
             let (tl, th) = (ptol * (1.0 + l.abs()), ptol * (1.0 + h.abs()));
             // Distances to the bounds (infinite for an infinite bound).
             let (dl, dh) = (w - l, h - w);
@@ -402,7 +402,21 @@ impl DualActiveSet {
             let near_l = (dl <= tl) & (dl < f64::INFINITY);
             let near_h = (dh <= th) & (dh < f64::INFINITY);
             active += u32::from(near_l | near_h);
-            worst.offer(row_violation(lo, hi, w * nu, 1.0 + g_l1 * umax));
+        }
+        if !ok {
+            return (false, active, f64::INFINITY);
+        }
+        let rows = self.w0.iter().zip(&self.norm).zip(lo.iter().zip(hi));
+        let mut outside = false;
+        for ((&w, &nu), (&lo, &hi)) in rows.clone() {
+            let gu = w * nu;
+            outside |= (lo > gu) | (gu > hi);
+        }
+        let mut worst = Largest::default();
+        if outside {
+            for (((&w, &nu), (&lo, &hi)), &g_l1) in rows.zip(&self.check.g_l1) {
+                worst.offer(row_violation(lo, hi, w * nu, 1.0 + g_l1 * umax));
+            }
         }
         (ok, active, worst.get())
     }
