@@ -267,6 +267,9 @@ pub struct DualActiveSet {
     state: Vec<RowState>,
     /// Target states while the warm start is built.
     state_prev: Vec<RowState>,
+    /// The rows whose state in `state_prev` is not inactive, in row order
+    /// (written with it by `predict` and the seed of a cold start).
+    targets: Vec<usize>,
     /// Working rows in factor order.
     ws: Vec<usize>,
     /// Fixed rows.
@@ -449,6 +452,7 @@ impl DualActiveSet {
             s: vec![0.0; m],
             state: vec![RowState::Inactive; m],
             state_prev: vec![RowState::Inactive; m],
+            targets: Vec::with_capacity(m),
             ws: Vec::with_capacity(cap),
             fixed: Vec::with_capacity(m),
             factor: GramFactor::new(cap),

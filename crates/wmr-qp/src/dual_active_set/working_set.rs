@@ -61,6 +61,7 @@ impl DualActiveSet {
             b => b,
         };
         self.state_prev.fill(RowState::Inactive);
+        self.targets.clear();
         let (mut cold, mut general) = (true, false);
         // Row i takes the state of row i + stride of its block, the last
         // `stride` rows of a block their own: so row j's state goes to
@@ -79,6 +80,9 @@ impl DualActiveSet {
                 let target = self.validated(i, state);
                 self.state_prev[i] = target;
                 cold &= target == RowState::Inactive;
+                if target != RowState::Inactive {
+                    self.targets.push(i);
+                }
                 let simple = matches!(target, RowState::Working { quad: false, .. })
                     && self.bounds.is_simple(i);
                 general |= target != RowState::Inactive && !simple;
@@ -91,6 +95,8 @@ impl DualActiveSet {
             }
         }
         self.predicted_general = general;
+        // In row order, as `warm_start` appends them.
+        self.targets.sort_unstable();
         cold
     }
 
@@ -122,11 +128,11 @@ impl DualActiveSet {
     /// are removed, rows that enter are appended) unless `G` changed or it
     /// has been updated for [`REBUILD_EVERY`] solves.
     pub(super) fn warm_start(&mut self, cold: bool) {
-        let m = self.m;
         let warm = self.settings.warm_start;
         if cold {
-            // `predict` left `state_prev` unwritten.
+            // `predict` left `state_prev` and `targets` unwritten.
             self.state_prev.fill(RowState::Inactive);
+            self.targets.clear();
             if self.settings.seed_simple_bounds {
                 self.seed_simple_bounds();
             }
@@ -142,9 +148,16 @@ impl DualActiveSet {
                 );
                 if !same_piece {
                     self.remove_at(q);
+                    self.state[j] = RowState::Inactive;
+                    self.yh[j] = 0.0;
                 }
             }
         } else {
+            for q in 0..self.ws.len() {
+                let j = self.ws[q];
+                self.state[j] = RowState::Inactive;
+                self.yh[j] = 0.0;
+            }
             self.ws.clear();
             self.factor.clear();
             self.n_hard = 0;
@@ -154,8 +167,16 @@ impl DualActiveSet {
         for &j in &self.ws {
             self.mark[j] = true;
         }
+        // Only the previous working and fixed rows are not inactive
+        // (`state_consistent`): the rest of the rows need nothing.
+        for q in 0..self.fixed.len() {
+            let j = self.fixed[q];
+            self.state[j] = RowState::Inactive;
+            self.yh[j] = 0.0;
+        }
         self.fixed.clear();
-        for i in 0..m {
+        for t in 0..self.targets.len() {
+            let i = self.targets[t];
             let target = self.state_prev[i];
             self.state[i] = target;
             self.yh[i] = 0.0;
@@ -199,6 +220,7 @@ impl DualActiveSet {
                 continue;
             };
             self.state_prev[i] = RowState::Working { side, quad: false };
+            self.targets.push(i);
         }
     }
 
@@ -663,6 +685,13 @@ impl DualActiveSet {
     pub(super) fn primal(&mut self) {
         let n = self.n;
         self.u.copy_from_slice(&self.u0);
+        if self.ws.is_empty() && self.fixed.is_empty() {
+            // No multiplier: the unconstrained point and its row values.
+            self.w.copy_from_slice(&self.w0);
+            self.u_err = gamma(2) * self.u0_max;
+            self.coef_err = 0.0;
+            return;
+        }
         let (mut terms, mut size) = (0usize, self.u0_max);
         for &j in self.ws.iter().chain(&self.fixed) {
             axpy(-self.yh[j], &self.zc[j * n..(j + 1) * n], &mut self.u);
