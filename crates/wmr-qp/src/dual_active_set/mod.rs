@@ -858,13 +858,20 @@ impl DualActiveSet {
     /// rows (working, fixed, or within the primal tolerance of a bound).
     fn outputs(&mut self, lo: &[f64], hi: &[f64]) -> u32 {
         let ptol = self.settings.primal_tolerance;
+        // Branch-free.
         let mut active = 0;
-        for i in 0..self.m {
-            let w = self.w[i];
-            let (l, h) = (self.lo_s[i], self.hi_s[i]);
-            let near_l = (l.abs() < f64::INFINITY) & ((w - l).abs() <= ptol * (1.0 + l.abs()));
-            let near_h = (h.abs() < f64::INFINITY) & ((w - h).abs() <= ptol * (1.0 + h.abs()));
-            active += u32::from(near_l | near_h | (self.state[i] != RowState::Inactive));
+        let rows = self
+            .w
+            .iter()
+            .zip(&self.lo_s)
+            .zip(&self.hi_s)
+            .zip(&self.state);
+        for (((&w, &l), &h), &state) in rows {
+            // Distances to the bounds, infinite for an infinite bound.
+            let (dl, dh) = ((w - l).abs(), (h - w).abs());
+            let near_l = (dl <= ptol * (1.0 + l.abs())) & (dl < f64::INFINITY);
+            let near_h = (dh <= ptol * (1.0 + h.abs())) & (dh < f64::INFINITY);
+            active += u32::from(near_l | near_h | (state != RowState::Inactive));
         }
         self.y.fill(0.0);
         self.s.fill(0.0);

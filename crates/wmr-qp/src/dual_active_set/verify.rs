@@ -319,16 +319,42 @@ impl DualActiveSet {
             // multiplier can have a slack or a complementarity gap (the
             // outputs are zero elsewhere): a branch-free scan of the row
             // bounds, then those rows in full.
-            let mut rows = Largest::default();
-            for k in 0..m {
-                let gu = self.w[k] * self.norm[k];
-                let scale = 1.0 + c.g_l1[k] * umax;
-                let (l, h, s) = (lo[k], hi[k], self.s[k]);
-                rows.offer(row_violation(l - s, h + s, gu, scale));
+            // The relative row residuals only if a row is outside its
+            // bounds at all (a branch-free scan first).
+            let rows = self
+                .w
+                .iter()
+                .zip(&self.norm)
+                .zip(lo.iter().zip(hi))
+                .zip(&self.s);
+            let mut outside = false;
+            for (((&w, &nu), (&l, &h)), &s) in rows.clone() {
+                let gu = w * nu;
+                outside |= (l - s > gu) | (gu > h + s);
             }
-            worst = worst.max(rows.get());
+            if outside {
+                let mut rows_worst = Largest::default();
+                for ((((&w, &nu), (&l, &h)), &s), &g_l1) in rows.zip(&c.g_l1) {
+                    let scale = 1.0 + g_l1 * umax;
+                    rows_worst.offer(row_violation(l - s, h + s, w * nu, scale));
+                }
+                worst = worst.max(rows_worst.get());
+            }
+            // The rows with a multiplier or a slack: the working and fixed
+            // ones on the dual path (`outputs` writes no other), any row
+            // after the bounds path (`gradient_ready`; its working set is
+            // not listed yet).
+            let (k_ws, k_all) = (self.ws.len(), self.ws.len() + self.fixed.len());
+            let listed = if gradient_ready { m } else { k_all };
             let mut gaps = Largest::default();
-            for k in 0..m {
+            for t in 0..listed {
+                let k = if gradient_ready {
+                    t
+                } else if t < k_ws {
+                    self.ws[t]
+                } else {
+                    self.fixed[t - k_ws]
+                };
                 let y = self.y[k];
                 if self.hard[k] && y != 0.0 {
                     // Complementarity of a hard row (its slack is zero).

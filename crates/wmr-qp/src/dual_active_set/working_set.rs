@@ -715,6 +715,16 @@ impl DualActiveSet {
     fn most_violated(&self) -> Option<(usize, f64, f64)> {
         let ptol = self.settings.primal_tolerance;
         let thr = |b: f64| ptol * (1.0 + b.abs());
+        // A branch-free scan first: if no row at all is outside its bounds
+        // (the last call of most solves), only a fixed row can still ask
+        // to move (inward, or outward onto its slack piece).
+        let mut outside = false;
+        for ((&w, &l), &h) in self.w.iter().zip(&self.lo_s).zip(&self.hi_s) {
+            outside |= (w - h > thr(h)) | (l - w > thr(l));
+        }
+        if !outside && self.fixed.is_empty() {
+            return None;
+        }
         let mut best = None;
         let mut score = 0.0;
         let mut offer = |i: usize, v: f64, dir: f64| {
