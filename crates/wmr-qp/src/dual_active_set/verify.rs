@@ -320,17 +320,20 @@ impl DualActiveSet {
             // outputs are zero elsewhere): a branch-free scan of the row
             // bounds, then those rows in full.
             // The relative row residuals only if a row is outside its
-            // bounds at all (a branch-free scan first).
+            // bounds at all (a branch-free scan first; not after the
+            // bounds path, whose working bounds hold only to rounding).
             let rows = self
                 .w
                 .iter()
                 .zip(&self.norm)
                 .zip(lo.iter().zip(hi))
                 .zip(&self.s);
-            let mut outside = false;
-            for (((&w, &nu), (&l, &h)), &s) in rows.clone() {
-                let gu = w * nu;
-                outside |= (l - s > gu) | (gu > h + s);
+            let mut outside = gradient_ready;
+            if !outside {
+                for (((&w, &nu), (&l, &h)), &s) in rows.clone() {
+                    let gu = w * nu;
+                    outside |= (l - s > gu) | (gu > h + s);
+                }
             }
             if outside {
                 let mut rows_worst = Largest::default();

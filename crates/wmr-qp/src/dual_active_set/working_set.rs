@@ -60,44 +60,69 @@ impl DualActiveSet {
             0 => m,
             b => b,
         };
-        self.state_prev.fill(RowState::Inactive);
         self.targets.clear();
-        let (mut cold, mut general) = (true, false);
-        // Row i takes the state of row i + stride of its block, the last
-        // `stride` rows of a block their own: so row j's state goes to
-        // row j - stride if that is in j's block, and stays at j if j is
-        // among the last `stride` rows of its block.
-        for q in 0..self.ws.len() + self.fixed.len() {
-            let j = if q < self.ws.len() {
-                self.ws[q]
-            } else {
-                self.fixed[q - self.ws.len()]
-            };
-            let start = j - j % block;
-            let end = (start + block).min(m);
-            let state = self.state[j];
-            let mut predict_row = |i: usize| {
-                let target = self.validated(i, state);
-                self.state_prev[i] = target;
-                cold &= target == RowState::Inactive;
-                if target != RowState::Inactive {
-                    self.targets.push(i);
+        let k = self.ws.len() + self.fixed.len();
+        if 4 * k >= m {
+            // Many rows were working: row by row, in row order.
+            let mut start = 0;
+            while start < m {
+                let end = (start + block).min(m);
+                for i in start..end {
+                    let src = if stride > 0 && i + stride < end {
+                        i + stride
+                    } else {
+                        i
+                    };
+                    let target = match self.state[src] {
+                        RowState::Inactive => RowState::Inactive,
+                        state => self.validated(i, state),
+                    };
+                    self.state_prev[i] = target;
+                    if target != RowState::Inactive {
+                        self.targets.push(i);
+                    }
                 }
-                let simple = matches!(target, RowState::Working { quad: false, .. })
-                    && self.bounds.is_simple(i);
-                general |= target != RowState::Inactive && !simple;
-            };
-            if stride > 0 && j >= start + stride {
-                predict_row(j - stride);
+                start = end;
             }
-            if stride == 0 || j + stride >= end {
-                predict_row(j);
+        } else {
+            self.state_prev.fill(RowState::Inactive);
+            // Row i takes the state of row i + stride of its block, the
+            // last `stride` rows of a block their own: so row j's state
+            // goes to row j - stride if that is in j's block, and stays at
+            // j if j is among the last `stride` rows of its block.
+            for q in 0..k {
+                let j = if q < self.ws.len() {
+                    self.ws[q]
+                } else {
+                    self.fixed[q - self.ws.len()]
+                };
+                let start = j - j % block;
+                let end = (start + block).min(m);
+                let state = self.state[j];
+                for (i, takes) in [
+                    (j.wrapping_sub(stride), stride > 0 && j >= start + stride),
+                    (j, stride == 0 || j + stride >= end),
+                ] {
+                    if takes {
+                        let target = self.validated(i, state);
+                        self.state_prev[i] = target;
+                        if target != RowState::Inactive {
+                            self.targets.push(i);
+                        }
+                    }
+                }
             }
+            // In row order, as `warm_start` appends them.
+            self.targets.sort_unstable();
+        }
+        let mut general = false;
+        for &i in &self.targets {
+            let simple = matches!(self.state_prev[i], RowState::Working { quad: false, .. })
+                && self.bounds.is_simple(i);
+            general |= !simple;
         }
         self.predicted_general = general;
-        // In row order, as `warm_start` appends them.
-        self.targets.sort_unstable();
-        cold
+        self.targets.is_empty()
     }
 
     /// Whether the rows that are not inactive are exactly the working and
@@ -225,6 +250,7 @@ impl DualActiveSet {
     }
 
     /// `state` if row `i` can start in it with the current data, else inactive.
+    #[inline]
     fn validated(&self, i: usize, state: RowState) -> RowState {
         if self.norm[i] == 0.0 {
             return RowState::Inactive;
