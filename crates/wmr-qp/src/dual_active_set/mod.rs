@@ -104,14 +104,27 @@
 //! row). A cold start begins from the simple bounds violated by the
 //! unconstrained minimiser ([`DualActiveSetSettings::seed_simple_bounds`]).
 //!
-//! **Bounds path.** Before any of this, a predicted working set (the
-//! warm start above) made of simple bounds only (hard rows with one
-//! nonzero), or empty, is tried in one shot from the reduced system of the
-//! free variables (`bounds_path`); when every row is a simple bound, a
-//! wrong prediction is corrected by up to four primal-dual active-set
-//! passes (release the bounds with a wrong-sign multiplier, fix the violated
-//! ones, solve again). The dual iteration runs only if the point still
-//! fails a multiplier sign, a row or the final check.
+//! **Empty prediction.** When the warm start above predicts no row (most
+//! MPC steps: nothing active), the unconstrained minimiser is tried first:
+//! one branch-free scan of the rows gives its feasibility, its active rows
+//! and the final check's row residuals, the stationarity is bounded in
+//! O(n), and `u`, `w` are `u0`, `w0` (swapped, not copied). The prediction
+//! comes from the working and fixed rows alone, in O(k) (between solves
+//! they are exactly the rows that are not inactive, with the only nonzero
+//! multipliers), and so does the warm start built from it.
+//!
+//! **Bounds path.** Before the dual iteration, a predicted working set
+//! made of simple bounds only (hard rows with one nonzero), or an empty one
+//! when every row is a simple bound, is tried in one shot from the reduced
+//! system of the free variables (`bounds_path`); when every row is a simple
+//! bound, a wrong prediction is corrected by up to four primal-dual
+//! active-set passes (release the bounds with a wrong-sign multiplier, fix
+//! the violated ones, solve again). A prediction with a general row skips
+//! it. The dual iteration runs only if the point still fails a multiplier
+//! sign, a row or the final check. In the dual iteration no product with
+//! `G` is formed while no row has a multiplier (`w = w0`), and the search
+//! for the entering row stops after one branch-free scan when no row is
+//! outside its bounds and none is fixed.
 //!
 //! **Final check.** `Solved` is reported only after the final point passed
 //! a check of the KKT conditions in the problem's own units (`verify`;

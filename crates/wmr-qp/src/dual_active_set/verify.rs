@@ -22,7 +22,10 @@
 //! Numerical Algorithms*, 2nd ed., 2002, Section 3.5),
 //! `H u0 + f = -(H X - I) f - H e` with `|e| <= gamma_n |X| |f|`, so
 //! `|H u0 + f|_i <= (sum_j |R_ij| + 2 gamma_n (|H| |X| 1)_i) max_j |f_j|`.
-//! Only if that bound exceeds the tolerance is `H u0 + f` formed.
+//! Only if that bound exceeds the tolerance is `H u0 + f` formed. (For the
+//! unconstrained point of an empty prediction the relative bound is taken
+//! as `max_i bound_i / min_i scale_i`, one division, never below the
+//! largest `bound_i / scale_i`.)
 //!
 //! **Dual path.** Its `u` is `fl(u0 - sum_j c_j zc_j)` with
 //! `zc_j = fl(H^{-1} G_j' / nu_j)` over the working and fixed rows (then
