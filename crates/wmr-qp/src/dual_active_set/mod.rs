@@ -322,6 +322,9 @@ pub struct DualActiveSet {
     u0_fresh: bool,
     /// Whether every entry of `u0` is finite.
     u0_finite: bool,
+    /// Whether `y` and `s` are all zero (set where they are zeroed for the
+    /// unconstrained point, cleared before any other path of a solve).
+    outputs_zero: bool,
     /// Whether this solve's prediction has a row that is not a working
     /// simple bound (then the bounds path does not apply).
     predicted_general: bool,
@@ -484,6 +487,7 @@ impl DualActiveSet {
             residual: f64::INFINITY,
             u0_fresh: false,
             u0_finite: true,
+            outputs_zero: true,
             predicted_general: false,
             u0_max: 0.0,
             u0_bound: cost_basis::Bound::default(),
@@ -754,8 +758,11 @@ impl DualActiveSet {
         std::mem::swap(&mut self.w, &mut self.w0);
         self.u0_fresh = false;
         (self.u_err, self.coef_err) = (0.0, 0.0);
-        self.y.fill(0.0);
-        self.s.fill(0.0);
+        if !self.outputs_zero {
+            self.y.fill(0.0);
+            self.s.fill(0.0);
+            self.outputs_zero = true;
+        }
         let residual = self.unconstrained_stationarity(f).max(rows);
         self.residual = if residual.is_nan() {
             f64::INFINITY
@@ -988,6 +995,8 @@ impl QpSolver for DualActiveSet {
                 return info;
             }
         }
+        // Every other path writes multipliers and slacks.
+        self.outputs_zero = false;
         // The bounds path takes a prediction of simple bounds only, or an
         // empty one when every row is a simple bound (its passes fix the
         // violated ones); nothing else.
