@@ -150,6 +150,8 @@ mod bounds_path;
 mod cost_basis;
 mod factor;
 mod hessian;
+#[cfg(test)]
+mod prediction_tests;
 mod row_matrix;
 mod settings;
 #[cfg(test)]

@@ -44,8 +44,10 @@ impl DualActiveSet {
     /// valid with the current data; all inactive without warm start.
     /// Returns whether it is empty (a cold start); then `state_prev` is
     /// not written (it may hold an older prediction: readers treat a cold
-    /// start as all inactive). O(k) for the k previous working and fixed
-    /// rows, plus O(m) to clear `state_prev` when k > 0.
+    /// start as all inactive). Built from the k previous working and fixed
+    /// rows (O(k log k) plus a clear of `state_prev`), or row by row when
+    /// `4 k >= m` (both give the same prediction, in `targets` in row
+    /// order); O(1) when k = 0.
     pub(super) fn predict(&mut self) -> bool {
         // Between solves the rows that are not inactive are exactly the
         // working and the fixed ones, with nonzero multipliers only there.
@@ -60,60 +62,12 @@ impl DualActiveSet {
             0 => m,
             b => b,
         };
-        self.targets.clear();
         let k = self.ws.len() + self.fixed.len();
         if 4 * k >= m {
             // Many rows were working: row by row, in row order.
-            let mut start = 0;
-            while start < m {
-                let end = (start + block).min(m);
-                for i in start..end {
-                    let src = if stride > 0 && i + stride < end {
-                        i + stride
-                    } else {
-                        i
-                    };
-                    let target = match self.state[src] {
-                        RowState::Inactive => RowState::Inactive,
-                        state => self.validated(i, state),
-                    };
-                    self.state_prev[i] = target;
-                    if target != RowState::Inactive {
-                        self.targets.push(i);
-                    }
-                }
-                start = end;
-            }
+            self.predict_by_rows(stride, block);
         } else {
-            self.state_prev.fill(RowState::Inactive);
-            // Row i takes the state of row i + stride of its block, the
-            // last `stride` rows of a block their own: so row j's state
-            // goes to row j - stride if that is in j's block, and stays at
-            // j if j is among the last `stride` rows of its block.
-            for q in 0..k {
-                let j = if q < self.ws.len() {
-                    self.ws[q]
-                } else {
-                    self.fixed[q - self.ws.len()]
-                };
-                let start = j - j % block;
-                let end = (start + block).min(m);
-                let state = self.state[j];
-                for (i, takes) in [
-                    (j.wrapping_sub(stride), stride > 0 && j >= start + stride),
-                    (j, stride == 0 || j + stride >= end),
-                ] {
-                    if takes {
-                        let target = self.validated(i, state);
-                        self.state_prev[i] = target;
-                        if target != RowState::Inactive {
-                            self.targets.push(i);
-                        }
-                    }
-                }
-            }
-            // In row order, as `warm_start` appends them.
-            self.targets.sort_unstable();
+            self.predict_by_list(stride, block);
         }
         let mut general = false;
         for &i in &self.targets {
@@ -123,6 +77,69 @@ impl DualActiveSet {
         }
         self.predicted_general = general;
         self.targets.is_empty()
+    }
+
+    /// [`Self::predict`]'s `state_prev` and `targets`, row by row. O(m).
+    pub(super) fn predict_by_rows(&mut self, stride: usize, block: usize) {
+        let m = self.m;
+        self.targets.clear();
+        let mut start = 0;
+        while start < m {
+            let end = (start + block).min(m);
+            for i in start..end {
+                let src = if stride > 0 && i + stride < end {
+                    i + stride
+                } else {
+                    i
+                };
+                let target = match self.state[src] {
+                    RowState::Inactive => RowState::Inactive,
+                    state => self.validated(i, state),
+                };
+                self.state_prev[i] = target;
+                if target != RowState::Inactive {
+                    self.targets.push(i);
+                }
+            }
+            start = end;
+        }
+    }
+
+    /// [`Self::predict`]'s `state_prev` and `targets` from the working and
+    /// fixed rows. O(k log k) plus O(m) to clear `state_prev`.
+    pub(super) fn predict_by_list(&mut self, stride: usize, block: usize) {
+        let m = self.m;
+        let k = self.ws.len() + self.fixed.len();
+        self.targets.clear();
+        self.state_prev.fill(RowState::Inactive);
+        // Row i takes the state of row i + stride of its block, the
+        // last `stride` rows of a block their own: so row j's state
+        // goes to row j - stride if that is in j's block, and stays at
+        // j if j is among the last `stride` rows of its block.
+        for q in 0..k {
+            let j = if q < self.ws.len() {
+                self.ws[q]
+            } else {
+                self.fixed[q - self.ws.len()]
+            };
+            let start = j - j % block;
+            let end = (start + block).min(m);
+            let state = self.state[j];
+            for (i, takes) in [
+                (j.wrapping_sub(stride), stride > 0 && j >= start + stride),
+                (j, stride == 0 || j + stride >= end),
+            ] {
+                if takes {
+                    let target = self.validated(i, state);
+                    self.state_prev[i] = target;
+                    if target != RowState::Inactive {
+                        self.targets.push(i);
+                    }
+                }
+            }
+        }
+        // In row order, as `warm_start` appends them.
+        self.targets.sort_unstable();
     }
 
     /// Whether the rows that are not inactive are exactly the working and
