@@ -104,14 +104,27 @@
 //! row). A cold start begins from the simple bounds violated by the
 //! unconstrained minimiser ([`DualActiveSetSettings::seed_simple_bounds`]).
 //!
-//! **Bounds path.** Before any of this, a predicted working set (the
-//! warm start above) made of simple bounds only (hard rows with one
-//! nonzero), or empty, is tried in one shot from the reduced system of the
-//! free variables (`bounds_path`); when every row is a simple bound, a
-//! wrong prediction is corrected by up to four primal-dual active-set
-//! passes (release the bounds with a wrong-sign multiplier, fix the violated
-//! ones, solve again). The dual iteration runs only if the point still
-//! fails a multiplier sign, a row or the final check.
+//! **Empty prediction.** When the warm start above predicts no row (most
+//! MPC steps: nothing active), the unconstrained minimiser is tried first:
+//! one branch-free scan of the rows gives its feasibility, its active rows
+//! and the final check's row residuals, the stationarity is bounded in
+//! O(n), and `u`, `w` are `u0`, `w0` (swapped, not copied). The prediction
+//! comes from the working and fixed rows alone, in O(k) (between solves
+//! they are exactly the rows that are not inactive, with the only nonzero
+//! multipliers), and so does the warm start built from it.
+//!
+//! **Bounds path.** Before the dual iteration, a predicted working set
+//! made of simple bounds only (hard rows with one nonzero), or an empty one
+//! when every row is a simple bound, is tried in one shot from the reduced
+//! system of the free variables (`bounds_path`); when every row is a simple
+//! bound, a wrong prediction is corrected by up to four primal-dual
+//! active-set passes (release the bounds with a wrong-sign multiplier, fix
+//! the violated ones, solve again). A prediction with a general row skips
+//! it. The dual iteration runs only if the point still fails a multiplier
+//! sign, a row or the final check. In the dual iteration no product with
+//! `G` is formed while no row has a multiplier (`w = w0`), and the search
+//! for the entering row stops after one branch-free scan when no row is
+//! outside its bounds and none is fixed.
 //!
 //! **Final check.** `Solved` is reported only after the final point passed
 //! a check of the KKT conditions in the problem's own units (`verify`;
@@ -137,6 +150,8 @@ mod bounds_path;
 mod cost_basis;
 mod factor;
 mod hessian;
+#[cfg(test)]
+mod prediction_tests;
 mod row_matrix;
 mod settings;
 #[cfg(test)]
@@ -146,7 +161,7 @@ mod working_set;
 
 pub use settings::DualActiveSetSettings;
 
-use factor::{axpy, dot, max_abs, CholeskyFactor, GramFactor};
+use factor::{axpy, dot, max_abs, max_abs_finite, CholeskyFactor, GramFactor};
 use row_matrix::RowMatrix;
 
 /// How a row's slack is priced.
@@ -237,6 +252,9 @@ pub struct DualActiveSet {
     /// solve, and as set up (a soft row with `lo > hi` raises it).
     r1: Vec<f64>,
     r1_base: Vec<f64>,
+    /// Whether `r1` may differ from `r1_base` (a crossed soft row raised
+    /// it, or `r1_base` changed): then `prepare` copies it again.
+    r1_stale: bool,
     /// `rho2h = nu_i^2 rho2_i`.
     rho2h: Vec<f64>,
     /// `1 / rho2h`, zero if `rho2_i = 0`.
@@ -264,6 +282,9 @@ pub struct DualActiveSet {
     state: Vec<RowState>,
     /// Target states while the warm start is built.
     state_prev: Vec<RowState>,
+    /// The rows whose state in `state_prev` is not inactive, in row order
+    /// (written with it by `predict` and the seed of a cold start).
+    targets: Vec<usize>,
     /// Working rows in factor order.
     ws: Vec<usize>,
     /// Fixed rows.
@@ -301,6 +322,14 @@ pub struct DualActiveSet {
     residual: f64,
     /// Whether `u0`, `w0` belong to this solve's `f` already.
     u0_fresh: bool,
+    /// Whether every entry of `u0` is finite.
+    u0_finite: bool,
+    /// Whether `y` and `s` are all zero (set where they are zeroed for the
+    /// unconstrained point, cleared before any other path of a solve).
+    outputs_zero: bool,
+    /// Whether this solve's prediction has a row that is not a working
+    /// simple bound (then the bounds path does not apply).
+    predicted_general: bool,
     /// `max |u0_j|` of the last `unconstrained`, and the terms of the
     /// bound on its `H u0 + f`.
     u0_max: f64,
@@ -425,6 +454,7 @@ impl DualActiveSet {
             hi_s: vec![0.0; m],
             r1: vec![0.0; m],
             r1_base: vec![0.0; m],
+            r1_stale: true,
             rho2h: vec![0.0; m],
             cq: vec![0.0; m],
             hard: Vec::with_capacity(m),
@@ -440,6 +470,7 @@ impl DualActiveSet {
             s: vec![0.0; m],
             state: vec![RowState::Inactive; m],
             state_prev: vec![RowState::Inactive; m],
+            targets: Vec::with_capacity(m),
             ws: Vec::with_capacity(cap),
             fixed: Vec::with_capacity(m),
             factor: GramFactor::new(cap),
@@ -457,6 +488,9 @@ impl DualActiveSet {
             has_certificate: false,
             residual: f64::INFINITY,
             u0_fresh: false,
+            u0_finite: true,
+            outputs_zero: true,
+            predicted_general: false,
             u0_max: 0.0,
             u0_bound: cost_basis::Bound::default(),
             basis: cost_basis::CostBasis::new(n, m),
@@ -574,6 +608,7 @@ impl DualActiveSet {
     fn scale_penalties(&mut self, i: usize) {
         let nu = self.norm[i];
         self.r1_base[i] = if nu > 0.0 { self.rho1[i] * nu } else { 0.0 };
+        self.r1_stale = true;
         self.rho2h[i] = self.rho2[i] * nu * nu;
         self.cq[i] = if self.rho2h[i] > 0.0 {
             1.0 / self.rho2h[i]
@@ -600,27 +635,40 @@ impl DualActiveSet {
         if f.len() != n || lo.len() != m || hi.len() != m {
             return Err(QpStatus::InvalidData);
         }
-        // Branch-free scans (they vectorise).
-        let bad_lo = lo
-            .iter()
-            .fold(false, |a, x| a | x.is_nan() | (*x == f64::INFINITY));
-        let bad_hi = hi
-            .iter()
-            .fold(false, |a, x| a | x.is_nan() | (*x == f64::NEG_INFINITY));
+        // One branch-free scan of the bounds (it vectorises): invalid
+        // bounds, contradictory hard rows, crossed soft rows, and the
+        // scaled bounds.
         let bad_cost = f.iter().fold(false, |a, x| a | !x.is_finite());
-        if bad_lo || bad_hi || bad_cost {
+        let (mut bad, mut crossing) = (bad_cost, false);
+        let rows = lo
+            .iter()
+            .zip(hi)
+            .zip(&self.inv_norm)
+            .zip(self.lo_s.iter_mut().zip(self.hi_s.iter_mut()));
+        for (((&l, &h), &inv), (ls, hs)) in rows {
+            // NaN, `lo = +inf` or `hi = -inf`.
+            bad |= l.is_nan() | h.is_nan() | (l == f64::INFINITY) | (h == f64::NEG_INFINITY);
+            crossing |= l > h;
+            *ls = l * inv;
+            *hs = h * inv;
+        }
+        if bad {
             return Err(QpStatus::InvalidData);
         }
-        let ptol = self.settings.primal_tolerance;
-        // Scaled bounds and the simple infeasibility tests, branch-free.
-        let mut infeasible = false;
-        for i in 0..m {
-            let (l, h) = (lo[i], hi[i]);
-            infeasible |= self.hard[i] & (l > h);
-            self.lo_s[i] = l * self.inv_norm[i];
-            self.hi_s[i] = h * self.inv_norm[i];
+        // Rows with `lo > hi` (rare): a hard one is infeasible, a soft one
+        // is handled below.
+        let (mut infeasible, mut crossed) = (false, false);
+        if crossing {
+            for ((&l, &h), &hard) in lo.iter().zip(hi).zip(&self.hard) {
+                infeasible |= hard & (l > h);
+                crossed |= !hard & (l > h);
+            }
         }
-        self.r1.copy_from_slice(&self.r1_base);
+        let ptol = self.settings.primal_tolerance;
+        if self.r1_stale {
+            self.r1.copy_from_slice(&self.r1_base);
+            self.r1_stale = false;
+        }
         self.special = !self.zero_rows.is_empty();
         for &i in &self.zero_rows {
             // A zero row: 0 must lie in [lo, hi] if it is hard.
@@ -630,9 +678,12 @@ impl DualActiveSet {
             }
             (self.lo_s[i], self.hi_s[i]) = (0.0, 0.0);
         }
-        for &i in &self.soft_rows {
+        // Only a soft row with `lo > hi` can have `lo_s > hi_s` (the
+        // scaling by `1 / nu_i > 0` is monotonic).
+        for &i in self.soft_rows.iter().filter(|_| crossed) {
             let (ls, hs) = (self.lo_s[i], self.hi_s[i]);
             if ls > hs && self.norm[i] > 0.0 {
+                self.r1_stale = true;
                 // lo - s <= Gu <= hi + s with lo > hi: the same as the equality
                 // row at the midpoint with rho1 raised by rho2 (lo - hi) / 2.
                 self.r1[i] += self.rho2h[i] * 0.5 * (ls - hs);
@@ -654,7 +705,7 @@ impl DualActiveSet {
     /// span (`cost_basis`), and the terms of the bound on `H u0 + f`.
     fn unconstrained(&mut self, f: &[f64]) {
         let f_max = max_abs(f);
-        let residual = self.basis.project(f, self.check.generation());
+        let residual = self.basis.project(f, f_max, self.check.generation());
         let in_span = residual <= cost_basis::IN_SPAN * f_max;
         // Whether the projection's residual belongs to the coefficients
         // used (not after a direction was added).
@@ -686,8 +737,50 @@ impl DualActiveSet {
     }
 
     fn unconstrained_done(&mut self) {
-        self.u0_max = max_abs(&self.u0);
+        (self.u0_max, self.u0_finite) = max_abs_finite(&self.u0);
         self.u0_fresh = true;
+    }
+
+    /// The unconstrained minimiser (formed, no special rows) as the
+    /// solution if it satisfies every row: the final check (its
+    /// stationarity bounded in O(n), verify module docs) and the outputs
+    /// in one scan of the rows. `None` if a row is violated.
+    fn accept_unconstrained(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Option<SolveInfo> {
+        if !self.u0_finite {
+            self.residual = f64::INFINITY;
+            return Some(self.fallback_unconstrained(QpStatus::NumericalError, 0));
+        }
+        let (feasible, active, rows) = self.unconstrained_rows(lo, hi);
+        if !feasible {
+            return None;
+        }
+        self.drop_working_set();
+        // `u`, `w` are `u0`, `w0` (which the next solve forms again).
+        std::mem::swap(&mut self.u, &mut self.u0);
+        std::mem::swap(&mut self.w, &mut self.w0);
+        self.u0_fresh = false;
+        (self.u_err, self.coef_err) = (0.0, 0.0);
+        if !self.outputs_zero {
+            self.y.fill(0.0);
+            self.s.fill(0.0);
+            self.outputs_zero = true;
+        }
+        let residual = self.unconstrained_stationarity(f).max(rows);
+        self.residual = if residual.is_nan() {
+            f64::INFINITY
+        } else {
+            residual
+        };
+        let status = if self.residual <= self.settings.check_tolerance {
+            QpStatus::Solved
+        } else {
+            QpStatus::Inaccurate
+        };
+        Some(SolveInfo {
+            status,
+            iterations: 0,
+            active_rows: active,
+        })
     }
 
     /// Whether the unconstrained minimiser satisfies every row.
@@ -701,6 +794,26 @@ impl DualActiveSet {
             ok &= (w - h <= ptol * (1.0 + h.abs())) & (l - w <= ptol * (1.0 + l.abs()));
         }
         ok
+    }
+
+    /// Forgets the working set in O(k): between solves only the working
+    /// and fixed rows are not inactive or have multipliers
+    /// (`state_consistent`).
+    fn drop_working_set(&mut self) {
+        for q in 0..self.ws.len() + self.fixed.len() {
+            let j = if q < self.ws.len() {
+                self.ws[q]
+            } else {
+                self.fixed[q - self.ws.len()]
+            };
+            self.state[j] = RowState::Inactive;
+            self.yh[j] = 0.0;
+        }
+        self.ws.clear();
+        self.fixed.clear();
+        self.factor.clear();
+        self.n_hard = 0;
+        debug_assert!(self.state_consistent());
     }
 
     /// Forgets the working set.
@@ -767,13 +880,20 @@ impl DualActiveSet {
     /// rows (working, fixed, or within the primal tolerance of a bound).
     fn outputs(&mut self, lo: &[f64], hi: &[f64]) -> u32 {
         let ptol = self.settings.primal_tolerance;
+        // Branch-free.
         let mut active = 0;
-        for i in 0..self.m {
-            let w = self.w[i];
-            let (l, h) = (self.lo_s[i], self.hi_s[i]);
-            let near_l = (l.abs() < f64::INFINITY) & ((w - l).abs() <= ptol * (1.0 + l.abs()));
-            let near_h = (h.abs() < f64::INFINITY) & ((w - h).abs() <= ptol * (1.0 + h.abs()));
-            active += u32::from(near_l | near_h | (self.state[i] != RowState::Inactive));
+        let rows = self
+            .w
+            .iter()
+            .zip(&self.lo_s)
+            .zip(&self.hi_s)
+            .zip(&self.state);
+        for (((&w, &l), &h), &state) in rows {
+            // Distances to the bounds, infinite for an infinite bound.
+            let (dl, dh) = ((w - l).abs(), (h - w).abs());
+            let near_l = (dl <= ptol * (1.0 + l.abs())) & (dl < f64::INFINITY);
+            let near_h = (dh <= ptol * (1.0 + h.abs())) & (dh < f64::INFINITY);
+            active += u32::from(near_l | near_h | (state != RowState::Inactive));
         }
         self.y.fill(0.0);
         self.s.fill(0.0);
@@ -869,13 +989,34 @@ impl QpSolver for DualActiveSet {
         }
         self.u0_fresh = false;
         let cold = self.predict();
-        if let Some(info) = self.bounds_path(f, lo, hi, cold) {
-            return info;
+        // An empty prediction: the unconstrained minimiser first.
+        let tried = cold && !self.special;
+        if tried {
+            self.unconstrained(f);
+            if let Some(info) = self.accept_unconstrained(f, lo, hi) {
+                return info;
+            }
+        }
+        // Every other path writes multipliers and slacks.
+        self.outputs_zero = false;
+        // The bounds path takes a prediction of simple bounds only, or an
+        // empty one when every row is a simple bound (its passes fix the
+        // violated ones); nothing else.
+        let bounds = !self.special
+            && if cold {
+                self.bounds.all_simple()
+            } else {
+                !self.predicted_general
+            };
+        if bounds {
+            if let Some(info) = self.bounds_path(f, lo, hi, cold) {
+                return info;
+            }
         }
         if !self.u0_fresh {
             self.unconstrained(f);
         }
-        if self.unconstrained_is_feasible() {
+        if !tried && self.unconstrained_is_feasible() {
             self.clear_working_set();
             self.u.copy_from_slice(&self.u0);
             self.w.copy_from_slice(&self.w0);

@@ -22,7 +22,10 @@
 //! Numerical Algorithms*, 2nd ed., 2002, Section 3.5),
 //! `H u0 + f = -(H X - I) f - H e` with `|e| <= gamma_n |X| |f|`, so
 //! `|H u0 + f|_i <= (sum_j |R_ij| + 2 gamma_n (|H| |X| 1)_i) max_j |f_j|`.
-//! Only if that bound exceeds the tolerance is `H u0 + f` formed.
+//! Only if that bound exceeds the tolerance is `H u0 + f` formed. (For the
+//! unconstrained point of an empty prediction the relative bound is taken
+//! as `max_i bound_i / min_i scale_i`, one division, never below the
+//! largest `bound_i / scale_i`.)
 //!
 //! **Dual path.** Its `u` is `fl(u0 - sum_j c_j zc_j)` with
 //! `zc_j = fl(H^{-1} G_j' / nu_j)` over the working and fixed rows (then
@@ -279,7 +282,7 @@ impl Largest {
 #[inline]
 fn row_violation(lo: f64, hi: f64, gu: f64, scale: f64) -> f64 {
     let (below, above) = (lo - gu, gu - hi);
-    if below > 0.0 || above > 0.0 {
+    if below.max(above) > 0.0 {
         (below.max(0.0) / (scale + lo.abs())).max(above.max(0.0) / (scale + hi.abs()))
     } else {
         0.0
@@ -319,16 +322,45 @@ impl DualActiveSet {
             // multiplier can have a slack or a complementarity gap (the
             // outputs are zero elsewhere): a branch-free scan of the row
             // bounds, then those rows in full.
-            let mut rows = Largest::default();
-            for k in 0..m {
-                let gu = self.w[k] * self.norm[k];
-                let scale = 1.0 + c.g_l1[k] * umax;
-                let (l, h, s) = (lo[k], hi[k], self.s[k]);
-                rows.offer(row_violation(l - s, h + s, gu, scale));
+            // The relative row residuals only if a row is outside its
+            // bounds at all (a branch-free scan first; not after the
+            // bounds path, whose working bounds hold only to rounding).
+            let rows = self
+                .w
+                .iter()
+                .zip(&self.norm)
+                .zip(lo.iter().zip(hi))
+                .zip(&self.s);
+            let mut outside = gradient_ready;
+            if !outside {
+                for (((&w, &nu), (&l, &h)), &s) in rows.clone() {
+                    let gu = w * nu;
+                    outside |= (l - s > gu) | (gu > h + s);
+                }
             }
-            worst = worst.max(rows.get());
+            if outside {
+                let mut rows_worst = Largest::default();
+                for ((((&w, &nu), (&l, &h)), &s), &g_l1) in rows.zip(&c.g_l1) {
+                    let scale = 1.0 + g_l1 * umax;
+                    rows_worst.offer(row_violation(l - s, h + s, w * nu, scale));
+                }
+                worst = worst.max(rows_worst.get());
+            }
+            // The rows with a multiplier or a slack: the working and fixed
+            // ones on the dual path (`outputs` writes no other), any row
+            // after the bounds path (`gradient_ready`; its working set is
+            // not listed yet).
+            let (k_ws, k_all) = (self.ws.len(), self.ws.len() + self.fixed.len());
+            let listed = if gradient_ready { m } else { k_all };
             let mut gaps = Largest::default();
-            for k in 0..m {
+            for t in 0..listed {
+                let k = if gradient_ready {
+                    t
+                } else if t < k_ws {
+                    self.ws[t]
+                } else {
+                    self.fixed[t - k_ws]
+                };
                 let y = self.y[k];
                 if self.hard[k] && y != 0.0 {
                     // Complementarity of a hard row (its slack is zero).
@@ -378,6 +410,71 @@ impl DualActiveSet {
             worst.offer(row_violation(l, h, gu, scale));
         }
         worst.get()
+    }
+
+    /// The rows at the unconstrained minimiser (`u0`, `w0` of this solve,
+    /// no special rows), in one branch-free scan: whether every row holds
+    /// within the primal tolerance (normalised units, the solver's test),
+    /// the active rows (within the primal tolerance of a bound), and the
+    /// final check's largest row residual (problem units, module docs; a
+    /// point with `y = 0`, `s = 0` has no complementarity or slack
+    /// residual). O(m).
+    pub(super) fn unconstrained_rows(&self, lo: &[f64], hi: &[f64]) -> (bool, u32, f64) {
+        let ptol = self.settings.primal_tolerance;
+        let umax = self.u0_max;
+        // Branch-free loops (they vectorise); the relative row residuals
+        // only if a row is outside its bounds at all (rare).
+        let (mut ok, mut active) = (true, 0u32);
+        for ((&w, &l), &h) in self.w0.iter().zip(&self.lo_s).zip(&self.hi_s) {
+            let (tl, th) = (ptol * (1.0 + l.abs()), ptol * (1.0 + h.abs()));
+            // Distances to the bounds (infinite for an infinite bound).
+            let (dl, dh) = (w - l, h - w);
+            ok &= (dl >= -tl) & (dh >= -th);
+            // Given `ok`, `|dl| <= tl` is `dl <= tl`.
+            let near_l = (dl <= tl) & (dl < f64::INFINITY);
+            let near_h = (dh <= th) & (dh < f64::INFINITY);
+            active += u32::from(near_l | near_h);
+        }
+        if !ok {
+            return (false, active, f64::INFINITY);
+        }
+        let rows = self.w0.iter().zip(&self.norm).zip(lo.iter().zip(hi));
+        let mut outside = false;
+        for ((&w, &nu), (&lo, &hi)) in rows.clone() {
+            let gu = w * nu;
+            outside |= (lo > gu) | (gu > hi);
+        }
+        let mut worst = Largest::default();
+        if outside {
+            for (((&w, &nu), (&lo, &hi)), &g_l1) in rows.zip(&self.check.g_l1) {
+                worst.offer(row_violation(lo, hi, w * nu, 1.0 + g_l1 * umax));
+            }
+        }
+        (ok, active, worst.get())
+    }
+
+    /// The relative stationarity residual at `u = u0` (`y = 0`): bounded
+    /// (module docs) and formed only if the bound exceeds the tolerance.
+    /// O(n), or O(n^2) when formed.
+    pub(super) fn unconstrained_stationarity(&mut self, f: &[f64]) -> f64 {
+        let umax = self.u0_max;
+        let b = self.u0_bound;
+        let c = &self.check;
+        // `max_i bound_i / scale_i <= max_i bound_i / min_i scale_i`: one
+        // division (the bound stands for the residual, so a larger one is
+        // as sound).
+        let (mut worst, mut least) = (Largest::default(), f64::INFINITY);
+        for ((&fi, &h_l1), &rb) in f.iter().zip(&c.h_l1).zip(&c.residual_bound) {
+            let scale = 1.0 + fi.abs() + h_l1 * umax;
+            least = if scale < least { scale } else { least };
+            worst.offer(rb * b.f_scale + b.residual + h_l1 * b.u_error);
+        }
+        let bound = worst.get() / least;
+        if bound <= self.settings.check_tolerance {
+            bound
+        } else {
+            self.stationarity_residual(f, umax, false)
+        }
     }
 
     /// The relative stationarity residual of `u`, `y`, formed: `H u + f`

@@ -42,21 +42,47 @@ impl DualActiveSet {
     /// The predicted working set of this solve in `state_prev`: the
     /// previous one (shifted if asked), restricted to rows that are still
     /// valid with the current data; all inactive without warm start.
-    /// Returns whether it is empty (a cold start).
+    /// Returns whether it is empty (a cold start); then `state_prev` is
+    /// not written (it may hold an older prediction: readers treat a cold
+    /// start as all inactive). Built from the k previous working and fixed
+    /// rows (O(k log k) plus a clear of `state_prev`), or row by row when
+    /// `4 k >= m` (both give the same prediction, in `targets` in row
+    /// order); O(1) when k = 0.
     pub(super) fn predict(&mut self) -> bool {
-        let m = self.m;
-        if !self.settings.warm_start {
-            self.state_prev.fill(RowState::Inactive);
+        // Between solves the rows that are not inactive are exactly the
+        // working and the fixed ones, with nonzero multipliers only there.
+        debug_assert!(self.state_consistent());
+        self.predicted_general = false;
+        if !self.settings.warm_start || (self.ws.is_empty() && self.fixed.is_empty()) {
             return true;
         }
+        let m = self.m;
         let stride = self.settings.shift_stride;
         let block = match self.settings.shift_block {
             0 => m,
             b => b,
         };
-        let mut cold = true;
-        // Block by block (no division per row): row i takes the state of
-        // row i + stride of its block, the last `stride` rows their own.
+        let k = self.ws.len() + self.fixed.len();
+        if 4 * k >= m {
+            // Many rows were working: row by row, in row order.
+            self.predict_by_rows(stride, block);
+        } else {
+            self.predict_by_list(stride, block);
+        }
+        let mut general = false;
+        for &i in &self.targets {
+            let simple = matches!(self.state_prev[i], RowState::Working { quad: false, .. })
+                && self.bounds.is_simple(i);
+            general |= !simple;
+        }
+        self.predicted_general = general;
+        self.targets.is_empty()
+    }
+
+    /// [`Self::predict`]'s `state_prev` and `targets`, row by row. O(m).
+    pub(super) fn predict_by_rows(&mut self, stride: usize, block: usize) {
+        let m = self.m;
+        self.targets.clear();
         let mut start = 0;
         while start < m {
             let end = (start + block).min(m);
@@ -66,15 +92,75 @@ impl DualActiveSet {
                 } else {
                     i
                 };
-                self.state_prev[i] = match self.state[src] {
+                let target = match self.state[src] {
                     RowState::Inactive => RowState::Inactive,
                     state => self.validated(i, state),
                 };
-                cold &= self.state_prev[i] == RowState::Inactive;
+                self.state_prev[i] = target;
+                if target != RowState::Inactive {
+                    self.targets.push(i);
+                }
             }
             start = end;
         }
-        cold
+    }
+
+    /// [`Self::predict`]'s `state_prev` and `targets` from the working and
+    /// fixed rows. O(k log k) plus O(m) to clear `state_prev`.
+    pub(super) fn predict_by_list(&mut self, stride: usize, block: usize) {
+        let m = self.m;
+        let k = self.ws.len() + self.fixed.len();
+        self.targets.clear();
+        self.state_prev.fill(RowState::Inactive);
+        // Row i takes the state of row i + stride of its block, the
+        // last `stride` rows of a block their own: so row j's state
+        // goes to row j - stride if that is in j's block, and stays at
+        // j if j is among the last `stride` rows of its block.
+        for q in 0..k {
+            let j = if q < self.ws.len() {
+                self.ws[q]
+            } else {
+                self.fixed[q - self.ws.len()]
+            };
+            let start = j - j % block;
+            let end = (start + block).min(m);
+            let state = self.state[j];
+            for (i, takes) in [
+                (j.wrapping_sub(stride), stride > 0 && j >= start + stride),
+                (j, stride == 0 || j + stride >= end),
+            ] {
+                if takes {
+                    let target = self.validated(i, state);
+                    self.state_prev[i] = target;
+                    if target != RowState::Inactive {
+                        self.targets.push(i);
+                    }
+                }
+            }
+        }
+        // In row order, as `warm_start` appends them.
+        self.targets.sort_unstable();
+    }
+
+    /// Whether the rows that are not inactive are exactly the working and
+    /// fixed ones and the multipliers are zero elsewhere (the invariant
+    /// between solves that [`Self::predict`] and
+    /// [`Self::drop_working_set`] rest on).
+    pub(super) fn state_consistent(&self) -> bool {
+        let listed = self.ws.len() + self.fixed.len();
+        let mut ok = self
+            .state
+            .iter()
+            .filter(|s| **s != RowState::Inactive)
+            .count()
+            == listed;
+        for &j in self.ws.iter().chain(&self.fixed) {
+            ok &= self.state[j] != RowState::Inactive;
+        }
+        for i in 0..self.m {
+            ok &= self.state[i] != RowState::Inactive || self.yh[i] == 0.0;
+        }
+        ok
     }
 
     /// Builds the starting working set from the prediction of
@@ -84,10 +170,14 @@ impl DualActiveSet {
     /// are removed, rows that enter are appended) unless `G` changed or it
     /// has been updated for [`REBUILD_EVERY`] solves.
     pub(super) fn warm_start(&mut self, cold: bool) {
-        let m = self.m;
         let warm = self.settings.warm_start;
-        if cold && self.settings.seed_simple_bounds {
-            self.seed_simple_bounds();
+        if cold {
+            // `predict` left `state_prev` and `targets` unwritten.
+            self.state_prev.fill(RowState::Inactive);
+            self.targets.clear();
+            if self.settings.seed_simple_bounds {
+                self.seed_simple_bounds();
+            }
         }
         // `state` still describes the factor; `state_prev` is the target.
         self.factor_age += 1;
@@ -100,9 +190,16 @@ impl DualActiveSet {
                 );
                 if !same_piece {
                     self.remove_at(q);
+                    self.state[j] = RowState::Inactive;
+                    self.yh[j] = 0.0;
                 }
             }
         } else {
+            for q in 0..self.ws.len() {
+                let j = self.ws[q];
+                self.state[j] = RowState::Inactive;
+                self.yh[j] = 0.0;
+            }
             self.ws.clear();
             self.factor.clear();
             self.n_hard = 0;
@@ -112,8 +209,16 @@ impl DualActiveSet {
         for &j in &self.ws {
             self.mark[j] = true;
         }
+        // Only the previous working and fixed rows are not inactive
+        // (`state_consistent`): the rest of the rows need nothing.
+        for q in 0..self.fixed.len() {
+            let j = self.fixed[q];
+            self.state[j] = RowState::Inactive;
+            self.yh[j] = 0.0;
+        }
         self.fixed.clear();
-        for i in 0..m {
+        for t in 0..self.targets.len() {
+            let i = self.targets[t];
             let target = self.state_prev[i];
             self.state[i] = target;
             self.yh[i] = 0.0;
@@ -157,10 +262,12 @@ impl DualActiveSet {
                 continue;
             };
             self.state_prev[i] = RowState::Working { side, quad: false };
+            self.targets.push(i);
         }
     }
 
     /// `state` if row `i` can start in it with the current data, else inactive.
+    #[inline]
     fn validated(&self, i: usize, state: RowState) -> RowState {
         if self.norm[i] == 0.0 {
             return RowState::Inactive;
@@ -621,6 +728,13 @@ impl DualActiveSet {
     pub(super) fn primal(&mut self) {
         let n = self.n;
         self.u.copy_from_slice(&self.u0);
+        if self.ws.is_empty() && self.fixed.is_empty() {
+            // No multiplier: the unconstrained point and its row values.
+            self.w.copy_from_slice(&self.w0);
+            self.u_err = gamma(2) * self.u0_max;
+            self.coef_err = 0.0;
+            return;
+        }
         let (mut terms, mut size) = (0usize, self.u0_max);
         for &j in self.ws.iter().chain(&self.fixed) {
             axpy(-self.yh[j], &self.zc[j * n..(j + 1) * n], &mut self.u);
@@ -644,6 +758,16 @@ impl DualActiveSet {
     fn most_violated(&self) -> Option<(usize, f64, f64)> {
         let ptol = self.settings.primal_tolerance;
         let thr = |b: f64| ptol * (1.0 + b.abs());
+        // A branch-free scan first: if no row at all is outside its bounds
+        // (the last call of most solves), only a fixed row can still ask
+        // to move (inward, or outward onto its slack piece).
+        let mut outside = false;
+        for ((&w, &l), &h) in self.w.iter().zip(&self.lo_s).zip(&self.hi_s) {
+            outside |= (w - h > thr(h)) | (l - w > thr(l));
+        }
+        if !outside && self.fixed.is_empty() {
+            return None;
+        }
         let mut best = None;
         let mut score = 0.0;
         let mut offer = |i: usize, v: f64, dir: f64| {
