@@ -9,12 +9,14 @@
 //! H_FF u_F = -(f_F + H_FB u_B)
 //! ```
 //!
-//! by a Cholesky factor of `H_FF` (kept while `F` recurs; for `F` = all
-//! variables the factor of `H` itself), and the multipliers of the working
+//! by a Cholesky factor of `H_FF` (`reduced_factor`: a leading block of a
+//! factor of `H` when `F` is the first or the last variables, else formed
+//! and kept while `F` recurs), and the multipliers of the working
 //! bounds come from stationarity, `y_i = -(H u + f)_c / g_i`. If every
 //! multiplier has the sign of its side, every other row holds and the final
 //! check passes, that is the solution: no Gram matrix, no factor updates,
-//! O(|F|^2 + |F||B| + n^2 + nnz(G)) (plus O(|F|^3) when `F` changed).
+//! O(|F|^2 + |F||B| + n^2 + nnz(G)) (plus O(|F|^3) when an `F` that is
+//! not at an edge changed).
 //!
 //! **Passes.** When every row of `G` is a simple bound (an input-bounded
 //! MPC) a wrong prediction is corrected in place, as a primal-dual active
@@ -32,6 +34,7 @@
 //! shifted working set, or nothing active.
 
 use super::factor::max_abs;
+use super::reduced_factor::ReducedFactor;
 use super::{DualActiveSet, RowState, Side};
 use crate::problem::{QpStatus, SolveInfo};
 
@@ -62,13 +65,8 @@ pub(super) struct BoundsPath {
     fixed: Vec<usize>,
     n_free: usize,
     n_fixed: usize,
-    /// The free set of `factor` (first `n_factored` entries), and whether
-    /// `factor` holds it.
-    factored: Vec<usize>,
-    n_factored: usize,
-    factor_valid: bool,
-    /// Cholesky factor of `H_FF` (row-major, stride `|F|`).
-    factor: Vec<f64>,
+    /// Factors of `H_FF`.
+    reduced: ReducedFactor,
     /// Right-hand side / solution of the reduced system.
     rhs: Vec<f64>,
     /// Whether every row is a hard simple bound (then `G u` needs no
@@ -89,18 +87,15 @@ impl BoundsPath {
             fixed: vec![0; n],
             n_free: 0,
             n_fixed: 0,
-            factored: vec![0; n],
-            n_factored: 0,
-            factor_valid: false,
-            factor: vec![0.0; n * n],
+            reduced: ReducedFactor::new(n),
             rhs: vec![0.0; n],
             all_simple: false,
         }
     }
 
-    /// Forgets the cached factor of `H_FF` (after `H` changed).
+    /// Forgets the factors of `H_FF` (after `H` changed).
     pub(super) fn invalidate_factor(&mut self) {
-        self.factor_valid = false;
+        self.reduced.invalidate();
     }
 
     /// Records row `i` (`raw`, its nonzeros in `span`).
@@ -111,60 +106,6 @@ impl BoundsPath {
         self.coef[i] = if simple { raw[a] } else { 0.0 };
         self.inv_coef[i] = if simple { 1.0 / raw[a] } else { 0.0 };
         self.all_simple = self.col.iter().all(|&c| c != NONE);
-    }
-}
-
-/// Cholesky factorization in place of the row-major `k x k` matrix `a`
-/// (lower triangle), row by row; the diagonal holds `1 / L_jj` (one
-/// division per row, none in the solves). Returns false if a pivot is not
-/// positive.
-fn cholesky_in_place(a: &mut [f64], k: usize) -> bool {
-    for j in 0..k {
-        let (head, tail) = a.split_at_mut(j * k);
-        let row_j = &mut tail[..=j];
-        for i in 0..j {
-            let row_i = &head[i * k..i * k + i + 1];
-            let (done, rest) = row_j.split_at_mut(i);
-            let mut s = rest[0];
-            for (a, b) in row_i[..i].iter().zip(done.iter()) {
-                s -= a * b;
-            }
-            rest[0] = s * row_i[i];
-        }
-        let mut d = row_j[j];
-        for &x in &row_j[..j] {
-            d -= x * x;
-        }
-        // NaN fails too.
-        if d.is_nan() || d <= 0.0 {
-            return false;
-        }
-        row_j[j] = 1.0 / d.sqrt();
-    }
-    true
-}
-
-/// Solves `L L' x = b` in place for the row-major lower factor `l` (`k x k`,
-/// diagonal inverted) of [`cholesky_in_place`].
-fn cholesky_solve(l: &[f64], k: usize, x: &mut [f64]) {
-    let x = &mut x[..k];
-    for r in 0..k {
-        let row = &l[r * k..r * k + r + 1];
-        let (done, rest) = x.split_at_mut(r);
-        let mut s = rest[0];
-        for (a, b) in row[..r].iter().zip(done.iter()) {
-            s -= a * b;
-        }
-        rest[0] = s * row[r];
-    }
-    for r in (0..k).rev() {
-        let row = &l[r * k..r * k + r + 1];
-        let (head, rest) = x.split_at_mut(r);
-        let xr = rest[0] * row[r];
-        rest[0] = xr;
-        for (a, b) in head.iter_mut().zip(&row[..r]) {
-            *a -= b * xr;
-        }
     }
 }
 
@@ -277,23 +218,10 @@ impl DualActiveSet {
                 }
                 bp.rhs[t] = -(f[r] + coupled);
             }
-            let same = bp.factor_valid && bp.n_factored == k && bp.factored[..k] == *free;
-            if !same {
-                for (t, &r) in free.iter().enumerate() {
-                    let row = &h[r * n..(r + 1) * n];
-                    let dst = &mut bp.factor[t * k..(t + 1) * k];
-                    for (d, &c) in dst.iter_mut().zip(free) {
-                        *d = row[c];
-                    }
-                }
-                bp.factored[..k].copy_from_slice(free);
-                bp.n_factored = k;
-                bp.factor_valid = cholesky_in_place(&mut bp.factor[..k * k], k);
-                if !bp.factor_valid {
-                    return Pass::Decline;
-                }
+            if !bp.reduced.prepare(h, free) {
+                return Pass::Decline;
             }
-            cholesky_solve(&bp.factor[..k * k], k, &mut bp.rhs[..k]);
+            bp.reduced.solve(&mut bp.rhs[..k]);
             for (&r, &x) in bp.free[..k].iter().zip(&bp.rhs[..k]) {
                 self.u[r] = x;
             }

@@ -137,6 +137,7 @@ mod bounds_path;
 mod cost_basis;
 mod factor;
 mod hessian;
+mod reduced_factor;
 mod row_matrix;
 mod settings;
 #[cfg(test)]
