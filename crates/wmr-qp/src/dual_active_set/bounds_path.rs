@@ -33,6 +33,7 @@
 //! start is right or nearly right: input saturation predicted by the
 //! shifted working set, or nothing active.
 
+use super::bounds_check::Gradient;
 use super::factor::max_abs;
 use super::reduced_factor::ReducedFactor;
 use super::{DualActiveSet, RowState, Side};
@@ -49,24 +50,26 @@ pub(super) const MAX_PASSES: u32 = 4;
 pub(super) struct BoundsPath {
     /// Per row: the column of its one nonzero if it is a hard simple bound,
     /// else [`NONE`]; and that nonzero.
-    col: Vec<usize>,
-    coef: Vec<f64>,
+    pub(super) col: Vec<usize>,
+    pub(super) coef: Vec<f64>,
     /// `1 / coef` (zero where `coef` is).
     inv_coef: Vec<f64>,
     /// Per variable: the working bound row fixing it, or [`NONE`], and the
     /// side it is fixed at.
-    var_row: Vec<usize>,
-    var_side: Vec<Side>,
+    pub(super) var_row: Vec<usize>,
+    pub(super) var_side: Vec<Side>,
     /// Per row: whether it is a working bound of this pass.
     working: Vec<bool>,
     /// Free and fixed variables of this pass (the first `n_free`,
     /// `n_fixed` entries; plain arrays: no capacity checks per entry).
-    free: Vec<usize>,
-    fixed: Vec<usize>,
-    n_free: usize,
-    n_fixed: usize,
+    pub(super) free: Vec<usize>,
+    pub(super) fixed: Vec<usize>,
+    pub(super) n_free: usize,
+    pub(super) n_fixed: usize,
     /// Factors of `H_FF`.
     reduced: ReducedFactor,
+    /// `H u + f` and the cached `H_B u_B`.
+    pub(super) gradient: Gradient,
     /// Right-hand side / solution of the reduced system.
     rhs: Vec<f64>,
     /// Whether every row is a hard simple bound (then `G u` needs no
@@ -88,6 +91,7 @@ impl BoundsPath {
             n_free: 0,
             n_fixed: 0,
             reduced: ReducedFactor::new(n),
+            gradient: Gradient::new(n),
             rhs: vec![0.0; n],
             all_simple: false,
         }
@@ -96,6 +100,7 @@ impl BoundsPath {
     /// Forgets the factors of `H_FF` (after `H` changed).
     pub(super) fn invalidate_factor(&mut self) {
         self.reduced.invalidate();
+        self.gradient.invalidate();
     }
 
     /// Records row `i` (`raw`, its nonzeros in `span`).
@@ -207,29 +212,27 @@ impl DualActiveSet {
         let h = self.check.h();
         if unconstrained {
             self.u.copy_from_slice(&self.u0);
-        } else if k > 0 {
-            // Reduced right-hand side -(f_F + H_FB u_B).
+        } else {
+            // The fixed columns' part of the gradient, and from it the
+            // reduced right-hand side -(f_F + H_FB u_B).
             let (free, fixed) = (&bp.free[..k], &bp.fixed[..n_fixed]);
-            for (t, &r) in free.iter().enumerate() {
-                let row = &h[r * n..(r + 1) * n];
-                let mut coupled = 0.0;
-                for &c in fixed {
-                    coupled += row[c] * self.u[c];
+            bp.gradient.form_fixed_part(h, fixed, &self.u);
+            if k > 0 {
+                let hb = bp.gradient.fixed_part();
+                for (x, &r) in bp.rhs.iter_mut().zip(free) {
+                    *x = -(f[r] + hb[r]);
                 }
-                bp.rhs[t] = -(f[r] + coupled);
+                if !bp.reduced.prepare(h, free) {
+                    return Pass::Decline;
+                }
+                bp.reduced.solve(&mut bp.rhs[..k]);
+                for (&r, &x) in free.iter().zip(&bp.rhs[..k]) {
+                    self.u[r] = x;
+                }
             }
-            if !bp.reduced.prepare(h, free) {
-                return Pass::Decline;
-            }
-            bp.reduced.solve(&mut bp.rhs[..k]);
-            for (&r, &x) in bp.free[..k].iter().zip(&bp.rhs[..k]) {
-                self.u[r] = x;
-            }
-        }
-        // Gradient H u + f (kept for the final check) and the multipliers
-        // of the fixed variables.
-        if !unconstrained {
-            self.check.gradient(&self.u, f);
+            // Gradient H u + f (kept for the final check) and the
+            // multipliers of the fixed variables.
+            bp.gradient.form(h, free, &self.u, f);
         }
         self.y.fill(0.0);
         self.s.fill(0.0);
@@ -239,7 +242,7 @@ impl DualActiveSet {
         for t in 0..n_fixed {
             let c = bp.fixed[t];
             let i = bp.var_row[c];
-            let grad = self.check.gradient_entry(c);
+            let grad = bp.gradient.grad[c];
             let mut y = -grad * bp.inv_coef[i];
             let wrong = lo[i] != hi[i]
                 && match bp.var_side[c] {
@@ -330,7 +333,7 @@ impl DualActiveSet {
         self.residual = if unconstrained {
             self.unconstrained_residual(f, lo, hi)
         } else {
-            self.final_residual(f, lo, hi, true)
+            self.bounds_residual(f, lo, hi)
         };
         if self.residual > self.settings.check_tolerance {
             return None;

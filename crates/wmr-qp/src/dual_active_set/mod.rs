@@ -133,6 +133,7 @@ use nalgebra::DMatrix;
 
 use crate::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
+mod bounds_check;
 mod bounds_path;
 mod cost_basis;
 mod factor;

@@ -143,6 +143,16 @@ impl Check {
         self.h_l1[c]
     }
 
+    /// `|H_c|_1` of every row.
+    pub(super) fn h_l1_all(&self) -> &[f64] {
+        &self.h_l1
+    }
+
+    /// `|G_i|_1` of every row.
+    pub(super) fn g_l1_all(&self) -> &[f64] {
+        &self.g_l1
+    }
+
     /// Forms `H u + f` (a sum of the columns of the symmetric `H`, which
     /// vectorises). O(n^2).
     pub(super) fn gradient(&mut self, u: &[f64], f: &[f64]) {
@@ -153,11 +163,6 @@ impl Check {
                 axpy(uc, &self.h[c * n..(c + 1) * n], &mut self.grad);
             }
         }
-    }
-
-    /// Entry `c` of the last [`Self::gradient`].
-    pub(super) fn gradient_entry(&self, c: usize) -> f64 {
-        self.grad[c]
     }
 
     /// Takes a new `H` (same shape) without the a-priori bound of the

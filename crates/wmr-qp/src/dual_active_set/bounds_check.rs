@@ -1,0 +1,178 @@
+//! The gradient and the final check of the bounds path's point (module
+//! `bounds_path`).
+//!
+//! **Gradient.** `H u + f` is formed as `(H_B u_B + H_F u_F) + f`, sums of
+//! columns of the symmetric `H` (four at a time, which vectorises), the
+//! fixed columns first. Their part `H_B u_B` also gives the reduced
+//! right-hand side `-(f_F + H_FB u_B)` without a gather, and it is kept
+//! with the fixed values `u_B` it belongs to: in the steady state of an
+//! input-saturated MPC every variable is at the same bound step after step,
+//! and the product is then reused (compared bit for bit, so the gradient is
+//! the one a fresh solve forms). O(n |B|) + O(n |F|), or O(n) on reuse.
+//!
+//! **Check.** The same KKT residuals as the final check of the dual path
+//! (module `verify`, relative to the same scales, in the problem's units),
+//! specialised to the bounds path's point: the only nonzero multipliers are
+//! those of the working bounds, at most one per variable, and every slack
+//! is zero (soft rows are never working here, and every row holds). So
+//!
+//! * stationarity at variable `c`: `|g_c + G_ic y_i| / (1 + |f_c| +
+//!   |H_c|_1 umax + |G_ic y_i|)` with `i` its working bound (none: `|g_c| /
+//!   (1 + |f_c| + |H_c|_1 umax)`), `g = H u + f` formed as above;
+//! * every row `i`: `max(lo_i - G_i u, G_i u - hi_i, 0) / (1 + |G_i|_1 umax +
+//!   |b_i|)`;
+//! * complementarity of a working bound: `|G_i u - b_i| / (1 + |G_i|_1 umax
+//!   + |b_i|) * |y_i| / (1 + |y_i|)`.
+//!
+//! O(n + m), with no product `G' y` and no scan of the rows for
+//! multipliers.
+
+use super::factor::max_abs;
+use super::{DualActiveSet, Side};
+
+/// `y += sum_j a[j] x[j]` over the given columns, four at a time.
+fn add_columns(h: &[f64], n: usize, cols: &[usize], u: &[f64], y: &mut [f64]) {
+    let y = &mut y[..n];
+    let quads = cols.chunks_exact(4);
+    let rest = quads.remainder();
+    for q in quads {
+        let (a0, a1, a2, a3) = (u[q[0]], u[q[1]], u[q[2]], u[q[3]]);
+        let x0 = &h[q[0] * n..q[0] * n + n];
+        let x1 = &h[q[1] * n..q[1] * n + n];
+        let x2 = &h[q[2] * n..q[2] * n + n];
+        let x3 = &h[q[3] * n..q[3] * n + n];
+        for ((((yi, b0), b1), b2), b3) in y.iter_mut().zip(x0).zip(x1).zip(x2).zip(x3) {
+            *yi += (a0 * b0 + a1 * b1) + (a2 * b2 + a3 * b3);
+        }
+    }
+    for &c in rest {
+        let a = u[c];
+        for (yi, b) in y.iter_mut().zip(&h[c * n..c * n + n]) {
+            *yi += a * b;
+        }
+    }
+}
+
+/// The cached product `H_B u_B` and the gradient's buffer.
+#[derive(Clone, Debug)]
+pub(super) struct Gradient {
+    /// `H_B u_B` and the `u` it was formed for (zero on the free
+    /// variables); `valid`: both belong to the current `H`.
+    fixed_part: Vec<f64>,
+    key: Vec<f64>,
+    valid: bool,
+    /// `H u + f`.
+    pub(super) grad: Vec<f64>,
+}
+
+impl Gradient {
+    pub(super) fn new(n: usize) -> Self {
+        Gradient {
+            fixed_part: vec![0.0; n],
+            key: vec![0.0; n],
+            valid: false,
+            grad: vec![0.0; n],
+        }
+    }
+
+    /// Forgets the product (after `H` changed).
+    pub(super) fn invalidate(&mut self) {
+        self.valid = false;
+    }
+
+    /// Makes `H_B u_B` ready ([`Self::fixed_part`]) for the fixed variables
+    /// `fixed` (increasing) of `u`, reusing the last one if every `u_c` of
+    /// `fixed` and the set are the same bit for bit.
+    pub(super) fn form_fixed_part(&mut self, h: &[f64], fixed: &[usize], u: &[f64]) {
+        let n = self.key.len();
+        // The key: u on the fixed variables, zero elsewhere.
+        let mut same = self.valid;
+        let mut next = 0;
+        for (c, key) in self.key.iter_mut().enumerate() {
+            let x = if fixed.get(next) == Some(&c) {
+                next += 1;
+                u[c]
+            } else {
+                0.0
+            };
+            same &= key.to_bits() == x.to_bits();
+            *key = x;
+        }
+        if same {
+            return;
+        }
+        self.fixed_part.fill(0.0);
+        add_columns(h, n, fixed, u, &mut self.fixed_part);
+        self.valid = true;
+    }
+
+    /// `H_B u_B` of the last [`Self::form_fixed_part`].
+    pub(super) fn fixed_part(&self) -> &[f64] {
+        &self.fixed_part
+    }
+
+    /// `grad = (H_B u_B + H_F u_F) + f` after [`Self::form_fixed_part`].
+    pub(super) fn form(&mut self, h: &[f64], free: &[usize], u: &[f64], f: &[f64]) {
+        let n = self.grad.len();
+        self.grad.copy_from_slice(&self.fixed_part);
+        add_columns(h, n, free, u, &mut self.grad);
+        for (g, x) in self.grad.iter_mut().zip(f) {
+            *g += x;
+        }
+    }
+}
+
+impl DualActiveSet {
+    /// The largest relative KKT residual of the bounds path's point `u`,
+    /// `y` (zero slacks), whose gradient is in `bounds.gradient` and whose
+    /// row values are in `w` (module docs). O(n + m).
+    pub(super) fn bounds_residual(&self, f: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
+        let bp = &self.bounds;
+        let c = &self.check;
+        let (h_l1, g_l1) = (c.h_l1_all(), c.g_l1_all());
+        let grad = &bp.gradient.grad;
+        let umax = max_abs(&self.u);
+        // Compare-and-select maxima; a NaN anywhere makes the result
+        // infinite.
+        let (mut worst, mut nan) = (0.0f64, false);
+        let mut offer = |x: f64| {
+            nan |= x.is_nan();
+            worst = if x > worst { x } else { worst };
+        };
+        for &v in &bp.free[..bp.n_free] {
+            let scale = 1.0 + f[v].abs() + h_l1[v] * umax;
+            offer(grad[v].abs() / scale);
+        }
+        for &v in &bp.fixed[..bp.n_fixed] {
+            let i = bp.var_row[v];
+            let y = self.y[i];
+            let gy = bp.coef[i] * y;
+            let scale = 1.0 + f[v].abs() + h_l1[v] * umax + gy.abs();
+            offer((grad[v] + gy).abs() / scale);
+            // Complementarity at the side it is fixed at.
+            let side = match bp.var_side[v] {
+                Side::Upper => hi[i],
+                Side::Lower => lo[i],
+            };
+            let gu = self.w[i] * self.norm[i];
+            let scale = 1.0 + g_l1[i] * umax + side.abs();
+            offer((gu - side).abs() / scale * (y.abs() / (1.0 + y.abs())));
+        }
+        for i in 0..self.m {
+            let gu = self.w[i] * self.norm[i];
+            let scale = 1.0 + g_l1[i] * umax;
+            let (below, above) = (lo[i] - gu, gu - hi[i]);
+            if below > 0.0 || above > 0.0 {
+                offer(
+                    (below.max(0.0) / (scale + lo[i].abs()))
+                        .max(above.max(0.0) / (scale + hi[i].abs())),
+                );
+            }
+        }
+        if nan {
+            f64::INFINITY
+        } else {
+            worst
+        }
+    }
+}
