@@ -56,10 +56,13 @@ fn add_columns(h: &[f64], n: usize, cols: &[usize], u: &[f64], y: &mut [f64]) {
 /// The cached product `H_B u_B` and the gradient's buffer.
 #[derive(Clone, Debug)]
 pub(super) struct Gradient {
-    /// `H_B u_B` and the `u` it was formed for (zero on the free
-    /// variables); `valid`: both belong to the current `H`.
+    /// `H_B u_B` and what it was formed for: the fixed variables (first
+    /// `n_key` entries) and their values; `valid`: all of it belongs to the
+    /// current `H`.
     fixed_part: Vec<f64>,
-    key: Vec<f64>,
+    key_set: Vec<usize>,
+    key_u: Vec<f64>,
+    n_key: usize,
     valid: bool,
     /// `H u + f`.
     pub(super) grad: Vec<f64>,
@@ -69,7 +72,9 @@ impl Gradient {
     pub(super) fn new(n: usize) -> Self {
         Gradient {
             fixed_part: vec![0.0; n],
-            key: vec![0.0; n],
+            key_set: vec![0; n],
+            key_u: vec![0.0; n],
+            n_key: 0,
             valid: false,
             grad: vec![0.0; n],
         }
@@ -84,23 +89,20 @@ impl Gradient {
     /// `fixed` (increasing) of `u`, reusing the last one if every `u_c` of
     /// `fixed` and the set are the same bit for bit.
     pub(super) fn form_fixed_part(&mut self, h: &[f64], fixed: &[usize], u: &[f64]) {
-        let n = self.key.len();
-        // The key: u on the fixed variables, zero elsewhere.
-        let mut same = self.valid;
-        let mut next = 0;
-        for (c, key) in self.key.iter_mut().enumerate() {
-            let x = if fixed.get(next) == Some(&c) {
-                next += 1;
-                u[c]
-            } else {
-                0.0
-            };
-            same &= key.to_bits() == x.to_bits();
-            *key = x;
+        let (n, q) = (self.fixed_part.len(), fixed.len());
+        if self.valid && self.n_key == q {
+            let mut same = true;
+            for ((&c, &k), &x) in fixed.iter().zip(&self.key_set[..q]).zip(&self.key_u[..q]) {
+                same &= (c == k) & (u[c].to_bits() == x.to_bits());
+            }
+            if same {
+                return;
+            }
         }
-        if same {
-            return;
+        for ((&c, k), x) in fixed.iter().zip(&mut self.key_set).zip(&mut self.key_u) {
+            (*k, *x) = (c, u[c]);
         }
+        self.n_key = q;
         self.fixed_part.fill(0.0);
         add_columns(h, n, fixed, u, &mut self.fixed_part);
         self.valid = true;
