@@ -67,7 +67,7 @@ pub(super) struct BoundsPath {
     pub(super) n_free: usize,
     pub(super) n_fixed: usize,
     /// Factors of `H_FF`.
-    reduced: ReducedFactor,
+    pub(super) reduced: ReducedFactor,
     /// `H u + f` and the cached `H_B u_B`.
     pub(super) gradient: Gradient,
     /// Right-hand side / solution of the reduced system.

@@ -143,6 +143,8 @@ mod row_matrix;
 mod settings;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_bounds_caches;
 mod verify;
 mod working_set;
 

@@ -26,7 +26,7 @@
 
 /// Which factor serves the free set of the last [`ReducedFactor::prepare`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Source {
+pub(super) enum Source {
     Head,
     Tail,
     Cached,
@@ -184,6 +184,12 @@ impl ReducedFactor {
         self.n_cached = k;
         self.cached_valid = cholesky_in_place(&mut self.cached[..k * k], k, k) == k;
         self.cached_valid
+    }
+
+    /// The factor used by the last [`Self::prepare`] (for tests).
+    #[cfg(test)]
+    pub(super) fn source(&self) -> Source {
+        self.source
     }
 
     /// Solves `H_FF x = b` in place (`x`: `b` in the order of the free set

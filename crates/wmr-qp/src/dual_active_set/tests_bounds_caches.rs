@@ -1,0 +1,234 @@
+//! The bounds path's caches (`reduced_factor`, `bounds_check`) and its
+//! final check on box QPs whose solution is known: `G = I`, `|u_c| <= 1`,
+//! and `f = -H u* - y*` for a chosen `u*` at a bound on a saturated set
+//! (`y*` of the sign of its side) and inside elsewhere. The free set moves
+//! as in an input-saturated MPC (the first or the last stages, one stage
+//! per step), through the middle, and through nothing and everything free.
+
+use nalgebra::DMatrix;
+
+use super::reduced_factor::Source;
+use super::{DualActiveSet, DualActiveSetSettings};
+use crate::problem::{QpProblem, QpSolver, QpStatus};
+
+/// `H = B'B + t I` with `B` the lower triangle of ones (an integrator's
+/// condensed Hessian: dense, all entries nonzero), `G = I`.
+fn problem(n: usize, t: f64) -> QpProblem {
+    let b = DMatrix::from_fn(n, n, |i, j| if j <= i { 1.0 } else { 0.0 });
+    let h = b.transpose() * &b + DMatrix::identity(n, n) * t;
+    QpProblem {
+        h,
+        g: DMatrix::identity(n, n),
+        soft: vec![None; n],
+    }
+}
+
+/// `f` whose solution is `u*` (1 on `saturated`, `0.3 sin` elsewhere),
+/// with multiplier `1 + c / n` on the saturated variables.
+fn instance(p: &QpProblem, saturated: &[bool], phase: f64) -> (Vec<f64>, Vec<f64>) {
+    let n = saturated.len();
+    let u: Vec<f64> = (0..n)
+        .map(|c| {
+            if saturated[c] {
+                1.0
+            } else {
+                0.3 * (c as f64 + phase).sin()
+            }
+        })
+        .collect();
+    let hu = &p.h * nalgebra::DVector::from_column_slice(&u);
+    let f = (0..n)
+        .map(|c| {
+            -hu[c]
+                - if saturated[c] {
+                    1.0 + c as f64 / n as f64
+                } else {
+                    0.0
+                }
+        })
+        .collect();
+    (f, u)
+}
+
+/// The saturated sets of the sequence: the last stages free and growing,
+/// everything free, the first stages free and shrinking, nothing free, a
+/// free block in the middle (twice the same, then moving).
+fn sequence(n: usize) -> Vec<Vec<bool>> {
+    let mut sets = Vec::new();
+    for s in (1..n).rev() {
+        sets.push((0..n).map(|c| c < s).collect());
+    }
+    sets.push(vec![false; n]);
+    for k in (1..n).rev() {
+        sets.push((0..n).map(|c| c >= k).collect());
+    }
+    sets.push(vec![true; n]);
+    sets.push(vec![true; n]);
+    for a in [2, 2, 3, 1] {
+        sets.push((0..n).map(|c| c < a || c >= a + 3).collect());
+    }
+    sets
+}
+
+fn settings(n: usize) -> DualActiveSetSettings {
+    DualActiveSetSettings {
+        shift_stride: 1,
+        shift_block: n,
+        ..Default::default()
+    }
+}
+
+#[test]
+fn the_cached_factors_and_product_give_bit_for_bit_what_fresh_ones_do() {
+    let n = 9;
+    let p = problem(n, 0.05);
+    let (lo, hi) = (vec![-1.0; n], vec![1.0; n]);
+    let mut warm = DualActiveSet::new(&p, settings(n)).unwrap();
+    let mut sources = Vec::new();
+    let (mut none_free, mut all_free) = (false, false);
+    for (step, sat) in sequence(n).iter().enumerate() {
+        let (f, want) = instance(&p, sat, step as f64);
+        // The same solver state without the bounds path's caches.
+        let mut fresh = warm.clone();
+        fresh.bounds.invalidate_factor();
+        let info = warm.solve(&f, &lo, &hi);
+        assert_eq!(info.status, QpStatus::Solved, "step {step}");
+        assert_eq!(fresh.solve(&f, &lo, &hi), info, "step {step}");
+        for (a, b) in warm.solution().iter().zip(fresh.solution()) {
+            assert_eq!(a.to_bits(), b.to_bits(), "step {step}: {a} vs {b}");
+        }
+        for (a, b) in warm.multipliers().iter().zip(fresh.multipliers()) {
+            assert_eq!(a.to_bits(), b.to_bits(), "step {step}");
+        }
+        for (a, b) in warm.solution().iter().zip(&want) {
+            assert!((a - b).abs() <= 1e-9, "step {step}: {a} vs {b}");
+        }
+        let r = crate::kkt_residual(
+            &p,
+            &f,
+            &lo,
+            &hi,
+            warm.solution(),
+            warm.multipliers(),
+            warm.slacks(),
+        );
+        assert!(r < 1e-12, "step {step}: KKT {r:e}");
+        let bp = &warm.bounds;
+        match (bp.n_free, bp.n_fixed) {
+            (0, _) => none_free = true,
+            (_, 0) => all_free = true,
+            _ => sources.push(bp.reduced.source()),
+        }
+    }
+    assert!(none_free && all_free);
+    for s in [Source::Head, Source::Tail, Source::Cached] {
+        assert!(sources.contains(&s), "{s:?} never used: {sources:?}");
+    }
+}
+
+#[test]
+fn a_new_hessian_drops_the_cached_factors_and_product() {
+    let n = 7;
+    let (p1, p2) = (problem(n, 0.05), problem(n, 2.0));
+    let (lo, hi) = (vec![-1.0; n], vec![1.0; n]);
+    let mut qp = DualActiveSet::new(&p1, settings(n)).unwrap();
+    // Head, tail, middle, all saturated: each cache filled with H1.
+    let sets = [
+        (0..n).map(|c| c >= 3).collect::<Vec<bool>>(),
+        (0..n).map(|c| c < 4).collect(),
+        (0..n).map(|c| c != 2 && c != 4).collect(),
+        vec![true; n],
+    ];
+    for sat in &sets {
+        for p in [&p1, &p2] {
+            let (f, _) = instance(&p1, sat, 0.0);
+            qp.update_hessian(&p1.h).unwrap();
+            assert_eq!(qp.solve(&f, &lo, &hi).status, QpStatus::Solved);
+            // The same prediction and the same u_B with the other H.
+            qp.update_hessian(&p.h).unwrap();
+            let (f, want) = instance(p, sat, 0.0);
+            let mut no_shift = settings(n);
+            no_shift.shift_stride = 0;
+            qp.set_settings(no_shift).unwrap();
+            assert_eq!(qp.solve(&f, &lo, &hi).status, QpStatus::Solved);
+            qp.set_settings(settings(n)).unwrap();
+            for (a, b) in qp.solution().iter().zip(&want) {
+                assert!((a - b).abs() <= 1e-9, "{sat:?}: {a} vs {b}");
+            }
+            for (c, y) in qp.multipliers().iter().enumerate() {
+                let want = if sat[c] {
+                    1.0 + c as f64 / n as f64
+                } else {
+                    0.0
+                };
+                assert!((y - want).abs() <= 1e-9, "{sat:?}: y {y} vs {want}");
+            }
+            let r = crate::kkt_residual(
+                p,
+                &f,
+                &lo,
+                &hi,
+                qp.solution(),
+                qp.multipliers(),
+                qp.slacks(),
+            );
+            assert!(r < 1e-12, "{sat:?}: KKT {r:e}");
+        }
+    }
+}
+
+#[test]
+fn the_bounds_check_agrees_with_the_general_one_and_rejects_bad_points() {
+    let n = 8;
+    let p = problem(n, 0.05);
+    let (lo, hi) = (vec![-1.0; n], vec![1.0; n]);
+    let mut qp = DualActiveSet::new(&p, settings(n)).unwrap();
+    let tol = qp.settings().check_tolerance;
+    let mut checked = 0;
+    for (step, sat) in sequence(n).iter().enumerate() {
+        let (f, _) = instance(&p, sat, step as f64);
+        assert_eq!(qp.solve(&f, &lo, &hi).status, QpStatus::Solved);
+        // Only points of the bounds path (not of the dual path after it
+        // declined): its working set is the bounds path's fixed set.
+        let bp = &qp.bounds;
+        let rows: Vec<usize> = bp.fixed[..bp.n_fixed]
+            .iter()
+            .map(|&c| bp.var_row[c])
+            .collect();
+        if bp.n_fixed == 0 || rows != qp.ws {
+            continue;
+        }
+        checked += 1;
+        // The general check, with the gradient formed again.
+        let general = qp.final_residual(&f, &lo, &hi, false);
+        let own = qp.bounds_residual(&f, &lo, &hi);
+        assert!(own <= tol && general <= tol);
+        assert!((own - general).abs() <= 1e-15, "{own:e} vs {general:e}");
+        // A multiplier 1 % off: stationarity at its variable fails.
+        let mut bad = qp.clone();
+        let c = bad.bounds.fixed[0];
+        bad.y[bad.bounds.var_row[c]] *= 1.01;
+        assert!(bad.bounds_residual(&f, &lo, &hi) > tol);
+        // A free variable's gradient off: stationarity there fails.
+        if qp.bounds.n_free > 0 {
+            let mut bad = qp.clone();
+            let c = bad.bounds.free[0];
+            bad.bounds.gradient.grad[c] += 1e-3;
+            assert!(bad.bounds_residual(&f, &lo, &hi) > tol);
+        }
+        // A row beyond its bound, and a wrong complementarity (the fixed
+        // variable's row value away from its side).
+        for off in [1.5, -0.5] {
+            let mut bad = qp.clone();
+            let c = bad.bounds.fixed[0];
+            let i = bad.bounds.var_row[c];
+            bad.w[i] += off * bad.inv_norm[i];
+            assert!(bad.bounds_residual(&f, &lo, &hi) > tol, "off {off}");
+        }
+        // A NaN anywhere.
+        let mut bad = qp.clone();
+        bad.bounds.gradient.grad[n - 1] = f64::NAN;
+        assert_eq!(bad.bounds_residual(&f, &lo, &hi), f64::INFINITY);
+    }
+    assert!(checked > 10);
+}
