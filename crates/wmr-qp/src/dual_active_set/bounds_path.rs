@@ -14,9 +14,11 @@
 //! and kept while `F` recurs), and the multipliers of the working
 //! bounds come from stationarity, `y_i = -(H u + f)_c / g_i`. If every
 //! multiplier has the sign of its side, every other row holds and the final
-//! check passes, that is the solution: no Gram matrix, no factor updates,
-//! O(|F|^2 + |F||B| + n^2 + nnz(G)) (plus O(|F|^3) when an `F` that is
-//! not at an edge changed).
+//! check passes (the residuals of `verify`, formed from what this path
+//! knows: `bounds_check`), that is the solution: no Gram matrix, no factor
+//! updates, O(|F|^2 + n^2 + nnz(G)) (the `n^2` of `H u` drops to O(n) when
+//! `u_B` recurs; plus O(|F|^3) when an `F` that is not at an edge
+//! changed).
 //!
 //! **Passes.** When every row of `G` is a simple bound (an input-bounded
 //! MPC) a wrong prediction is corrected in place, as a primal-dual active
