@@ -141,6 +141,8 @@ impl DualActiveSet {
             nan |= x.is_nan();
             worst = if x > worst { x } else { worst };
         };
+        let n = self.n;
+        let (f, h_l1, grad) = (&f[..n], &h_l1[..n], &grad[..n]);
         for &v in &bp.free[..bp.n_free] {
             let scale = 1.0 + f[v].abs() + h_l1[v] * umax;
             offer(grad[v].abs() / scale);
@@ -160,15 +162,19 @@ impl DualActiveSet {
             let scale = 1.0 + g_l1[i] * umax + side.abs();
             offer((gu - side).abs() / scale * (y.abs() / (1.0 + y.abs())));
         }
-        for i in 0..self.m {
-            let gu = self.w[i] * self.norm[i];
-            let scale = 1.0 + g_l1[i] * umax;
-            let (below, above) = (lo[i] - gu, gu - hi[i]);
+        let m = self.m;
+        let rows = self.w[..m]
+            .iter()
+            .zip(&self.norm[..m])
+            .zip(&lo[..m])
+            .zip(&hi[..m])
+            .zip(&g_l1[..m]);
+        for ((((&w, &nu), &l), &h), &gl) in rows {
+            let gu = w * nu;
+            let (below, above) = (l - gu, gu - h);
             if below > 0.0 || above > 0.0 {
-                offer(
-                    (below.max(0.0) / (scale + lo[i].abs()))
-                        .max(above.max(0.0) / (scale + hi[i].abs())),
-                );
+                let scale = 1.0 + gl * umax;
+                offer((below.max(0.0) / (scale + l.abs())).max(above.max(0.0) / (scale + h.abs())));
             }
         }
         if nan {

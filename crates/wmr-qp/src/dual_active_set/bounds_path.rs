@@ -146,16 +146,17 @@ impl DualActiveSet {
         let bp = &mut self.bounds;
         bp.var_row.fill(NONE);
         if !cold {
-            for i in 0..self.m {
-                match self.state_prev[i] {
+            let m = self.m;
+            let (var_row, var_side) = (&mut bp.var_row[..], &mut bp.var_side[..]);
+            for (i, (&state, &c)) in self.state_prev[..m].iter().zip(&bp.col[..m]).enumerate() {
+                match state {
                     RowState::Inactive => {}
                     RowState::Working { side, quad: false } => {
-                        let c = bp.col[i];
-                        if c == NONE || bp.var_row[c] != NONE {
+                        if c == NONE || var_row[c] != NONE {
                             return None;
                         }
-                        bp.var_row[c] = i;
-                        bp.var_side[c] = side;
+                        var_row[c] = i;
+                        var_side[c] = side;
                     }
                     _ => return None,
                 }
@@ -183,21 +184,22 @@ impl DualActiveSet {
         let bp = &mut self.bounds;
         bp.working.fill(false);
         let (mut n_free, mut n_fixed) = (0, 0);
-        for c in 0..n {
-            let i = bp.var_row[c];
-            if i == NONE {
-                bp.free[n_free] = c;
-                n_free += 1;
-            } else {
-                bp.working[i] = true;
-                bp.fixed[n_fixed] = c;
-                n_fixed += 1;
-                let b = if bp.var_side[c] == Side::Upper {
-                    hi[i]
+        {
+            // Local slices: no reloads of the buffers through `self`.
+            let (u, working) = (&mut self.u[..n], &mut bp.working[..m]);
+            let (free, fixed) = (&mut bp.free[..n], &mut bp.fixed[..n]);
+            let (lo, hi, inv_coef) = (&lo[..m], &hi[..m], &bp.inv_coef[..m]);
+            for (c, (&i, &side)) in bp.var_row[..n].iter().zip(&bp.var_side[..n]).enumerate() {
+                if i == NONE {
+                    free[n_free] = c;
+                    n_free += 1;
                 } else {
-                    lo[i]
-                };
-                self.u[c] = b * bp.inv_coef[i];
+                    working[i] = true;
+                    fixed[n_fixed] = c;
+                    n_fixed += 1;
+                    let b = if side == Side::Upper { hi[i] } else { lo[i] };
+                    u[c] = b * inv_coef[i];
+                }
             }
         }
         (bp.n_free, bp.n_fixed) = (n_free, n_fixed);
@@ -241,37 +243,45 @@ impl DualActiveSet {
         let umax = max_abs(&self.u);
         let dtol = self.settings.dual_tolerance;
         let mut changes = 0;
-        for t in 0..n_fixed {
-            let c = bp.fixed[t];
-            let i = bp.var_row[c];
-            let grad = bp.gradient.grad[c];
-            let mut y = -grad * bp.inv_coef[i];
-            let wrong = lo[i] != hi[i]
-                && match bp.var_side[c] {
-                    Side::Upper => y < 0.0,
-                    Side::Lower => y > 0.0,
-                };
-            if wrong {
-                // A multiplier of the wrong sign at rounding level is zero.
-                let scale = 1.0 + f[c].abs() + self.check.h_l1(c) * umax;
-                if grad.abs() > dtol * scale {
-                    if !bp.all_simple {
-                        return Pass::Decline;
+        {
+            let (y_out, grad) = (&mut self.y[..m], &bp.gradient.grad[..n]);
+            for &c in &bp.fixed[..n_fixed] {
+                let i = bp.var_row[c];
+                let g = grad[c];
+                let mut y = -g * bp.inv_coef[i];
+                let wrong = lo[i] != hi[i]
+                    && match bp.var_side[c] {
+                        Side::Upper => y < 0.0,
+                        Side::Lower => y > 0.0,
+                    };
+                if wrong {
+                    // A multiplier of the wrong sign at rounding level is zero.
+                    let scale = 1.0 + f[c].abs() + self.check.h_l1(c) * umax;
+                    if g.abs() > dtol * scale {
+                        if !bp.all_simple {
+                            return Pass::Decline;
+                        }
+                        // Released for the next pass.
+                        bp.var_row[c] = NONE;
+                        changes += 1;
                     }
-                    // Released for the next pass.
-                    bp.var_row[c] = NONE;
-                    changes += 1;
+                    y = 0.0;
                 }
-                y = 0.0;
+                y_out[i] = y;
             }
-            self.y[i] = y;
         }
         // Every other row within its bounds (as the dual path's test).
         if unconstrained {
             self.w.copy_from_slice(&self.w0);
         } else if bp.all_simple {
-            for i in 0..m {
-                self.w[i] = bp.coef[i] * self.u[bp.col[i]] * self.inv_norm[i];
+            let (w, u) = (&mut self.w[..m], &self.u[..n]);
+            for (((w, &a), &c), &s) in w
+                .iter_mut()
+                .zip(&bp.coef[..m])
+                .zip(&bp.col[..m])
+                .zip(&self.inv_norm[..m])
+            {
+                *w = a * u[c] * s;
             }
         } else {
             self.gh.mul(&self.u, &mut self.w);
@@ -280,9 +290,12 @@ impl DualActiveSet {
         // active rows are the working bounds and the rows at a bound.
         let ptol = self.settings.primal_tolerance;
         let (mut ok, mut active) = (true, 0u32);
-        for i in 0..m {
-            let (w, l, h) = (self.w[i], self.lo_s[i], self.hi_s[i]);
-            let working = bp.working[i];
+        let rows = self.w[..m]
+            .iter()
+            .zip(&self.lo_s[..m])
+            .zip(&self.hi_s[..m])
+            .zip(&bp.working[..m]);
+        for (((&w, &l), &h), &working) in rows {
             let violated = (w - h > ptol * (1.0 + h.abs())) | (l - w > ptol * (1.0 + l.abs()));
             let near_l = (l.abs() < f64::INFINITY) & ((w - l).abs() <= ptol * (1.0 + l.abs()));
             let near_h = (h.abs() < f64::INFINITY) & ((w - h).abs() <= ptol * (1.0 + h.abs()));
@@ -344,13 +357,16 @@ impl DualActiveSet {
         // dual path's Gram factor was not kept up: rebuilt when next used.
         self.clear_working_set();
         self.factor_valid = false;
-        for &c in &self.bounds.fixed[..self.bounds.n_fixed] {
-            let i = self.bounds.var_row[c];
-            self.state[i] = RowState::Working {
-                side: self.bounds.var_side[c],
+        let bp = &self.bounds;
+        let (state, yh) = (&mut self.state[..self.m], &mut self.yh[..self.m]);
+        let (y, norm) = (&self.y[..self.m], &self.norm[..self.m]);
+        for &c in &bp.fixed[..bp.n_fixed] {
+            let i = bp.var_row[c];
+            state[i] = RowState::Working {
+                side: bp.var_side[c],
                 quad: false,
             };
-            self.yh[i] = self.y[i] * self.norm[i];
+            yh[i] = y[i] * norm[i];
             self.ws.push(i);
         }
         self.n_hard = self.ws.len();
