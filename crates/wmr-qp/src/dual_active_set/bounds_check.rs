@@ -26,9 +26,33 @@
 //!
 //! O(n + m), with no product `G' y` and no scan of the rows for
 //! multipliers.
+//!
+//! **Fixed variables.** At a fixed variable `c` (working row `i`,
+//! `a = G_ic`, bound `b`) the bounds path forms `u_c = fl(b fl(1/a))`, the
+//! multiplier `y_i = fl(-g_c fl(1/a))` from the formed gradient, and the
+//! row value `G_i u = fl(fl(fl(a u_c) fl(1/nu_i)) nu_i)` (or the same with
+//! `fl(a / nu_i)` from `Gh`). Each rounding is a factor `1 + d`,
+//! `|d| <= u` (the unit roundoff; Higham, *Accuracy and Stability of
+//! Numerical Algorithms*, 2nd ed., Section 2.2), so `a y_i = -g_c (1 + t)`
+//! with `|t| <= 2u + u^2`: the formed `|g_c + fl(a y_i)|` is at most
+//! `(3u + O(u^2)) |g_c|` while the scale holds `|a y_i| >= (1 - 3u) |g_c|`,
+//! a relative stationarity residual below `4u`; and `G_i u = b (1 + t')`
+//! with `|t'| <= 7u + O(u^2)`, a complementarity residual below `8u`.
+//! [`FIXED_BOUND`] `= 16u` stands for both whenever it is within the
+//! tolerance (always at the default `1e-9`; else they are formed). When a
+//! multiplier is not that finite `fl(-g_c fl(1/a))` (set to zero for a
+//! wrong sign at rounding level, or an overflow) they are formed as well.
+//! (The rounding of
+//! the gradient itself is the same for the formed residual: the bound
+//! covers what the formed check would compute.)
 
 use super::factor::max_abs;
 use super::{DualActiveSet, Side};
+
+/// The a-priori bound on the stationarity and complementarity residuals
+/// at a fixed variable whose multiplier came from its gradient (module
+/// docs): `16 u`, twice the worst case, with `u` the unit roundoff.
+pub(super) const FIXED_BOUND: f64 = 16.0 * (f64::EPSILON / 2.0);
 
 /// `y += sum_j a[j] x[j]` over the given columns, four at a time.
 fn add_columns(h: &[f64], n: usize, cols: &[usize], u: &[f64], y: &mut [f64]) {
@@ -147,20 +171,28 @@ impl DualActiveSet {
             let scale = 1.0 + f[v].abs() + h_l1[v] * umax;
             offer(grad[v].abs() / scale);
         }
-        for &v in &bp.fixed[..bp.n_fixed] {
-            let i = bp.var_row[v];
-            let y = self.y[i];
-            let gy = bp.coef[i] * y;
-            let scale = 1.0 + f[v].abs() + h_l1[v] * umax + gy.abs();
-            offer((grad[v] + gy).abs() / scale);
-            // Complementarity at the side it is fixed at.
-            let side = match bp.var_side[v] {
-                Side::Upper => hi[i],
-                Side::Lower => lo[i],
-            };
-            let gu = self.w[i] * self.norm[i];
-            let scale = 1.0 + g_l1[i] * umax + side.abs();
-            offer((gu - side).abs() / scale * (y.abs() / (1.0 + y.abs())));
+        let fixed = &bp.fixed[..bp.n_fixed];
+        if FIXED_BOUND <= self.settings.check_tolerance && !bp.form_fixed {
+            // Bounded a priori (module docs).
+            if !fixed.is_empty() {
+                offer(FIXED_BOUND);
+            }
+        } else {
+            for &v in fixed {
+                let i = bp.var_row[v];
+                let y = self.y[i];
+                let gy = bp.coef[i] * y;
+                let scale = 1.0 + f[v].abs() + h_l1[v] * umax + gy.abs();
+                offer((grad[v] + gy).abs() / scale);
+                // Complementarity at the side it is fixed at.
+                let side = match bp.var_side[v] {
+                    Side::Upper => hi[i],
+                    Side::Lower => lo[i],
+                };
+                let gu = self.w[i] * self.norm[i];
+                let scale = 1.0 + g_l1[i] * umax + side.abs();
+                offer((gu - side).abs() / scale * (y.abs() / (1.0 + y.abs())));
+            }
         }
         let m = self.m;
         let rows = self.w[..m]

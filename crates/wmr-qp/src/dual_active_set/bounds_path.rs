@@ -74,6 +74,11 @@ pub(super) struct BoundsPath {
     pub(super) gradient: Gradient,
     /// Right-hand side / solution of the reduced system.
     rhs: Vec<f64>,
+    /// Whether a fixed variable's multiplier of the last pass is not the
+    /// finite `fl(-g_c / G_ic)` (set to zero for a wrong sign at rounding
+    /// level, or not finite): then the check forms the residuals of the
+    /// fixed variables (`bounds_check` module docs).
+    pub(super) form_fixed: bool,
     /// Whether every row is a hard simple bound (then `G u` needs no
     /// product with `G`, and wrong predictions are corrected by passes).
     all_simple: bool,
@@ -95,6 +100,7 @@ impl BoundsPath {
             reduced: ReducedFactor::new(n),
             gradient: Gradient::new(n),
             rhs: vec![0.0; n],
+            form_fixed: false,
             all_simple: false,
         }
     }
@@ -243,6 +249,7 @@ impl DualActiveSet {
         let umax = max_abs(&self.u);
         let dtol = self.settings.dual_tolerance;
         let mut changes = 0;
+        bp.form_fixed = false;
         {
             let (y_out, grad) = (&mut self.y[..m], &bp.gradient.grad[..n]);
             for &c in &bp.fixed[..n_fixed] {
@@ -266,7 +273,9 @@ impl DualActiveSet {
                         changes += 1;
                     }
                     y = 0.0;
+                    bp.form_fixed = true;
                 }
+                bp.form_fixed |= !y.is_finite();
                 y_out[i] = y;
             }
         }

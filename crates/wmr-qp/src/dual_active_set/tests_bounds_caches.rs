@@ -203,11 +203,29 @@ fn the_bounds_check_agrees_with_the_general_one_and_rejects_bad_points() {
         let general = qp.final_residual(&f, &lo, &hi, false);
         let own = qp.bounds_residual(&f, &lo, &hi);
         assert!(own <= tol && general <= tol);
-        assert!((own - general).abs() <= 1e-15, "{own:e} vs {general:e}");
-        // A multiplier 1 % off: stationarity at its variable fails.
+        // The same up to the a-priori bound at the fixed variables.
+        let floor = super::bounds_check::FIXED_BOUND;
+        assert!(own <= general.max(floor) + 1e-15, "{own:e} vs {general:e}");
+        assert!(general <= own + 1e-15, "{own:e} vs {general:e}");
+        // Below that bound the fixed variables' residuals are formed: the
+        // same as the general check's, and a multiplier 1 % off fails.
+        let mut strict = qp.clone();
+        let mut s = strict.settings().clone();
+        s.check_tolerance = floor / 4.0;
+        strict.set_settings(s).unwrap();
+        let formed = strict.bounds_residual(&f, &lo, &hi);
+        assert!(
+            (formed - general).abs() <= 1e-15,
+            "{formed:e} vs {general:e}"
+        );
+        let c = strict.bounds.fixed[0];
+        strict.y[strict.bounds.var_row[c]] *= 1.01;
+        assert!(strict.bounds_residual(&f, &lo, &hi) > tol);
+        // A multiplier set to zero is formed: with a gradient, it fails.
         let mut bad = qp.clone();
         let c = bad.bounds.fixed[0];
-        bad.y[bad.bounds.var_row[c]] *= 1.01;
+        bad.y[bad.bounds.var_row[c]] = 0.0;
+        bad.bounds.form_fixed = true;
         assert!(bad.bounds_residual(&f, &lo, &hi) > tol);
         // A free variable's gradient off: stationarity there fails.
         if qp.bounds.n_free > 0 {
@@ -216,19 +234,80 @@ fn the_bounds_check_agrees_with_the_general_one_and_rejects_bad_points() {
             bad.bounds.gradient.grad[c] += 1e-3;
             assert!(bad.bounds_residual(&f, &lo, &hi) > tol);
         }
-        // A row beyond its bound, and a wrong complementarity (the fixed
-        // variable's row value away from its side).
-        for off in [1.5, -0.5] {
+        // A row beyond its bound; below the a-priori bound also a wrong
+        // complementarity (the fixed variable's row value off its side).
+        for (off, check_tolerance) in [(1.5, tol), (-0.5, floor / 4.0)] {
             let mut bad = qp.clone();
+            let mut s = bad.settings().clone();
+            s.check_tolerance = check_tolerance;
+            bad.set_settings(s).unwrap();
             let c = bad.bounds.fixed[0];
             let i = bad.bounds.var_row[c];
             bad.w[i] += off * bad.inv_norm[i];
             assert!(bad.bounds_residual(&f, &lo, &hi) > tol, "off {off}");
         }
-        // A NaN anywhere.
+        // A NaN: in a free variable's gradient, or a fixed one's multiplier
+        // (which the pass flags).
+        if qp.bounds.n_free > 0 {
+            let mut bad = qp.clone();
+            let c = bad.bounds.free[0];
+            bad.bounds.gradient.grad[c] = f64::NAN;
+            assert_eq!(bad.bounds_residual(&f, &lo, &hi), f64::INFINITY);
+        }
         let mut bad = qp.clone();
-        bad.bounds.gradient.grad[n - 1] = f64::NAN;
+        let c = bad.bounds.fixed[0];
+        bad.y[bad.bounds.var_row[c]] = f64::NAN;
+        bad.bounds.form_fixed = true;
         assert_eq!(bad.bounds_residual(&f, &lo, &hi), f64::INFINITY);
     }
     assert!(checked > 10);
+}
+
+#[test]
+fn the_fixed_variables_residuals_are_within_the_a_priori_bound() {
+    // Every variable at a bound, rows `a_c u_c` with coefficients of both
+    // signs and sizes and bounds of all sizes: formed (a tolerance below
+    // the bound), the residuals of the fixed variables, which are all the
+    // check sees here, stay within half of FIXED_BOUND (the worst case).
+    let n = 12;
+    let floor = super::bounds_check::FIXED_BOUND;
+    let (mut worst, mut checked): (f64, u32) = (0.0, 0);
+    for seed in 0..40u32 {
+        let v = |k: u32| ((seed * 31 + k * 17) as f64 * 0.713).sin();
+        let mut p = problem(n, 0.05 + v(1).abs());
+        let coef: Vec<f64> = (0..n as u32)
+            .map(|c| v(c + 2).signum() * 10f64.powf(3.0 * v(c + 40)))
+            .collect();
+        p.g = DMatrix::from_diagonal(&nalgebra::DVector::from_column_slice(&coef));
+        let scale = 10f64.powf(4.0 * v(99));
+        let lo: Vec<f64> = (0..n as u32)
+            .map(|c| -scale * (1.0 + v(c + 60).abs()))
+            .collect();
+        let hi: Vec<f64> = (0..n as u32)
+            .map(|c| scale * (1.0 + v(c + 80).abs()))
+            .collect();
+        // A cost far outside the box on every variable.
+        let f: Vec<f64> = (0..n as u32)
+            .map(|c| 1e3 * scale * v(c + 120).signum() * 50.0)
+            .collect();
+        let mut qp = DualActiveSet::new(&p, DualActiveSetSettings::default()).unwrap();
+        for _ in 0..2 {
+            // The second solve is warm: the bounds path with every
+            // variable fixed.
+            assert_eq!(qp.solve(&f, &lo, &hi).status, QpStatus::Solved);
+        }
+        if qp.bounds.n_free != 0 || qp.bounds.form_fixed {
+            continue;
+        }
+        let mut s = qp.settings().clone();
+        s.check_tolerance = floor / 4.0;
+        qp.set_settings(s).unwrap();
+        checked += 1;
+        worst = worst.max(qp.bounds_residual(&f, &lo, &hi));
+        assert!(worst <= floor / 2.0, "seed {seed}: {worst:e}");
+    }
+    assert!(
+        checked >= 30 && worst > 0.0,
+        "{checked} cases, worst {worst:e}"
+    );
 }
