@@ -42,7 +42,7 @@ use super::{DualActiveSet, RowState, Side};
 use crate::problem::{QpStatus, SolveInfo};
 
 /// No row / no column.
-const NONE: usize = usize::MAX;
+pub(super) const NONE: usize = usize::MAX;
 
 /// Most reduced solves of one bounds-path attempt (the first one included).
 pub(super) const MAX_PASSES: u32 = 4;
@@ -168,7 +168,16 @@ impl DualActiveSet {
                 }
             }
         }
-        let passes = if bp.all_simple { MAX_PASSES } else { 1 };
+        self.bounds_passes(f, lo, hi)
+    }
+
+    /// The passes from the prediction in `bounds.var_row`, `var_side`.
+    pub(super) fn bounds_passes(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Option<SolveInfo> {
+        let passes = if self.bounds.all_simple {
+            MAX_PASSES
+        } else {
+            1
+        };
         let mut changes = 0;
         for _ in 0..passes {
             match self.bounds_pass(f, lo, hi) {

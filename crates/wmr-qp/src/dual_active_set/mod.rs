@@ -135,6 +135,7 @@ use crate::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
 mod bounds_check;
 mod bounds_path;
+mod bounds_predict;
 mod cost_basis;
 mod factor;
 mod hessian;
@@ -872,10 +873,17 @@ impl QpSolver for DualActiveSet {
             }
         }
         self.u0_fresh = false;
-        let cold = self.predict();
-        if let Some(info) = self.bounds_path(f, lo, hi, cold) {
-            return info;
-        }
+        let cold = match self.bounds_path_shifted(f, lo, hi) {
+            bounds_predict::Shifted::Solved(info) => return info,
+            bounds_predict::Shifted::Declined => self.predict(),
+            bounds_predict::Shifted::NotApplicable => {
+                let cold = self.predict();
+                if let Some(info) = self.bounds_path(f, lo, hi, cold) {
+                    return info;
+                }
+                cold
+            }
+        };
         if !self.u0_fresh {
             self.unconstrained(f);
         }

@@ -8,7 +8,7 @@
 use nalgebra::DMatrix;
 
 use super::reduced_factor::Source;
-use super::{DualActiveSet, DualActiveSetSettings};
+use super::{DualActiveSet, DualActiveSetSettings, RowState};
 use crate::problem::{QpProblem, QpSolver, QpStatus};
 
 /// `H = B'B + t I` with `B` the lower triangle of ones (an integrator's
@@ -310,4 +310,54 @@ fn the_fixed_variables_residuals_are_within_the_a_priori_bound() {
         checked >= 30 && worst > 0.0,
         "{checked} cases, worst {worst:e}"
     );
+}
+
+#[test]
+fn the_shifted_prediction_is_the_one_predict_gives() {
+    // Box QPs in the sequence above, solved with several shifts; before
+    // every solve the prediction taken straight from the working set must
+    // fix the variables that `predict` and the bounds path's reading of
+    // its `state_prev` fix, at the same rows and sides.
+    use super::bounds_path::NONE;
+    let n = 8;
+    let p = problem(n, 0.05);
+    let (lo, hi) = (vec![-1.0; n], vec![1.0; n]);
+    for (stride, block) in [(0, 0), (1, n), (1, 0), (2, 0), (3, 5)] {
+        let s = DualActiveSetSettings {
+            shift_stride: stride,
+            shift_block: block,
+            ..Default::default()
+        };
+        let mut qp = DualActiveSet::new(&p, s).unwrap();
+        let mut compared = 0;
+        for (step, sat) in sequence(n).iter().enumerate() {
+            let (f, _) = instance(&p, sat, step as f64);
+            // The data of this solve (scaled bounds), then both predictions.
+            qp.prepare(&f, &lo, &hi).unwrap();
+            let mut shifted = qp.clone();
+            if shifted.shifted_prediction() {
+                let mut want = qp.clone();
+                want.predict();
+                let mut var_row = vec![NONE; n];
+                for (i, state) in want.state_prev.iter().enumerate() {
+                    match *state {
+                        RowState::Inactive => {}
+                        RowState::Working { side, quad: false } => {
+                            let c = want.bounds.col[i];
+                            var_row[c] = i;
+                            assert_eq!(shifted.bounds.var_side[c], side, "step {step}");
+                        }
+                        other => panic!("step {step}: {other:?}"),
+                    }
+                }
+                assert_eq!(
+                    shifted.bounds.var_row, var_row,
+                    "({stride}, {block}) step {step}"
+                );
+                compared += 1;
+            }
+            assert_eq!(qp.solve(&f, &lo, &hi).status, QpStatus::Solved);
+        }
+        assert!(compared > 20, "({stride}, {block}): {compared}");
+    }
 }
