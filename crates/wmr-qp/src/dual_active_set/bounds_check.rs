@@ -46,7 +46,6 @@
 //! the gradient itself is the same for the formed residual: the bound
 //! covers what the formed check would compute.)
 
-use super::factor::max_abs;
 use super::{DualActiveSet, Side};
 
 /// The a-priori bound on the stationarity and complementarity residuals
@@ -115,10 +114,11 @@ impl Gradient {
     pub(super) fn form_fixed_part(&mut self, h: &[f64], fixed: &[usize], u: &[f64]) {
         let (n, q) = (self.fixed_part.len(), fixed.len());
         if self.valid && self.n_key == q {
-            let mut same = true;
-            for ((&c, &k), &x) in fixed.iter().zip(&self.key_set[..q]).zip(&self.key_u[..q]) {
-                same &= (c == k) & (u[c].to_bits() == x.to_bits());
-            }
+            let same = fixed
+                .iter()
+                .zip(&self.key_set[..q])
+                .zip(&self.key_u[..q])
+                .all(|((&c, &k), &x)| c == k && u[c].to_bits() == x.to_bits());
             if same {
                 return;
             }
@@ -157,7 +157,7 @@ impl DualActiveSet {
         let c = &self.check;
         let (h_l1, g_l1) = (c.h_l1_all(), c.g_l1_all());
         let grad = &bp.gradient.grad;
-        let umax = max_abs(&self.u);
+        let umax = self.bounds.umax;
         // Compare-and-select maxima; a NaN anywhere makes the result
         // infinite.
         let (mut worst, mut nan) = (0.0f64, false);

@@ -79,6 +79,8 @@ pub(super) struct BoundsPath {
     /// level, or not finite): then the check forms the residuals of the
     /// fixed variables (`bounds_check` module docs).
     pub(super) form_fixed: bool,
+    /// `max_c |u_c|` of the last pass.
+    pub(super) umax: f64,
     /// Whether every row is a hard simple bound (then `G u` needs no
     /// product with `G`, and wrong predictions are corrected by passes).
     all_simple: bool,
@@ -101,6 +103,7 @@ impl BoundsPath {
             gradient: Gradient::new(n),
             rhs: vec![0.0; n],
             form_fixed: false,
+            umax: 0.0,
             all_simple: false,
         }
     }
@@ -256,6 +259,7 @@ impl DualActiveSet {
         self.y.fill(0.0);
         self.s.fill(0.0);
         let umax = max_abs(&self.u);
+        bp.umax = umax;
         let dtol = self.settings.dual_tolerance;
         let mut changes = 0;
         bp.form_fixed = false;
@@ -265,11 +269,10 @@ impl DualActiveSet {
                 let i = bp.var_row[c];
                 let g = grad[c];
                 let mut y = -g * bp.inv_coef[i];
-                let wrong = lo[i] != hi[i]
-                    && match bp.var_side[c] {
-                        Side::Upper => y < 0.0,
-                        Side::Lower => y > 0.0,
-                    };
+                let wrong = match bp.var_side[c] {
+                    Side::Upper => y < 0.0,
+                    Side::Lower => y > 0.0,
+                } && lo[i] != hi[i];
                 if wrong {
                     // A multiplier of the wrong sign at rounding level is zero.
                     let scale = 1.0 + f[c].abs() + self.check.h_l1(c) * umax;
