@@ -140,6 +140,13 @@ impl Gradient {
     /// `grad = (H_B u_B + H_F u_F) + f` after [`Self::form_fixed_part`].
     pub(super) fn form(&mut self, h: &[f64], free: &[usize], u: &[f64], f: &[f64]) {
         let n = self.grad.len();
+        if free.is_empty() {
+            // The same sums, in one pass.
+            for ((g, &a), &x) in self.grad.iter_mut().zip(&self.fixed_part).zip(f) {
+                *g = a + x;
+            }
+            return;
+        }
         self.grad.copy_from_slice(&self.fixed_part);
         add_columns(h, n, free, u, &mut self.grad);
         for (g, x) in self.grad.iter_mut().zip(f) {
