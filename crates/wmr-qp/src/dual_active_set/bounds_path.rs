@@ -9,12 +9,16 @@
 //! H_FF u_F = -(f_F + H_FB u_B)
 //! ```
 //!
-//! by a Cholesky factor of `H_FF` (kept while `F` recurs; for `F` = all
-//! variables the factor of `H` itself), and the multipliers of the working
+//! by a Cholesky factor of `H_FF` (`reduced_factor`: a leading block of a
+//! factor of `H` when `F` is the first or the last variables, else formed
+//! and kept while `F` recurs), and the multipliers of the working
 //! bounds come from stationarity, `y_i = -(H u + f)_c / g_i`. If every
 //! multiplier has the sign of its side, every other row holds and the final
-//! check passes, that is the solution: no Gram matrix, no factor updates,
-//! O(|F|^2 + |F||B| + n^2 + nnz(G)) (plus O(|F|^3) when `F` changed).
+//! check passes (the residuals of `verify`, formed from what this path
+//! knows: `bounds_check`), that is the solution: no Gram matrix, no factor
+//! updates, O(|F|^2 + n^2 + nnz(G)) (the `n^2` of `H u` drops to O(n) when
+//! `u_B` recurs; plus O(|F|^3) when an `F` that is not at an edge
+//! changed).
 //!
 //! **Passes.** When every row of `G` is a simple bound (an input-bounded
 //! MPC) a wrong prediction is corrected in place, as a primal-dual active
@@ -31,12 +35,14 @@
 //! start is right or nearly right: input saturation predicted by the
 //! shifted working set, or nothing active.
 
+use super::bounds_check::Gradient;
 use super::factor::max_abs;
+use super::reduced_factor::ReducedFactor;
 use super::{DualActiveSet, RowState, Side};
 use crate::problem::{QpStatus, SolveInfo};
 
 /// No row / no column.
-const NONE: usize = usize::MAX;
+pub(super) const NONE: usize = usize::MAX;
 
 /// Most reduced solves of one bounds-path attempt (the first one included).
 pub(super) const MAX_PASSES: u32 = 4;
@@ -46,31 +52,35 @@ pub(super) const MAX_PASSES: u32 = 4;
 pub(super) struct BoundsPath {
     /// Per row: the column of its one nonzero if it is a hard simple bound,
     /// else [`NONE`]; and that nonzero.
-    col: Vec<usize>,
-    coef: Vec<f64>,
+    pub(super) col: Vec<usize>,
+    pub(super) coef: Vec<f64>,
     /// `1 / coef` (zero where `coef` is).
     inv_coef: Vec<f64>,
     /// Per variable: the working bound row fixing it, or [`NONE`], and the
     /// side it is fixed at.
-    var_row: Vec<usize>,
-    var_side: Vec<Side>,
+    pub(super) var_row: Vec<usize>,
+    pub(super) var_side: Vec<Side>,
     /// Per row: whether it is a working bound of this pass.
     working: Vec<bool>,
     /// Free and fixed variables of this pass (the first `n_free`,
     /// `n_fixed` entries; plain arrays: no capacity checks per entry).
-    free: Vec<usize>,
-    fixed: Vec<usize>,
-    n_free: usize,
-    n_fixed: usize,
-    /// The free set of `factor` (first `n_factored` entries), and whether
-    /// `factor` holds it.
-    factored: Vec<usize>,
-    n_factored: usize,
-    factor_valid: bool,
-    /// Cholesky factor of `H_FF` (row-major, stride `|F|`).
-    factor: Vec<f64>,
+    pub(super) free: Vec<usize>,
+    pub(super) fixed: Vec<usize>,
+    pub(super) n_free: usize,
+    pub(super) n_fixed: usize,
+    /// Factors of `H_FF`.
+    pub(super) reduced: ReducedFactor,
+    /// `H u + f` and the cached `H_B u_B`.
+    pub(super) gradient: Gradient,
     /// Right-hand side / solution of the reduced system.
     rhs: Vec<f64>,
+    /// Whether a fixed variable's multiplier of the last pass is not the
+    /// finite `fl(-g_c / G_ic)` (set to zero for a wrong sign at rounding
+    /// level, or not finite): then the check forms the residuals of the
+    /// fixed variables (`bounds_check` module docs).
+    pub(super) form_fixed: bool,
+    /// `max_c |u_c|` of the last pass.
+    pub(super) umax: f64,
     /// Whether every row is a hard simple bound (then `G u` needs no
     /// product with `G`, and wrong predictions are corrected by passes).
     all_simple: bool,
@@ -89,11 +99,11 @@ impl BoundsPath {
             fixed: vec![0; n],
             n_free: 0,
             n_fixed: 0,
-            factored: vec![0; n],
-            n_factored: 0,
-            factor_valid: false,
-            factor: vec![0.0; n * n],
+            reduced: ReducedFactor::new(n),
+            gradient: Gradient::new(n),
             rhs: vec![0.0; n],
+            form_fixed: false,
+            umax: 0.0,
             all_simple: false,
         }
     }
@@ -108,9 +118,10 @@ impl BoundsPath {
         self.all_simple
     }
 
-    /// Forgets the cached factor of `H_FF` (after `H` changed).
+    /// Forgets the factors of `H_FF` (after `H` changed).
     pub(super) fn invalidate_factor(&mut self) {
-        self.factor_valid = false;
+        self.reduced.invalidate();
+        self.gradient.invalidate();
     }
 
     /// Records row `i` (`raw`, its nonzeros in `span`).
@@ -121,60 +132,6 @@ impl BoundsPath {
         self.coef[i] = if simple { raw[a] } else { 0.0 };
         self.inv_coef[i] = if simple { 1.0 / raw[a] } else { 0.0 };
         self.all_simple = self.col.iter().all(|&c| c != NONE);
-    }
-}
-
-/// Cholesky factorization in place of the row-major `k x k` matrix `a`
-/// (lower triangle), row by row; the diagonal holds `1 / L_jj` (one
-/// division per row, none in the solves). Returns false if a pivot is not
-/// positive.
-fn cholesky_in_place(a: &mut [f64], k: usize) -> bool {
-    for j in 0..k {
-        let (head, tail) = a.split_at_mut(j * k);
-        let row_j = &mut tail[..=j];
-        for i in 0..j {
-            let row_i = &head[i * k..i * k + i + 1];
-            let (done, rest) = row_j.split_at_mut(i);
-            let mut s = rest[0];
-            for (a, b) in row_i[..i].iter().zip(done.iter()) {
-                s -= a * b;
-            }
-            rest[0] = s * row_i[i];
-        }
-        let mut d = row_j[j];
-        for &x in &row_j[..j] {
-            d -= x * x;
-        }
-        // NaN fails too.
-        if d.is_nan() || d <= 0.0 {
-            return false;
-        }
-        row_j[j] = 1.0 / d.sqrt();
-    }
-    true
-}
-
-/// Solves `L L' x = b` in place for the row-major lower factor `l` (`k x k`,
-/// diagonal inverted) of [`cholesky_in_place`].
-fn cholesky_solve(l: &[f64], k: usize, x: &mut [f64]) {
-    let x = &mut x[..k];
-    for r in 0..k {
-        let row = &l[r * k..r * k + r + 1];
-        let (done, rest) = x.split_at_mut(r);
-        let mut s = rest[0];
-        for (a, b) in row[..r].iter().zip(done.iter()) {
-            s -= a * b;
-        }
-        rest[0] = s * row[r];
-    }
-    for r in (0..k).rev() {
-        let row = &l[r * k..r * k + r + 1];
-        let (head, rest) = x.split_at_mut(r);
-        let xr = rest[0] * row[r];
-        rest[0] = xr;
-        for (a, b) in head.iter_mut().zip(&row[..r]) {
-            *a -= b * xr;
-        }
     }
 }
 
@@ -208,22 +165,32 @@ impl DualActiveSet {
         let bp = &mut self.bounds;
         bp.var_row.fill(NONE);
         if !cold {
-            for i in 0..self.m {
-                match self.state_prev[i] {
+            let m = self.m;
+            let (var_row, var_side) = (&mut bp.var_row[..], &mut bp.var_side[..]);
+            for (i, (&state, &c)) in self.state_prev[..m].iter().zip(&bp.col[..m]).enumerate() {
+                match state {
                     RowState::Inactive => {}
                     RowState::Working { side, quad: false } => {
-                        let c = bp.col[i];
-                        if c == NONE || bp.var_row[c] != NONE {
+                        if c == NONE || var_row[c] != NONE {
                             return None;
                         }
-                        bp.var_row[c] = i;
-                        bp.var_side[c] = side;
+                        var_row[c] = i;
+                        var_side[c] = side;
                     }
                     _ => return None,
                 }
             }
         }
-        let passes = if bp.all_simple { MAX_PASSES } else { 1 };
+        self.bounds_passes(f, lo, hi)
+    }
+
+    /// The passes from the prediction in `bounds.var_row`, `var_side`.
+    pub(super) fn bounds_passes(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Option<SolveInfo> {
+        let passes = if self.bounds.all_simple {
+            MAX_PASSES
+        } else {
+            1
+        };
         let mut changes = 0;
         for _ in 0..passes {
             match self.bounds_pass(f, lo, hi) {
@@ -245,21 +212,22 @@ impl DualActiveSet {
         let bp = &mut self.bounds;
         bp.working.fill(false);
         let (mut n_free, mut n_fixed) = (0, 0);
-        for c in 0..n {
-            let i = bp.var_row[c];
-            if i == NONE {
-                bp.free[n_free] = c;
-                n_free += 1;
-            } else {
-                bp.working[i] = true;
-                bp.fixed[n_fixed] = c;
-                n_fixed += 1;
-                let b = if bp.var_side[c] == Side::Upper {
-                    hi[i]
+        {
+            // Local slices: no reloads of the buffers through `self`.
+            let (u, working) = (&mut self.u[..n], &mut bp.working[..m]);
+            let (free, fixed) = (&mut bp.free[..n], &mut bp.fixed[..n]);
+            let (lo, hi, inv_coef) = (&lo[..m], &hi[..m], &bp.inv_coef[..m]);
+            for (c, (&i, &side)) in bp.var_row[..n].iter().zip(&bp.var_side[..n]).enumerate() {
+                if i == NONE {
+                    free[n_free] = c;
+                    n_free += 1;
                 } else {
-                    lo[i]
-                };
-                self.u[c] = b * bp.inv_coef[i];
+                    working[i] = true;
+                    fixed[n_fixed] = c;
+                    n_fixed += 1;
+                    let b = if side == Side::Upper { hi[i] } else { lo[i] };
+                    u[c] = b * inv_coef[i];
+                }
             }
         }
         (bp.n_free, bp.n_fixed) = (n_free, n_fixed);
@@ -276,79 +244,75 @@ impl DualActiveSet {
         let h = self.check.h();
         if unconstrained {
             self.u.copy_from_slice(&self.u0);
-        } else if k > 0 {
-            // Reduced right-hand side -(f_F + H_FB u_B).
+        } else {
+            // The fixed columns' part of the gradient, and from it the
+            // reduced right-hand side -(f_F + H_FB u_B).
             let (free, fixed) = (&bp.free[..k], &bp.fixed[..n_fixed]);
-            for (t, &r) in free.iter().enumerate() {
-                let row = &h[r * n..(r + 1) * n];
-                let mut coupled = 0.0;
-                for &c in fixed {
-                    coupled += row[c] * self.u[c];
+            bp.gradient.form_fixed_part(h, fixed, &self.u);
+            if k > 0 {
+                let hb = bp.gradient.fixed_part();
+                for (x, &r) in bp.rhs.iter_mut().zip(free) {
+                    *x = -(f[r] + hb[r]);
                 }
-                bp.rhs[t] = -(f[r] + coupled);
-            }
-            let same = bp.factor_valid && bp.n_factored == k && bp.factored[..k] == *free;
-            if !same {
-                for (t, &r) in free.iter().enumerate() {
-                    let row = &h[r * n..(r + 1) * n];
-                    let dst = &mut bp.factor[t * k..(t + 1) * k];
-                    for (d, &c) in dst.iter_mut().zip(free) {
-                        *d = row[c];
-                    }
-                }
-                bp.factored[..k].copy_from_slice(free);
-                bp.n_factored = k;
-                bp.factor_valid = cholesky_in_place(&mut bp.factor[..k * k], k);
-                if !bp.factor_valid {
+                if !bp.reduced.prepare(h, free) {
                     return Pass::Decline;
                 }
+                bp.reduced.solve(&mut bp.rhs[..k]);
+                for (&r, &x) in free.iter().zip(&bp.rhs[..k]) {
+                    self.u[r] = x;
+                }
             }
-            cholesky_solve(&bp.factor[..k * k], k, &mut bp.rhs[..k]);
-            for (&r, &x) in bp.free[..k].iter().zip(&bp.rhs[..k]) {
-                self.u[r] = x;
-            }
-        }
-        // Gradient H u + f (kept for the final check) and the multipliers
-        // of the fixed variables.
-        if !unconstrained {
-            self.check.gradient(&self.u, f);
+            // Gradient H u + f (kept for the final check) and the
+            // multipliers of the fixed variables.
+            bp.gradient.form(h, free, &self.u, f);
         }
         self.y.fill(0.0);
         self.s.fill(0.0);
         let umax = max_abs(&self.u);
+        bp.umax = umax;
         let dtol = self.settings.dual_tolerance;
         let mut changes = 0;
-        for t in 0..n_fixed {
-            let c = bp.fixed[t];
-            let i = bp.var_row[c];
-            let grad = self.check.gradient_entry(c);
-            let mut y = -grad * bp.inv_coef[i];
-            let wrong = lo[i] != hi[i]
-                && match bp.var_side[c] {
+        bp.form_fixed = false;
+        {
+            let (y_out, grad) = (&mut self.y[..m], &bp.gradient.grad[..n]);
+            for &c in &bp.fixed[..n_fixed] {
+                let i = bp.var_row[c];
+                let g = grad[c];
+                let mut y = -g * bp.inv_coef[i];
+                let wrong = match bp.var_side[c] {
                     Side::Upper => y < 0.0,
                     Side::Lower => y > 0.0,
-                };
-            if wrong {
-                // A multiplier of the wrong sign at rounding level is zero.
-                let scale = 1.0 + f[c].abs() + self.check.h_l1(c) * umax;
-                if grad.abs() > dtol * scale {
-                    if !bp.all_simple {
-                        return Pass::Decline;
+                } && lo[i] != hi[i];
+                if wrong {
+                    // A multiplier of the wrong sign at rounding level is zero.
+                    let scale = 1.0 + f[c].abs() + self.check.h_l1(c) * umax;
+                    if g.abs() > dtol * scale {
+                        if !bp.all_simple {
+                            return Pass::Decline;
+                        }
+                        // Released for the next pass.
+                        bp.var_row[c] = NONE;
+                        changes += 1;
                     }
-                    // Released for the next pass.
-                    bp.var_row[c] = NONE;
-                    changes += 1;
+                    y = 0.0;
+                    bp.form_fixed = true;
                 }
-                y = 0.0;
+                bp.form_fixed |= !y.is_finite();
+                y_out[i] = y;
             }
-            self.y[i] = y;
         }
         // Every other row within its bounds (as the dual path's test).
         if unconstrained {
             self.w.copy_from_slice(&self.w0);
         } else if bp.all_simple {
-            for i in 0..m {
-                self.w[i] = bp.coef[i] * self.u[bp.col[i]] * self.inv_norm[i];
+            let (w, u) = (&mut self.w[..m], &self.u[..n]);
+            for (((w, &a), &c), &s) in w
+                .iter_mut()
+                .zip(&bp.coef[..m])
+                .zip(&bp.col[..m])
+                .zip(&self.inv_norm[..m])
+            {
+                *w = a * u[c] * s;
             }
         } else {
             self.gh.mul(&self.u, &mut self.w);
@@ -357,9 +321,12 @@ impl DualActiveSet {
         // active rows are the working bounds and the rows at a bound.
         let ptol = self.settings.primal_tolerance;
         let (mut ok, mut active) = (true, 0u32);
-        for i in 0..m {
-            let (w, l, h) = (self.w[i], self.lo_s[i], self.hi_s[i]);
-            let working = bp.working[i];
+        let rows = self.w[..m]
+            .iter()
+            .zip(&self.lo_s[..m])
+            .zip(&self.hi_s[..m])
+            .zip(&bp.working[..m]);
+        for (((&w, &l), &h), &working) in rows {
             let violated = (w - h > ptol * (1.0 + h.abs())) | (l - w > ptol * (1.0 + l.abs()));
             let near_l = (l.abs() < f64::INFINITY) & ((w - l).abs() <= ptol * (1.0 + l.abs()));
             let near_h = (h.abs() < f64::INFINITY) & ((w - h).abs() <= ptol * (1.0 + h.abs()));
@@ -412,7 +379,7 @@ impl DualActiveSet {
         self.residual = if unconstrained {
             self.unconstrained_residual(f, lo, hi)
         } else {
-            self.final_residual(f, lo, hi, true)
+            self.bounds_residual(f, lo, hi)
         };
         if self.residual > self.settings.check_tolerance {
             return None;
@@ -421,13 +388,16 @@ impl DualActiveSet {
         // dual path's Gram factor was not kept up: rebuilt when next used.
         self.clear_working_set();
         self.factor_valid = false;
-        for &c in &self.bounds.fixed[..self.bounds.n_fixed] {
-            let i = self.bounds.var_row[c];
-            self.state[i] = RowState::Working {
-                side: self.bounds.var_side[c],
+        let bp = &self.bounds;
+        let (state, yh) = (&mut self.state[..self.m], &mut self.yh[..self.m]);
+        let (y, norm) = (&self.y[..self.m], &self.norm[..self.m]);
+        for &c in &bp.fixed[..bp.n_fixed] {
+            let i = bp.var_row[c];
+            state[i] = RowState::Working {
+                side: bp.var_side[c],
                 quad: false,
             };
-            self.yh[i] = self.y[i] * self.norm[i];
+            yh[i] = y[i] * norm[i];
             self.ws.push(i);
         }
         self.n_hard = self.ws.len();

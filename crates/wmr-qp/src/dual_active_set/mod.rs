@@ -146,16 +146,21 @@ use nalgebra::DMatrix;
 
 use crate::problem::{QpError, QpProblem, QpSolver, QpStatus, SolveInfo};
 
+mod bounds_check;
 mod bounds_path;
+mod bounds_predict;
 mod cost_basis;
 mod factor;
 mod hessian;
 #[cfg(test)]
 mod prediction_tests;
+mod reduced_factor;
 mod row_matrix;
 mod settings;
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_bounds_caches;
 mod verify;
 mod working_set;
 
@@ -988,31 +993,43 @@ impl QpSolver for DualActiveSet {
             }
         }
         self.u0_fresh = false;
-        let cold = self.predict();
-        // An empty prediction: the unconstrained minimiser first.
-        let tried = cold && !self.special;
-        if tried {
-            self.unconstrained(f);
-            if let Some(info) = self.accept_unconstrained(f, lo, hi) {
-                return info;
+        // The bounds path from the working set itself when it holds simple
+        // bounds only (`bounds_predict`); otherwise `predict`, the
+        // unconstrained minimiser for an empty prediction, and the bounds
+        // path where it applies.
+        let mut tried = false;
+        let cold = match self.bounds_path_shifted(f, lo, hi) {
+            bounds_predict::Shifted::Solved(info) => return info,
+            bounds_predict::Shifted::Declined => self.predict(),
+            bounds_predict::Shifted::NotApplicable => {
+                let cold = self.predict();
+                // An empty prediction: the unconstrained minimiser first.
+                tried = cold && !self.special;
+                if tried {
+                    self.unconstrained(f);
+                    if let Some(info) = self.accept_unconstrained(f, lo, hi) {
+                        return info;
+                    }
+                }
+                // Every other path writes multipliers and slacks.
+                self.outputs_zero = false;
+                // The bounds path takes a prediction of simple bounds only,
+                // or an empty one when every row is a simple bound (its
+                // passes fix the violated ones); nothing else.
+                let bounds = !self.special
+                    && if cold {
+                        self.bounds.all_simple()
+                    } else {
+                        !self.predicted_general
+                    };
+                if bounds {
+                    if let Some(info) = self.bounds_path(f, lo, hi, cold) {
+                        return info;
+                    }
+                }
+                cold
             }
-        }
-        // Every other path writes multipliers and slacks.
-        self.outputs_zero = false;
-        // The bounds path takes a prediction of simple bounds only, or an
-        // empty one when every row is a simple bound (its passes fix the
-        // violated ones); nothing else.
-        let bounds = !self.special
-            && if cold {
-                self.bounds.all_simple()
-            } else {
-                !self.predicted_general
-            };
-        if bounds {
-            if let Some(info) = self.bounds_path(f, lo, hi, cold) {
-                return info;
-            }
-        }
+        };
         if !self.u0_fresh {
             self.unconstrained(f);
         }

@@ -1,0 +1,225 @@
+//! The gradient and the final check of the bounds path's point (module
+//! `bounds_path`).
+//!
+//! **Gradient.** `H u + f` is formed as `(H_B u_B + H_F u_F) + f`, sums of
+//! columns of the symmetric `H` (four at a time, which vectorises), the
+//! fixed columns first. Their part `H_B u_B` also gives the reduced
+//! right-hand side `-(f_F + H_FB u_B)` without a gather, and it is kept
+//! with the fixed values `u_B` it belongs to: in the steady state of an
+//! input-saturated MPC every variable is at the same bound step after step,
+//! and the product is then reused (compared bit for bit, so the gradient is
+//! the one a fresh solve forms). O(n |B|) + O(n |F|), or O(n) on reuse.
+//!
+//! **Check.** The same KKT residuals as the final check of the dual path
+//! (module `verify`, relative to the same scales, in the problem's units),
+//! specialised to the bounds path's point: the only nonzero multipliers are
+//! those of the working bounds, at most one per variable, and every slack
+//! is zero (soft rows are never working here, and every row holds). So
+//!
+//! * stationarity at variable `c`: `|g_c + G_ic y_i| / (1 + |f_c| +
+//!   |H_c|_1 umax + |G_ic y_i|)` with `i` its working bound (none: `|g_c| /
+//!   (1 + |f_c| + |H_c|_1 umax)`), `g = H u + f` formed as above;
+//! * every row `i`: `max(lo_i - G_i u, G_i u - hi_i, 0) / (1 + |G_i|_1 umax +
+//!   |b_i|)`;
+//! * complementarity of a working bound: `|G_i u - b_i| / (1 + |G_i|_1 umax
+//!   + |b_i|) * |y_i| / (1 + |y_i|)`.
+//!
+//! O(n + m), with no product `G' y` and no scan of the rows for
+//! multipliers.
+//!
+//! **Fixed variables.** At a fixed variable `c` (working row `i`,
+//! `a = G_ic`, bound `b`) the bounds path forms `u_c = fl(b fl(1/a))`, the
+//! multiplier `y_i = fl(-g_c fl(1/a))` from the formed gradient, and the
+//! row value `G_i u = fl(fl(fl(a u_c) fl(1/nu_i)) nu_i)` (or the same with
+//! `fl(a / nu_i)` from `Gh`). Each rounding is a factor `1 + d`,
+//! `|d| <= u` (the unit roundoff; Higham, *Accuracy and Stability of
+//! Numerical Algorithms*, 2nd ed., Section 2.2), so `a y_i = -g_c (1 + t)`
+//! with `|t| <= 2u + u^2`: the formed `|g_c + fl(a y_i)|` is at most
+//! `(3u + O(u^2)) |g_c|` while the scale holds `|a y_i| >= (1 - 3u) |g_c|`,
+//! a relative stationarity residual below `4u`; and `G_i u = b (1 + t')`
+//! with `|t'| <= 7u + O(u^2)`, a complementarity residual below `8u`.
+//! [`FIXED_BOUND`] `= 16u` stands for both whenever it is within the
+//! tolerance (always at the default `1e-9`; else they are formed). When a
+//! multiplier is not that finite `fl(-g_c fl(1/a))` (set to zero for a
+//! wrong sign at rounding level, or an overflow) they are formed as well.
+//! (The rounding of
+//! the gradient itself is the same for the formed residual: the bound
+//! covers what the formed check would compute.)
+
+use super::{DualActiveSet, Side};
+
+/// The a-priori bound on the stationarity and complementarity residuals
+/// at a fixed variable whose multiplier came from its gradient (module
+/// docs): `16 u`, twice the worst case, with `u` the unit roundoff.
+pub(super) const FIXED_BOUND: f64 = 16.0 * (f64::EPSILON / 2.0);
+
+/// `y += sum_j a[j] x[j]` over the given columns, four at a time.
+fn add_columns(h: &[f64], n: usize, cols: &[usize], u: &[f64], y: &mut [f64]) {
+    let y = &mut y[..n];
+    let quads = cols.chunks_exact(4);
+    let rest = quads.remainder();
+    for q in quads {
+        let (a0, a1, a2, a3) = (u[q[0]], u[q[1]], u[q[2]], u[q[3]]);
+        let x0 = &h[q[0] * n..q[0] * n + n];
+        let x1 = &h[q[1] * n..q[1] * n + n];
+        let x2 = &h[q[2] * n..q[2] * n + n];
+        let x3 = &h[q[3] * n..q[3] * n + n];
+        for ((((yi, b0), b1), b2), b3) in y.iter_mut().zip(x0).zip(x1).zip(x2).zip(x3) {
+            *yi += (a0 * b0 + a1 * b1) + (a2 * b2 + a3 * b3);
+        }
+    }
+    for &c in rest {
+        let a = u[c];
+        for (yi, b) in y.iter_mut().zip(&h[c * n..c * n + n]) {
+            *yi += a * b;
+        }
+    }
+}
+
+/// The cached product `H_B u_B` and the gradient's buffer.
+#[derive(Clone, Debug)]
+pub(super) struct Gradient {
+    /// `H_B u_B` and what it was formed for: the fixed variables (first
+    /// `n_key` entries) and their values; `valid`: all of it belongs to the
+    /// current `H`.
+    fixed_part: Vec<f64>,
+    key_set: Vec<usize>,
+    key_u: Vec<f64>,
+    n_key: usize,
+    valid: bool,
+    /// `H u + f`.
+    pub(super) grad: Vec<f64>,
+}
+
+impl Gradient {
+    pub(super) fn new(n: usize) -> Self {
+        Gradient {
+            fixed_part: vec![0.0; n],
+            key_set: vec![0; n],
+            key_u: vec![0.0; n],
+            n_key: 0,
+            valid: false,
+            grad: vec![0.0; n],
+        }
+    }
+
+    /// Forgets the product (after `H` changed).
+    pub(super) fn invalidate(&mut self) {
+        self.valid = false;
+    }
+
+    /// Makes `H_B u_B` ready ([`Self::fixed_part`]) for the fixed variables
+    /// `fixed` (increasing) of `u`, reusing the last one if every `u_c` of
+    /// `fixed` and the set are the same bit for bit.
+    pub(super) fn form_fixed_part(&mut self, h: &[f64], fixed: &[usize], u: &[f64]) {
+        let (n, q) = (self.fixed_part.len(), fixed.len());
+        if self.valid && self.n_key == q {
+            let same = fixed
+                .iter()
+                .zip(&self.key_set[..q])
+                .zip(&self.key_u[..q])
+                .all(|((&c, &k), &x)| c == k && u[c].to_bits() == x.to_bits());
+            if same {
+                return;
+            }
+        }
+        for ((&c, k), x) in fixed.iter().zip(&mut self.key_set).zip(&mut self.key_u) {
+            (*k, *x) = (c, u[c]);
+        }
+        self.n_key = q;
+        self.fixed_part.fill(0.0);
+        add_columns(h, n, fixed, u, &mut self.fixed_part);
+        self.valid = true;
+    }
+
+    /// `H_B u_B` of the last [`Self::form_fixed_part`].
+    pub(super) fn fixed_part(&self) -> &[f64] {
+        &self.fixed_part
+    }
+
+    /// `grad = (H_B u_B + H_F u_F) + f` after [`Self::form_fixed_part`].
+    pub(super) fn form(&mut self, h: &[f64], free: &[usize], u: &[f64], f: &[f64]) {
+        let n = self.grad.len();
+        if free.is_empty() {
+            // The same sums, in one pass.
+            for ((g, &a), &x) in self.grad.iter_mut().zip(&self.fixed_part).zip(f) {
+                *g = a + x;
+            }
+            return;
+        }
+        self.grad.copy_from_slice(&self.fixed_part);
+        add_columns(h, n, free, u, &mut self.grad);
+        for (g, x) in self.grad.iter_mut().zip(f) {
+            *g += x;
+        }
+    }
+}
+
+impl DualActiveSet {
+    /// The largest relative KKT residual of the bounds path's point `u`,
+    /// `y` (zero slacks), whose gradient is in `bounds.gradient` and whose
+    /// row values are in `w` (module docs). O(n + m).
+    pub(super) fn bounds_residual(&self, f: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
+        let bp = &self.bounds;
+        let c = &self.check;
+        let (h_l1, g_l1) = (c.h_l1_all(), c.g_l1_all());
+        let grad = &bp.gradient.grad;
+        let umax = self.bounds.umax;
+        // Compare-and-select maxima; a NaN anywhere makes the result
+        // infinite.
+        let (mut worst, mut nan) = (0.0f64, false);
+        let mut offer = |x: f64| {
+            nan |= x.is_nan();
+            worst = if x > worst { x } else { worst };
+        };
+        let n = self.n;
+        let (f, h_l1, grad) = (&f[..n], &h_l1[..n], &grad[..n]);
+        for &v in &bp.free[..bp.n_free] {
+            let scale = 1.0 + f[v].abs() + h_l1[v] * umax;
+            offer(grad[v].abs() / scale);
+        }
+        let fixed = &bp.fixed[..bp.n_fixed];
+        if FIXED_BOUND <= self.settings.check_tolerance && !bp.form_fixed {
+            // Bounded a priori (module docs).
+            if !fixed.is_empty() {
+                offer(FIXED_BOUND);
+            }
+        } else {
+            for &v in fixed {
+                let i = bp.var_row[v];
+                let y = self.y[i];
+                let gy = bp.coef[i] * y;
+                let scale = 1.0 + f[v].abs() + h_l1[v] * umax + gy.abs();
+                offer((grad[v] + gy).abs() / scale);
+                // Complementarity at the side it is fixed at.
+                let side = match bp.var_side[v] {
+                    Side::Upper => hi[i],
+                    Side::Lower => lo[i],
+                };
+                let gu = self.w[i] * self.norm[i];
+                let scale = 1.0 + g_l1[i] * umax + side.abs();
+                offer((gu - side).abs() / scale * (y.abs() / (1.0 + y.abs())));
+            }
+        }
+        let m = self.m;
+        let rows = self.w[..m]
+            .iter()
+            .zip(&self.norm[..m])
+            .zip(&lo[..m])
+            .zip(&hi[..m])
+            .zip(&g_l1[..m]);
+        for ((((&w, &nu), &l), &h), &gl) in rows {
+            let gu = w * nu;
+            let (below, above) = (l - gu, gu - h);
+            if below > 0.0 || above > 0.0 {
+                let scale = 1.0 + gl * umax;
+                offer((below.max(0.0) / (scale + l.abs())).max(above.max(0.0) / (scale + h.abs())));
+            }
+        }
+        if nan {
+            f64::INFINITY
+        } else {
+            worst
+        }
+    }
+}
