@@ -192,12 +192,20 @@ impl DualActiveSet {
             1
         };
         let mut changes = 0;
+        // A pass writes only its fixed rows' multipliers and no slack:
+        // zeroed once here, and the multipliers again after a pass that
+        // changed the fixed set (rare).
+        self.y.fill(0.0);
+        self.s.fill(0.0);
         for _ in 0..passes {
             match self.bounds_pass(f, lo, hi) {
                 Pass::Optimal(active) => return self.bounds_accept(f, lo, hi, active, changes),
                 // The passes stay within the iteration cap; beyond it the
                 // dual path takes over (and keeps the cap itself).
-                Pass::Changed(c) if changes + c < self.settings.max_iterations => changes += c,
+                Pass::Changed(c) if changes + c < self.settings.max_iterations => {
+                    changes += c;
+                    self.y.fill(0.0);
+                }
                 Pass::Changed(_) => return None,
                 Pass::Decline => return None,
             }
@@ -266,8 +274,6 @@ impl DualActiveSet {
             // multipliers of the fixed variables.
             bp.gradient.form(h, free, &self.u, f);
         }
-        self.y.fill(0.0);
-        self.s.fill(0.0);
         let umax = max_abs(&self.u);
         bp.umax = umax;
         let dtol = self.settings.dual_tolerance;
