@@ -92,9 +92,11 @@ impl DualActiveSet {
 
     /// The bounds path from [`Self::shifted_prediction`] when it applies.
     pub(super) fn bounds_path_shifted(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Shifted {
-        // An empty working set with general rows is the unconstrained
-        // minimiser's case (`accept_unconstrained`), not this path's.
-        if (self.ws.is_empty() && !self.bounds.all_simple()) || !self.shifted_prediction() {
+        // An empty working set is the unconstrained minimiser's case
+        // (`accept_unconstrained`: one scan of the rows, the outputs zeroed
+        // only if a path wrote them), also when every row is a simple
+        // bound (the cold bounds path follows if a row is violated).
+        if self.ws.is_empty() || !self.shifted_prediction() {
             return Shifted::NotApplicable;
         }
         // The passes write multipliers and slacks.

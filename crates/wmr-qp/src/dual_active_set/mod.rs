@@ -115,7 +115,8 @@
 //!
 //! **Bounds path.** Before the dual iteration, a predicted working set
 //! made of simple bounds only (hard rows with one nonzero), or an empty one
-//! when every row is a simple bound, is tried in one shot from the reduced
+//! when every row is a simple bound (after the unconstrained minimiser
+//! above failed a row), is tried in one shot from the reduced
 //! system of the free variables (`bounds_path`); when every row is a simple
 //! bound, a wrong prediction is corrected by up to four primal-dual
 //! active-set passes (release the bounds with a wrong-sign multiplier, fix

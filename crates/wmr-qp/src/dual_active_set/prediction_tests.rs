@@ -1,6 +1,7 @@
 //! Tests of the per-solve shortcuts of [`DualActiveSet`]: the prediction
 //! from the working and fixed rows against the one row by row, and the
-//! unconstrained point of an empty prediction against its definition.
+//! unconstrained point of an empty prediction against its definition (also
+//! for a box QP, where a violated row leads to the cold bounds path).
 
 use nalgebra::{DMatrix, DVector};
 
@@ -189,4 +190,109 @@ fn an_empty_prediction_after_active_rows_zeroes_the_outputs() {
     assert!(qp.solution().iter().all(|&x| x == 0.0));
     assert!(qp.multipliers().iter().all(|&y| y == 0.0));
     assert!(qp.slacks().iter().all(|&s| s == 0.0));
+}
+
+/// A box QP (`G = I`, every row a hard simple bound, `|u_c| <= 1`) with
+/// an empty working set goes to the unconstrained point first, then (a
+/// row violated) to the cold bounds path: both give the known solution
+/// `u*` (1 on a saturated set, inside elsewhere) and multipliers `y*`.
+#[test]
+fn a_box_qp_with_an_empty_working_set_tries_the_unconstrained_point_first() {
+    let n = 8;
+    let b = DMatrix::from_fn(n, n, |i, j| if j <= i { 1.0 } else { 0.0 });
+    let h = b.transpose() * &b + DMatrix::identity(n, n) * 0.05;
+    let p = QpProblem {
+        h: h.clone(),
+        g: DMatrix::identity(n, n),
+        soft: vec![None; n],
+    };
+    let settings = DualActiveSetSettings {
+        shift_stride: 1,
+        shift_block: n,
+        ..Default::default()
+    };
+    let mut qp = DualActiveSet::new(&p, settings).unwrap();
+    assert!(qp.bounds.all_simple());
+    let (lo, hi) = (vec![-1.0; n], vec![1.0; n]);
+    // Saturated sets: none, then the last stages, the first ones, one in
+    // the middle, each after two steps with nothing saturated.
+    let sets: Vec<Vec<usize>> = vec![
+        vec![],
+        vec![],
+        vec![n - 1],
+        vec![n - 2, n - 1],
+        vec![],
+        vec![],
+        vec![0, 1, 2],
+        vec![],
+        vec![],
+        vec![3],
+        vec![],
+        vec![],
+    ];
+    let (mut unconstrained, mut cold_bounds) = (0, 0);
+    for (k, set) in sets.iter().enumerate() {
+        let u_star: Vec<f64> = (0..n)
+            .map(|c| {
+                if set.contains(&c) {
+                    1.0
+                } else {
+                    0.4 * (c as f64 + k as f64).sin()
+                }
+            })
+            .collect();
+        let y_star: Vec<f64> = (0..n)
+            .map(|c| {
+                if set.contains(&c) {
+                    0.5 + 0.1 * c as f64
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let hu = &h * DVector::from_column_slice(&u_star);
+        let f: Vec<f64> = (0..n).map(|c| -hu[c] - y_star[c]).collect();
+        let empty_before = qp.ws.is_empty() && qp.fixed.is_empty();
+        let info = qp.solve(&f, &lo, &hi);
+        assert_eq!(info.status, QpStatus::Solved, "step {k}: {info:?}");
+        for (a, b) in qp.solution().iter().zip(&u_star) {
+            assert!((a - b).abs() <= 1e-9, "step {k}: {a} vs {b}");
+        }
+        for (a, b) in qp.multipliers().iter().zip(&y_star) {
+            assert!((a - b).abs() <= 1e-9, "step {k}: {a} vs {b}");
+        }
+        assert!(qp.slacks().iter().all(|&s| s == 0.0), "step {k}");
+        assert_eq!(info.active_rows as usize, set.len(), "step {k}");
+        let r = crate::kkt_residual(
+            &p,
+            &f,
+            &lo,
+            &hi,
+            qp.solution(),
+            qp.multipliers(),
+            qp.slacks(),
+        );
+        assert!(r < 1e-12, "step {k}: KKT {r:e}");
+        assert!(qp.last_residual() <= 1e-9, "step {k}");
+        // The working set is the saturated set (the next warm start).
+        let mut ws = qp.ws.clone();
+        ws.sort_unstable();
+        assert_eq!(&ws, set, "step {k}");
+        if empty_before {
+            if set.is_empty() {
+                unconstrained += 1;
+                assert!(qp.multipliers().iter().all(|&y| y == 0.0), "step {k}");
+            } else {
+                cold_bounds += 1;
+            }
+        }
+    }
+    assert!(
+        unconstrained >= 4,
+        "only {unconstrained} unconstrained solves"
+    );
+    assert!(
+        cold_bounds >= 3,
+        "only {cold_bounds} cold bounds-path solves"
+    );
 }
