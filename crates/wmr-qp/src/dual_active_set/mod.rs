@@ -153,6 +153,7 @@ mod bounds_predict;
 mod cost_basis;
 mod factor;
 mod hessian;
+mod outputs;
 #[cfg(test)]
 mod prediction_tests;
 mod reduced_factor;
@@ -162,6 +163,7 @@ mod settings;
 mod tests;
 #[cfg(test)]
 mod tests_bounds_caches;
+mod unconstrained;
 mod verify;
 mod working_set;
 
@@ -706,102 +708,6 @@ impl DualActiveSet {
         }
     }
 
-    /// The unconstrained minimiser `u0 = -H^{-1} f` and its normalised row
-    /// values `w0`, from the cache of cost directions when `f` lies in its
-    /// span (`cost_basis`), and the terms of the bound on `H u0 + f`.
-    fn unconstrained(&mut self, f: &[f64]) {
-        let f_max = max_abs(f);
-        let residual = self.basis.project(f, f_max, self.check.generation());
-        let in_span = residual <= cost_basis::IN_SPAN * f_max;
-        // Whether the projection's residual belongs to the coefficients
-        // used (not after a direction was added).
-        let projected = in_span.then_some(residual);
-        if !in_span {
-            match self.basis.add_residual() {
-                Some(slot) => {
-                    let q = self.basis.direction(slot);
-                    minus_inverse_times(&self.h_inv, &self.h_inv_span, q, &mut self.u0);
-                    self.gh.mul(&self.u0, &mut self.w0);
-                    self.basis.set_products(slot, &self.u0, &self.w0);
-                }
-                None => {
-                    minus_inverse_times(&self.h_inv, &self.h_inv_span, f, &mut self.u0);
-                    self.gh.mul(&self.u0, &mut self.w0);
-                    self.u0_bound = cost_basis::Bound {
-                        f_scale: f_max,
-                        ..Default::default()
-                    };
-                    self.unconstrained_done();
-                    return;
-                }
-            }
-        }
-        self.u0_bound = self
-            .basis
-            .combine(f, &mut self.u0, &mut self.w0, f_max, projected);
-        self.unconstrained_done();
-    }
-
-    fn unconstrained_done(&mut self) {
-        (self.u0_max, self.u0_finite) = max_abs_finite(&self.u0);
-        self.u0_fresh = true;
-    }
-
-    /// The unconstrained minimiser (formed, no special rows) as the
-    /// solution if it satisfies every row: the final check (its
-    /// stationarity bounded in O(n), verify module docs) and the outputs
-    /// in one scan of the rows. `None` if a row is violated.
-    fn accept_unconstrained(&mut self, f: &[f64], lo: &[f64], hi: &[f64]) -> Option<SolveInfo> {
-        if !self.u0_finite {
-            self.residual = f64::INFINITY;
-            return Some(self.fallback_unconstrained(QpStatus::NumericalError, 0));
-        }
-        let (feasible, active, rows) = self.unconstrained_rows(lo, hi);
-        if !feasible {
-            return None;
-        }
-        self.drop_working_set();
-        // `u`, `w` are `u0`, `w0` (which the next solve forms again).
-        std::mem::swap(&mut self.u, &mut self.u0);
-        std::mem::swap(&mut self.w, &mut self.w0);
-        self.u0_fresh = false;
-        (self.u_err, self.coef_err) = (0.0, 0.0);
-        if !self.outputs_zero {
-            self.y.fill(0.0);
-            self.s.fill(0.0);
-            self.outputs_zero = true;
-        }
-        let residual = self.unconstrained_stationarity(f).max(rows);
-        self.residual = if residual.is_nan() {
-            f64::INFINITY
-        } else {
-            residual
-        };
-        let status = if self.residual <= self.settings.check_tolerance {
-            QpStatus::Solved
-        } else {
-            QpStatus::Inaccurate
-        };
-        Some(SolveInfo {
-            status,
-            iterations: 0,
-            active_rows: active,
-        })
-    }
-
-    /// Whether the unconstrained minimiser satisfies every row.
-    fn unconstrained_is_feasible(&self) -> bool {
-        let ptol = self.settings.primal_tolerance;
-        let mut ok = true;
-        // Branch-free (zero rows have w0 = 0 and bounds 0 here).
-        for i in 0..self.m {
-            let w = self.w0[i];
-            let (l, h) = (self.lo_s[i], self.hi_s[i]);
-            ok &= (w - h <= ptol * (1.0 + h.abs())) & (l - w <= ptol * (1.0 + l.abs()));
-        }
-        ok
-    }
-
     /// Forgets the working set in O(k): between solves only the working
     /// and fixed rows are not inactive or have multipliers
     /// (`state_consistent`).
@@ -830,145 +736,6 @@ impl DualActiveSet {
         self.factor.clear();
         self.n_hard = 0;
         self.yh.fill(0.0);
-    }
-
-    /// Writes the outputs for `status` from the current multipliers and the
-    /// primal point `u`, `w` formed from them.
-    fn finish(
-        &mut self,
-        status: QpStatus,
-        iterations: u32,
-        f: &[f64],
-        lo: &[f64],
-        hi: &[f64],
-    ) -> SolveInfo {
-        self.residual = f64::INFINITY;
-        if status == QpStatus::NumericalError || self.u.iter().any(|x| !x.is_finite()) {
-            return self.fallback_unconstrained(QpStatus::NumericalError, iterations);
-        }
-        let active = if self.special {
-            self.outputs_general(lo, hi)
-        } else {
-            self.outputs(lo, hi)
-        };
-        let tol = self.settings.check_tolerance;
-        let status = match status {
-            QpStatus::Solved => {
-                self.residual = self.final_residual(f, lo, hi, false);
-                if self.residual <= tol {
-                    QpStatus::Solved
-                } else {
-                    QpStatus::Inaccurate
-                }
-            }
-            QpStatus::Infeasible if !self.certifies_infeasibility(lo, hi) => {
-                self.has_certificate = false;
-                QpStatus::NumericalError
-            }
-            other => other,
-        };
-        if matches!(
-            status,
-            QpStatus::Infeasible | QpStatus::Inaccurate | QpStatus::NumericalError
-        ) {
-            self.clear_working_set();
-        }
-        SolveInfo {
-            status,
-            iterations,
-            active_rows: active,
-        }
-    }
-
-    /// [`Self::finish`]'s outputs without zero rows and soft rows with
-    /// `lo > hi`: only working and fixed rows have multipliers, only soft
-    /// ones on their slack piece or fixed have slacks. Returns the active
-    /// rows (working, fixed, or within the primal tolerance of a bound).
-    fn outputs(&mut self, lo: &[f64], hi: &[f64]) -> u32 {
-        let ptol = self.settings.primal_tolerance;
-        // Branch-free.
-        let mut active = 0;
-        let rows = self
-            .w
-            .iter()
-            .zip(&self.lo_s)
-            .zip(&self.hi_s)
-            .zip(&self.state);
-        for (((&w, &l), &h), &state) in rows {
-            // Distances to the bounds, infinite for an infinite bound.
-            let (dl, dh) = ((w - l).abs(), (h - w).abs());
-            let near_l = (dl <= ptol * (1.0 + l.abs())) & (dl < f64::INFINITY);
-            let near_h = (dh <= ptol * (1.0 + h.abs())) & (dh < f64::INFINITY);
-            active += u32::from(near_l | near_h | (state != RowState::Inactive));
-        }
-        self.y.fill(0.0);
-        self.s.fill(0.0);
-        for &j in self.ws.iter().chain(&self.fixed) {
-            self.y[j] = self.yh[j] * self.inv_norm[j];
-            let on_slack = matches!(
-                self.state[j],
-                RowState::Fixed { .. } | RowState::Working { quad: true, .. }
-            );
-            if on_slack && !self.hard[j] {
-                let gu = self.w[j] * self.norm[j];
-                self.s[j] = (lo[j] - gu).max(gu - hi[j]).max(0.0);
-            }
-        }
-        active
-    }
-
-    /// [`Self::finish`]'s outputs, row by row, for any data.
-    fn outputs_general(&mut self, lo: &[f64], hi: &[f64]) -> u32 {
-        let ptol = self.settings.primal_tolerance;
-        let mut active = 0;
-        for i in 0..self.m {
-            let nu = self.norm[i];
-            let gu = self.w[i] * nu;
-            let (l, h) = (lo[i], hi[i]);
-            let at_bound = |b: f64| b.is_finite() && (gu - b).abs() <= ptol * (nu + b.abs());
-            let viol = (l - gu).max(gu - h).max(0.0);
-            let (yi, si) = if nu == 0.0 {
-                match self.kind[i] {
-                    Kind::Hard => (0.0, 0.0),
-                    _ if viol > 0.0 => {
-                        let cap = self.rho1[i] + self.rho2[i] * viol;
-                        (if -h >= l { cap } else { -cap }, viol)
-                    }
-                    _ => (0.0, 0.0),
-                }
-            } else {
-                let slack_free = l <= h
-                    && matches!(
-                        self.state[i],
-                        RowState::Inactive | RowState::Working { quad: false, .. }
-                    );
-                let si = if self.kind[i] == Kind::Hard || slack_free {
-                    0.0
-                } else {
-                    viol
-                };
-                (self.yh[i] * self.inv_norm[i], si)
-            };
-            self.y[i] = yi;
-            self.s[i] = si;
-            if self.state[i] != RowState::Inactive || si > 0.0 || at_bound(l) || at_bound(h) {
-                active += 1;
-            }
-        }
-        active
-    }
-
-    /// Unconstrained minimiser, zero multipliers and slacks, cold next start.
-    fn fallback_unconstrained(&mut self, status: QpStatus, iterations: u32) -> SolveInfo {
-        self.u.copy_from_slice(&self.u0);
-        self.y.fill(0.0);
-        self.s.fill(0.0);
-        self.clear_working_set();
-        SolveInfo {
-            status,
-            iterations,
-            active_rows: 0,
-        }
     }
 }
 
