@@ -10,6 +10,16 @@
 //! and the product is then reused (compared bit for bit, so the gradient is
 //! the one a fresh solve forms). O(n |B|) + O(n |F|), or O(n) on reuse.
 //!
+//! **Small `n`** (`n <=` [`SMALL_N`], e.g. an MPC axis of horizon 10):
+//! there the fixed set moves every step, the product above is never
+//! reused, and forming it over gathered columns of length `n` costs
+//! several instructions per product. So `u_F` is set to zero, each free
+//! row's right-hand side is one dot product `-(f_r + H_r u) = -(f_r +
+//! H_rB u_B)` (`|F| n` products), and after the reduced solve `H u + f`
+//! is one dense product (`n^2`) by blocks of rows whose sums stay in
+//! registers. The gradient is the same up to the order of the sums (the
+//! check forms its residuals from whichever gradient was formed).
+//!
 //! **Check.** The same KKT residuals as the final check of the dual path
 //! (module `verify`, relative to the same scales, in the problem's units),
 //! specialised to the bounds path's point: the only nonzero multipliers are
@@ -46,6 +56,7 @@
 //! the gradient itself is the same for the formed residual: the bound
 //! covers what the formed check would compute.)
 
+use super::factor::dot;
 use super::{DualActiveSet, Side};
 
 /// The a-priori bound on the stationarity and complementarity residuals
@@ -73,6 +84,53 @@ fn add_columns(h: &[f64], n: usize, cols: &[usize], u: &[f64], y: &mut [f64]) {
         for (yi, b) in y.iter_mut().zip(&h[c * n..c * n + n]) {
             *yi += a * b;
         }
+    }
+}
+
+/// Up to this many variables the bounds path forms its gradient with the
+/// small-`n` kernel ([`Gradient::form_small`]); above it with the fixed
+/// part kept ([`Gradient::form_fixed_part`], [`Gradient::form`]).
+pub(super) const SMALL_N: usize = 16;
+
+/// `out = H u + f` for the symmetric row-major `h` (n x n, `n = u.len()`),
+/// by blocks of rows: `out[r..r + B] = f[r..r + B] + sum_c u_c H[c, r..r + B]`
+/// (column `c` of `H` is its row `c`, contiguous), with `B = 8` while
+/// possible and then 4, 2, 1 (the block's sums stay in registers). Every
+/// entry adds its `n` products in column order.
+fn sym_mul_add(h: &[f64], u: &[f64], f: &[f64], out: &mut [f64]) {
+    let n = u.len();
+    let (h, f, out) = (&h[..n * n], &f[..n], &mut out[..n]);
+    let mut r = 0;
+    while r + 8 <= n {
+        block::<8>(h, u, f, out, r);
+        r += 8;
+    }
+    if r + 4 <= n {
+        block::<4>(h, u, f, out, r);
+        r += 4;
+    }
+    if r + 2 <= n {
+        block::<2>(h, u, f, out, r);
+        r += 2;
+    }
+    if r < n {
+        block::<1>(h, u, f, out, r);
+    }
+}
+
+/// Rows `r..r + B` of [`sym_mul_add`].
+#[inline(always)]
+fn block<const B: usize>(h: &[f64], u: &[f64], f: &[f64], out: &mut [f64], r: usize) {
+    let n = u.len();
+    let mut acc = [0.0; B];
+    for (col, &x) in h.chunks_exact(n).zip(u) {
+        let col: &[f64; B] = col[r..r + B].try_into().expect("block within the column");
+        for (s, &c) in acc.iter_mut().zip(col) {
+            *s += x * c;
+        }
+    }
+    for ((o, &s), &f) in out[r..r + B].iter_mut().zip(&acc).zip(&f[r..r + B]) {
+        *o = s + f;
     }
 }
 
@@ -135,6 +193,40 @@ impl Gradient {
     /// `H_B u_B` of the last [`Self::form_fixed_part`].
     pub(super) fn fixed_part(&self) -> &[f64] {
         &self.fixed_part
+    }
+
+    /// The small-`n` path (`n <= SMALL_N`): the reduced right-hand side
+    /// `rhs_t = -(f_r + H_r u)` for `r = free[t]` from `u` whose free
+    /// entries are zero (one dot product with row `r` of `H` each, which
+    /// is `-(f_r + H_rB u_B)`), then `solve` puts the free values into
+    /// `u`, then `grad = H u + f` by one dense product ([`sym_mul_add`]).
+    /// No product is kept. False if `solve` is (`H_FF` did not factor).
+    pub(super) fn form_small(
+        &mut self,
+        h: &[f64],
+        free: &[usize],
+        u: &mut [f64],
+        f: &[f64],
+        rhs: &mut [f64],
+        solve: impl FnOnce(&mut [f64]) -> bool,
+    ) -> bool {
+        let n = u.len();
+        if !free.is_empty() {
+            for &r in free {
+                u[r] = 0.0;
+            }
+            for (x, &r) in rhs.iter_mut().zip(free) {
+                *x = -(f[r] + dot(&h[r * n..(r + 1) * n], u));
+            }
+            if !solve(rhs) {
+                return false;
+            }
+            for (&r, &x) in free.iter().zip(&*rhs) {
+                u[r] = x;
+            }
+        }
+        sym_mul_add(h, u, f, &mut self.grad);
+        true
     }
 
     /// `grad = (H_B u_B + H_F u_F) + f` after [`Self::form_fixed_part`].
@@ -221,5 +313,97 @@ impl DualActiveSet {
         } else {
             worst
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A symmetric row-major matrix with all entries nonzero (positive
+    /// definite by its diagonal).
+    fn sym(n: usize) -> Vec<f64> {
+        let mut h = vec![0.0; n * n];
+        for r in 0..n {
+            for c in 0..n {
+                let x = ((r + c) as f64 * 0.7).sin() + ((r * c) as f64 * 0.3).cos();
+                h[r * n + c] = x + if r == c { 2.0 * n as f64 } else { 0.0 };
+            }
+        }
+        h
+    }
+
+    /// `H u + f` row by row, in column order.
+    fn naive(h: &[f64], u: &[f64], f: &[f64]) -> Vec<f64> {
+        let n = u.len();
+        (0..n)
+            .map(|r| f[r] + (0..n).map(|c| h[r * n + c] * u[c]).sum::<f64>())
+            .collect()
+    }
+
+    #[test]
+    fn the_small_kernel_forms_the_gradient_and_the_right_hand_side() {
+        // Every n up to the threshold (each block size and remainder),
+        // free sets at the head, the tail, in the middle, none and all.
+        for n in 1..=SMALL_N {
+            let h = sym(n);
+            let f: Vec<f64> = (0..n).map(|c| (c as f64 * 1.3).cos()).collect();
+            let target: Vec<f64> = (0..n).map(|c| 0.5 - (c as f64 * 0.9).sin()).collect();
+            let sets: Vec<Vec<usize>> = vec![
+                vec![],
+                (0..n).collect(),
+                (0..n / 2).collect(),
+                (n / 2..n).collect(),
+                (0..n).filter(|c| c % 3 == 1).collect(),
+            ];
+            for free in &sets {
+                let mut u = target.clone();
+                // Stale values at the free variables must not matter.
+                for &r in free {
+                    u[r] = 1e3;
+                }
+                let mut g = Gradient::new(n);
+                let mut rhs = vec![0.0; free.len()];
+                let mut seen = Vec::new();
+                let ok = g.form_small(&h, free, &mut u, &f, &mut rhs, |x| {
+                    seen = x.to_vec();
+                    for (x, &r) in x.iter_mut().zip(free) {
+                        *x = target[r];
+                    }
+                    true
+                });
+                assert!(ok);
+                assert_eq!(u, target, "n {n}, free {free:?}");
+                // The right-hand side seen by the solve: -(f_F + H_FB u_B).
+                for (&x, &r) in seen.iter().zip(free) {
+                    let want: f64 = -(f[r]
+                        + (0..n)
+                            .filter(|c| !free.contains(c))
+                            .map(|c| h[r * n + c] * target[c])
+                            .sum::<f64>());
+                    assert!(
+                        (x - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                        "n {n}, row {r}"
+                    );
+                }
+                let want = naive(&h, &target, &f);
+                for (a, b) in g.grad.iter().zip(&want) {
+                    assert!(
+                        (a - b).abs() <= 1e-12 * (1.0 + b.abs()),
+                        "n {n}: {a} vs {b}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn the_small_kernel_reports_a_failed_solve() {
+        let n = 5;
+        let (h, f) = (sym(n), vec![1.0; n]);
+        let mut u = vec![0.5; n];
+        let mut rhs = vec![0.0; 2];
+        let mut g = Gradient::new(n);
+        assert!(!g.form_small(&h, &[1, 2], &mut u, &f, &mut rhs, |_| false));
     }
 }

@@ -35,7 +35,7 @@
 //! start is right or nearly right: input saturation predicted by the
 //! shifted working set, or nothing active.
 
-use super::bounds_check::Gradient;
+use super::bounds_check::{Gradient, SMALL_N};
 use super::factor::max_abs;
 use super::reduced_factor::ReducedFactor;
 use super::{DualActiveSet, RowState, Side};
@@ -252,6 +252,20 @@ impl DualActiveSet {
         let h = self.check.h();
         if unconstrained {
             self.u.copy_from_slice(&self.u0);
+        } else if n <= SMALL_N {
+            // A tighter kernel for small `n` (bounds_check docs).
+            let (free, reduced) = (&bp.free[..k], &mut bp.reduced);
+            let solve = |rhs: &mut [f64]| {
+                let ok = reduced.prepare(h, free);
+                if ok {
+                    reduced.solve(rhs);
+                }
+                ok
+            };
+            let (u, rhs) = (&mut self.u[..n], &mut bp.rhs[..k]);
+            if !bp.gradient.form_small(h, free, u, f, rhs, solve) {
+                return Pass::Decline;
+            }
         } else {
             // The fixed columns' part of the gradient, and from it the
             // reduced right-hand side -(f_F + H_FB u_B).
