@@ -94,12 +94,24 @@ pub(super) const SMALL_N: usize = 16;
 
 /// `out = H u + f` for the symmetric row-major `h` (n x n, `n = u.len()`),
 /// by blocks of rows: `out[r..r + B] = f[r..r + B] + sum_c u_c H[c, r..r + B]`
-/// (column `c` of `H` is its row `c`, contiguous), with `B = 8` while
-/// possible and then 4, 2, 1 (the block's sums stay in registers). Every
-/// entry adds its `n` products in column order.
+/// (column `c` of `H` is its row `c`, contiguous): one block of all rows
+/// up to `n = 16`, else `B = 8` while possible and then 4, 2, 1 (the
+/// block's sums stay in registers). Every entry adds its `n` products in
+/// column order.
 fn sym_mul_add(h: &[f64], u: &[f64], f: &[f64], out: &mut [f64]) {
     let n = u.len();
     let (h, f, out) = (&h[..n * n], &f[..n], &mut out[..n]);
+    // Up to 16 rows in one block (at most eight SSE2 registers of sums):
+    // one pass over the columns.
+    macro_rules! one_block {
+        ($($b:literal)*) => {
+            match n {
+                $($b => return block::<$b>(h, u, f, out, 0),)*
+                _ => {}
+            }
+        };
+    }
+    one_block!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
     let mut r = 0;
     while r + 8 <= n {
         block::<8>(h, u, f, out, r);

@@ -86,8 +86,29 @@ fn cholesky_in_place(a: &mut [f64], k: usize, stride: usize) -> usize {
 }
 
 /// Solves `L L' x = b` in place for the row-major lower factor `l` (`k x k`,
-/// row stride `stride`, diagonal inverted) of [`cholesky_in_place`].
+/// row stride `stride`, diagonal inverted) of [`cholesky_in_place`]. For
+/// `k <= 2` (most reduced solves of an input-saturated MPC) the same
+/// operations in the same order written out, without loops: the same
+/// result bit for bit.
 fn cholesky_solve(l: &[f64], k: usize, stride: usize, x: &mut [f64]) {
+    match k {
+        1 => {
+            let d0 = l[0];
+            x[0] = x[0] * d0 * d0;
+        }
+        2 => {
+            let (d0, l10, d1) = (l[0], l[stride], l[stride + 1]);
+            let y0 = x[0] * d0;
+            let z1 = (x[1] - l10 * y0) * d1 * d1;
+            x[1] = z1;
+            x[0] = (y0 - l10 * z1) * d0;
+        }
+        _ => cholesky_solve_rows(l, k, stride, x),
+    }
+}
+
+/// [`cholesky_solve`] row by row, for any `k`.
+fn cholesky_solve_rows(l: &[f64], k: usize, stride: usize, x: &mut [f64]) {
     let x = &mut x[..k];
     for r in 0..k {
         let row = &l[r * stride..r * stride + r + 1];
@@ -281,6 +302,24 @@ mod tests {
             }
         }
         assert_eq!(seen, [true, true, true]);
+    }
+
+    #[test]
+    fn the_solves_of_one_and_two_rows_are_the_row_by_row_solve() {
+        // Leading blocks of 1 and 2 rows of a factor with stride 3, and
+        // right-hand sides of several signs and magnitudes.
+        let mut l = spd(3);
+        assert_eq!(cholesky_in_place(&mut l, 3, 3), 3);
+        for (t, b) in [[1.0, -2.0], [0.3, 7.5], [-1e-3, 4e2]].iter().enumerate() {
+            for k in 1..=2 {
+                let (mut fast, mut rows) = (b[..k].to_vec(), b[..k].to_vec());
+                cholesky_solve(&l, k, 3, &mut fast);
+                cholesky_solve_rows(&l, k, 3, &mut rows);
+                for (a, w) in fast.iter().zip(&rows) {
+                    assert_eq!(a.to_bits(), w.to_bits(), "case {t}, k {k}");
+                }
+            }
+        }
     }
 
     #[test]
