@@ -40,7 +40,7 @@ echo "# Dual active set: today ($(git -C "$repo" rev-parse --short HEAD)$(git -C
 echo
 echo "- command: \`crates/wmr-qp/bench-vs-base/run.sh --passes $passes\`"
 echo "- machine: $(nproc) cores (nproc), $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), load average $(cut -d' ' -f1-3 /proc/loadavg)"
-echo "- instances: the per-axis QPs of a 30 s closed loop (600 steps, both axes) per class and N, as \`wmr-mpc bench\` records them; both solvers warm, shifted by one stage, as fl-mpc sets them up; time = fastest of the passes per instance, the two solvers interleaved instance by instance"
+echo "- instances: the per-axis QPs of a 30 s closed loop (600 steps, both axes) per class and N, as \`wmr-mpc bench\` records them; both solvers warm, shifted by one stage, as fl-mpc sets them up; median and p99: time = fastest of the passes per instance, the two solvers interleaved instance by instance; mean: the fastest whole replay of the 1200 instances per solver, divided by 1200"
 echo
 "$bin" time --passes "$passes"
 

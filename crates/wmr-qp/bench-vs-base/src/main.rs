@@ -9,9 +9,15 @@
 //!   sequence `P` times (default 60). Within a pass every instance is solved
 //!   by both solvers back to back, the order alternating between instances
 //!   and passes, and each keeps its fastest time per instance (as
-//!   `wmr-mpc bench` does). Prints a markdown table: medians, p99s, their
-//!   ratios (base / new), working-set changes, statuses and the largest
-//!   difference between the two solutions.
+//!   `wmr-mpc bench` does). Each pass also replays the whole sequence
+//!   through fresh solvers of each kind, timed as one region (the order
+//!   alternating between passes), and each keeps its fastest replay: its
+//!   mean per solve carries no per-solve timer cost, which the per-instance
+//!   times do (the empty timed region's cost and the clock's step, measured
+//!   in the same run, are printed above the table). Prints a markdown
+//!   table: medians, p99s, replay means, their ratios (base / new),
+//!   working-set changes, statuses and the largest difference between the
+//!   two solutions.
 //! * `bench-vs-base count CLASS N base|new`: one replay of one class through
 //!   one solver inside `replay_base` / `replay_new`, for
 //!   `valgrind --tool=callgrind --toggle-collect=...` (instruction counts).
@@ -80,57 +86,115 @@ struct Row {
     new_unsolved: usize,
     max_du: f64,
     passes: usize,
+    /// Fastest whole replay of the sequence, per solver.
+    base_replay_ns: f64,
+    new_replay_ns: f64,
 }
 
-fn time(rec: &Recording, passes: usize) -> Row {
-    let count = rec.instances.len();
-    let k = rec.problems.len();
-    let mut row = Row {
-        base_ns: vec![f64::INFINITY; count],
-        new_ns: vec![f64::INFINITY; count],
-        base_iterations: 0,
-        new_iterations: 0,
-        base_unsolved: 0,
-        new_unsolved: 0,
-        max_du: 0.0,
-        passes,
-    };
+/// The cost of an empty region timed as the solves are (`Instant::now`,
+/// `elapsed`): the median over 100 000 regions, in ns.
+fn timer_cost() -> f64 {
+    let mut v: Vec<f64> = (0..100_000)
+        .map(|_| {
+            let t = Instant::now();
+            t.elapsed().as_nanos() as f64
+        })
+        .collect();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 2]
+}
+
+impl Row {
+    fn new(count: usize, passes: usize) -> Self {
+        Row {
+            base_ns: vec![f64::INFINITY; count],
+            new_ns: vec![f64::INFINITY; count],
+            base_iterations: 0,
+            new_iterations: 0,
+            base_unsolved: 0,
+            new_unsolved: 0,
+            max_du: 0.0,
+            passes,
+            base_replay_ns: f64::INFINITY,
+            new_replay_ns: f64::INFINITY,
+        }
+    }
+}
+
+/// Times every recording: pass by pass, each pass over all recordings in
+/// turn, so that a slow spell of the machine falls on every row alike and
+/// the fastest of the passes finds each row's quiet moments.
+fn time(recs: &[Recording], passes: usize) -> Vec<Row> {
+    let mut rows: Vec<Row> = recs
+        .iter()
+        .map(|r| Row::new(r.instances.len(), passes))
+        .collect();
     for pass in 0..passes {
-        let mut base: Vec<_> = rec.problems.iter().map(base_solver).collect();
-        let mut new: Vec<_> = rec.problems.iter().map(new_solver).collect();
-        for (i, inst) in rec.instances.iter().enumerate() {
-            let (b, n) = (&mut base[i % k], &mut new[i % k]);
-            let mut run_base = || {
-                let t = Instant::now();
-                let info = b.solve(&inst.f, &inst.lo, &inst.hi);
-                (t.elapsed().as_nanos() as f64, info)
-            };
-            let mut run_new = || {
-                let t = Instant::now();
-                let info = n.solve(&inst.f, &inst.lo, &inst.hi);
-                (t.elapsed().as_nanos() as f64, info)
-            };
-            let ((tb, ib), (tn, inew)) = if (pass + i) % 2 == 0 {
-                let b = run_base();
-                (b, run_new())
-            } else {
-                let n = run_new();
-                (run_base(), n)
-            };
-            row.base_ns[i] = row.base_ns[i].min(tb);
-            row.new_ns[i] = row.new_ns[i].min(tn);
-            if pass == 0 {
-                row.base_iterations += u64::from(ib.iterations);
-                row.new_iterations += u64::from(inew.iterations);
-                row.base_unsolved += usize::from(!ib.status.is_solved());
-                row.new_unsolved += usize::from(!inew.status.is_solved());
-                for (x, y) in b.solution().iter().zip(n.solution()) {
-                    row.max_du = row.max_du.max((x - y).abs());
-                }
+        for (rec, row) in recs.iter().zip(&mut rows) {
+            time_pass(rec, row, pass);
+        }
+    }
+    rows
+}
+
+/// One pass of one recording: every instance by both solvers, then a
+/// whole replay by each.
+fn time_pass(rec: &Recording, row: &mut Row, pass: usize) {
+    let k = rec.problems.len();
+    let mut base: Vec<_> = rec.problems.iter().map(base_solver).collect();
+    let mut new: Vec<_> = rec.problems.iter().map(new_solver).collect();
+    for (i, inst) in rec.instances.iter().enumerate() {
+        let (b, n) = (&mut base[i % k], &mut new[i % k]);
+        let mut run_base = || {
+            let t = Instant::now();
+            let info = b.solve(&inst.f, &inst.lo, &inst.hi);
+            (t.elapsed().as_nanos() as f64, info)
+        };
+        let mut run_new = || {
+            let t = Instant::now();
+            let info = n.solve(&inst.f, &inst.lo, &inst.hi);
+            (t.elapsed().as_nanos() as f64, info)
+        };
+        let ((tb, ib), (tn, inew)) = if (pass + i) % 2 == 0 {
+            let b = run_base();
+            (b, run_new())
+        } else {
+            let n = run_new();
+            (run_base(), n)
+        };
+        row.base_ns[i] = row.base_ns[i].min(tb);
+        row.new_ns[i] = row.new_ns[i].min(tn);
+        if pass == 0 {
+            row.base_iterations += u64::from(ib.iterations);
+            row.new_iterations += u64::from(inew.iterations);
+            row.base_unsolved += usize::from(!ib.status.is_solved());
+            row.new_unsolved += usize::from(!inew.status.is_solved());
+            for (x, y) in b.solution().iter().zip(n.solution()) {
+                row.max_du = row.max_du.max((x - y).abs());
             }
         }
     }
-    row
+    let mut base: Vec<_> = rec.problems.iter().map(base_solver).collect();
+    let mut new: Vec<_> = rec.problems.iter().map(new_solver).collect();
+    let mut time_base = || {
+        let t = Instant::now();
+        std::hint::black_box(replay_base(rec, &mut base));
+        t.elapsed().as_nanos() as f64
+    };
+    let mut time_new = || {
+        let t = Instant::now();
+        std::hint::black_box(replay_new(rec, &mut new));
+        t.elapsed().as_nanos() as f64
+    };
+    let (tb, tn) = if pass % 2 == 0 {
+        let b = time_base();
+        (b, time_new())
+    } else {
+        let n = time_new();
+        (time_base(), n)
+    };
+    row.base_replay_ns = row.base_replay_ns.min(tb);
+    row.new_replay_ns = row.new_replay_ns.min(tn);
 }
 
 #[inline(never)]
@@ -184,28 +248,42 @@ fn main() {
                 Some("--passes") => args[2].parse().expect("passes"),
                 _ => 60,
             };
-            println!("| class | N | base median us | new median us | median base/new | base p99 us | new p99 us | p99 base/new | changes base / new | not solved base / new | max \\|du\\| | passes |");
-            println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
-            for class in Class::ALL {
-                for n in HORIZONS {
-                    let rec = record(&class.scenario(n, 30.0)).expect("recording");
-                    let r = time(&rec, passes);
-                    let us = |v: &[f64], p| quantile(v, p) * 1e-3;
-                    let (bm, nm) = (us(&r.base_ns, 0.5), us(&r.new_ns, 0.5));
-                    let (b99, n99) = (us(&r.base_ns, 0.99), us(&r.new_ns, 0.99));
-                    println!(
-                        "| {} | {n} | {bm:.3} | {nm:.3} | {:.2}x | {b99:.3} | {n99:.3} | {:.2}x | {} / {} | {} / {} | {:.1e} | {} |",
-                        class.label(),
-                        bm / nm,
-                        b99 / n99,
-                        r.base_iterations,
-                        r.new_iterations,
-                        r.base_unsolved,
-                        r.new_unsolved,
-                        r.max_du,
-                        r.passes
-                    );
-                }
+            let cost = timer_cost();
+            println!("Timer: an empty timed region costs {cost:.0} ns (median); it is in every per-instance time (median, p99), not in the replay means.");
+            println!();
+            println!("| class | N | base median us | new median us | median base/new | base p99 us | new p99 us | p99 base/new | base mean us | new mean us | mean base/new | changes base / new | not solved base / new | max \\|du\\| | passes |");
+            println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+            let cases: Vec<(Class, usize)> = Class::ALL
+                .into_iter()
+                .flat_map(|c| HORIZONS.map(|n| (c, n)))
+                .collect();
+            let recs: Vec<Recording> = cases
+                .iter()
+                .map(|(c, n)| record(&c.scenario(*n, 30.0)).expect("recording"))
+                .collect();
+            let rows = time(&recs, passes);
+            for (((class, n), rec), r) in cases.iter().zip(&recs).zip(&rows) {
+                let us = |v: &[f64], p| quantile(v, p) * 1e-3;
+                let (bm, nm) = (us(&r.base_ns, 0.5), us(&r.new_ns, 0.5));
+                let (b99, n99) = (us(&r.base_ns, 0.99), us(&r.new_ns, 0.99));
+                let count = rec.instances.len() as f64;
+                let (bmean, nmean) = (
+                    r.base_replay_ns / count * 1e-3,
+                    r.new_replay_ns / count * 1e-3,
+                );
+                println!(
+                    "| {} | {n} | {bm:.3} | {nm:.3} | {:.2}x | {b99:.3} | {n99:.3} | {:.2}x | {bmean:.3} | {nmean:.3} | {:.2}x | {} / {} | {} / {} | {:.1e} | {} |",
+                    class.label(),
+                    bm / nm,
+                    b99 / n99,
+                    bmean / nmean,
+                    r.base_iterations,
+                    r.new_iterations,
+                    r.base_unsolved,
+                    r.new_unsolved,
+                    r.max_du,
+                    r.passes
+                );
             }
         }
         _ => eprintln!("usage: bench-vs-base time [--passes P] | count CLASS N base|new"),
