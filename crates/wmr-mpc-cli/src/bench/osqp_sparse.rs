@@ -373,7 +373,10 @@ mod tests {
     fn sparse_form_is_the_condensed_qp_on_the_recorded_instances() {
         for class in Class::ALL {
             for n in [10, 20, 50] {
-                let rec = record(&class.scenario(n, 4.0)).unwrap();
+                // 4 s of closed loop (160 QPs); 1.5 s (60) at N = 50, where
+                // OSQP's 1e-8 solves of class (a) took 35 of the test's 45 s.
+                let seconds = if n == 50 { 1.5 } else { 4.0 };
+                let rec = record(&class.scenario(n, seconds)).unwrap();
                 same_qp(&rec, &format!("{} N={n}", class.id()));
             }
         }
