@@ -12,7 +12,7 @@ Sums callgrind's executed-instruction counts (Ir) per machine address of
 the harness binary, maps each address to its mnemonic with objdump, and
 prints per solve (SOLVES, default 1200): all instructions, floating-point
 arithmetic (add/sub/mul/div/sqrt/min/max/compare, scalar or packed),
-divisions, conditional jumps, cmp/test, moves, and the code executed (the
+divisions and square roots, conditional jumps, cmp/test, moves, and the code executed (the
 64-byte lines holding an executed instruction, in KB). Costs of calls
 (the `calls=` lines of the format) are skipped: each instruction is
 counted once, where it is.
@@ -66,9 +66,22 @@ def mnemonics(binary):
     return table
 
 
+def fail(message):
+    """A usage error: the message on stderr, exit code 2."""
+    print(message, file=sys.stderr)
+    sys.exit(2)
+
+
 def main():
+    if len(sys.argv) not in (3, 4):
+        fail("usage: mix.py CALLGRIND_OUT HARNESS_BINARY [SOLVES]")
     path, binary = sys.argv[1], sys.argv[2]
-    solves = int(sys.argv[3]) if len(sys.argv) > 3 else 1200
+    try:
+        solves = int(sys.argv[3]) if len(sys.argv) > 3 else 1200
+    except ValueError:
+        fail(f"mix.py: SOLVES must be a positive integer, not {sys.argv[3]!r}")
+    if solves <= 0:
+        fail(f"mix.py: SOLVES must be a positive integer, not {solves}")
     ir, mn = costs(path), mnemonics(binary)
     fp = re.compile(r"^(add|sub|mul|div|sqrt|min|max|cmp[a-z]*|ucomi|comi)(s|p)d$")
     groups = collections.Counter()
@@ -76,12 +89,12 @@ def main():
         op = mn.get(a, "?")
         groups["all"] += c
         groups["fp arithmetic"] += c if fp.match(op) else 0
-        groups["divisions"] += c if op in ("divsd", "divpd", "sqrtsd", "sqrtpd") else 0
+        groups["div/sqrt"] += c if op in ("divsd", "divpd", "sqrtsd", "sqrtpd") else 0
         groups["jcc"] += c if op.startswith("j") and op != "jmp" else 0
         groups["cmp/test"] += c if op in ("cmp", "test") else 0
         groups["mov*"] += c if op.startswith("mov") else 0
     lines = {a >> 6 for a, c in ir.items() if c > 0}
-    for name in ("all", "fp arithmetic", "divisions", "jcc", "cmp/test", "mov*"):
+    for name in ("all", "fp arithmetic", "div/sqrt", "jcc", "cmp/test", "mov*"):
         print(f"{name:14s} {groups[name] / solves:8.1f}")
     print(f"{'code KB':14s} {len(lines) * 64 / 1024:8.1f}")
 
