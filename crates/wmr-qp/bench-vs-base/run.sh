@@ -6,7 +6,8 @@
 #      (target/bench-vs-base/base, removed at the end);
 #   2. builds the harness (release; base/ compiles the base solver from that
 #      worktree, src/main.rs records the instances with today's wmr-mpc);
-#   3. times both solvers, interleaved instance by instance (`time`);
+#   3. times both solvers, interleaved instance by instance, and one whole
+#      replay each per pass, the passes going over all recordings (`time`);
 #   4. counts their instructions with callgrind, one replay of every class
 #      and N per solver (`count`), which a noisy machine cannot disturb.
 # Usage: crates/wmr-qp/bench-vs-base/run.sh [--passes P] [--no-callgrind]

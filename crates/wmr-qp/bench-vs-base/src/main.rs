@@ -5,16 +5,18 @@
 //! * `bench-vs-base time [--passes P]`: for each class and `N` in
 //!   {10, 20, 50}, records the instances (the closed loop of
 //!   `crates/wmr-mpc-cli/src/bench/instances.rs`), sets both solvers up as
-//!   `fl-mpc` does (warm start shifted by one stage), and replays the
-//!   sequence `P` times (default 60). Within a pass every instance is solved
+//!   `fl-mpc` does (warm start shifted by one stage), and replays each
+//!   sequence `P` times (default 60), every pass going over all six
+//!   recordings in turn (a slow spell of the machine falls on every row
+//!   alike). Within a pass every instance is solved
 //!   by both solvers back to back, the order alternating between instances
 //!   and passes, and each keeps its fastest time per instance (as
 //!   `wmr-mpc bench` does). Each pass also replays the whole sequence
 //!   through fresh solvers of each kind, timed as one region (the order
 //!   alternating between passes), and each keeps its fastest replay: its
 //!   mean per solve carries no per-solve timer cost, which the per-instance
-//!   times do (the empty timed region's cost and the clock's step, measured
-//!   in the same run, are printed above the table). Prints a markdown
+//!   times do (the empty timed region's cost, measured in the same run, is
+//!   printed above the table). Prints a markdown
 //!   table: medians, p99s, replay means, their ratios (base / new),
 //!   working-set changes, statuses and the largest difference between the
 //!   two solutions.
