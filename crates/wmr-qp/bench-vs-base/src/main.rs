@@ -139,6 +139,14 @@ fn time(recs: &[Recording], passes: usize) -> Vec<Row> {
     rows
 }
 
+/// `work()` and its time in ns (`Instant` around it, as `wmr-mpc bench`
+/// times a solve).
+fn timed<R>(work: impl FnOnce() -> R) -> (f64, R) {
+    let t = Instant::now();
+    let r = work();
+    (t.elapsed().as_nanos() as f64, r)
+}
+
 /// One pass of one recording: every instance by both solvers, then a
 /// whole replay by each.
 fn time_pass(rec: &Recording, row: &mut Row, pass: usize) {
@@ -147,16 +155,8 @@ fn time_pass(rec: &Recording, row: &mut Row, pass: usize) {
     let mut new: Vec<_> = rec.problems.iter().map(new_solver).collect();
     for (i, inst) in rec.instances.iter().enumerate() {
         let (b, n) = (&mut base[i % k], &mut new[i % k]);
-        let mut run_base = || {
-            let t = Instant::now();
-            let info = b.solve(&inst.f, &inst.lo, &inst.hi);
-            (t.elapsed().as_nanos() as f64, info)
-        };
-        let mut run_new = || {
-            let t = Instant::now();
-            let info = n.solve(&inst.f, &inst.lo, &inst.hi);
-            (t.elapsed().as_nanos() as f64, info)
-        };
+        let mut run_base = || timed(|| b.solve(&inst.f, &inst.lo, &inst.hi));
+        let mut run_new = || timed(|| n.solve(&inst.f, &inst.lo, &inst.hi));
         let ((tb, ib), (tn, inew)) = if (pass + i) % 2 == 0 {
             let b = run_base();
             (b, run_new())
@@ -178,16 +178,8 @@ fn time_pass(rec: &Recording, row: &mut Row, pass: usize) {
     }
     let mut base: Vec<_> = rec.problems.iter().map(base_solver).collect();
     let mut new: Vec<_> = rec.problems.iter().map(new_solver).collect();
-    let mut time_base = || {
-        let t = Instant::now();
-        std::hint::black_box(replay_base(rec, &mut base));
-        t.elapsed().as_nanos() as f64
-    };
-    let mut time_new = || {
-        let t = Instant::now();
-        std::hint::black_box(replay_new(rec, &mut new));
-        t.elapsed().as_nanos() as f64
-    };
+    let mut time_base = || timed(|| std::hint::black_box(replay_base(rec, &mut base))).0;
+    let mut time_new = || timed(|| std::hint::black_box(replay_new(rec, &mut new))).0;
     let (tb, tn) = if pass % 2 == 0 {
         let b = time_base();
         (b, time_new())
