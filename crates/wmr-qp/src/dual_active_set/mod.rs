@@ -197,6 +197,18 @@ enum RowState {
     Fixed { side: Side },
 }
 
+/// Whether bounds `lo`, `hi` form a valid, uncrossed row: neither is NaN,
+/// `lo < +inf`, `hi > -inf` and `lo <= hi`. One subtraction decides it:
+/// `lo - hi` is NaN for a NaN bound and for equal infinities (`lo = hi =
+/// +-inf`, each invalid), `+inf` for `lo = +inf` or `hi = -inf` with the
+/// other bound finite or opposite, `-inf` for the valid infinite cases, and
+/// for finite bounds it has the sign of `lo - hi` (IEEE subtraction rounds
+/// to zero only when `lo = hi`, and overflows keep the sign).
+#[inline]
+fn plain_row(lo: f64, hi: f64) -> bool {
+    lo - hi <= 0.0
+}
+
 /// Dense dual active-set QP solver; see the [module docs](self) for the method.
 ///
 /// Set up once with [`DualActiveSet::new`]; every [`QpSolver::solve`] is free
@@ -643,22 +655,29 @@ impl DualActiveSet {
         if f.len() != n || lo.len() != m || hi.len() != m {
             return Err(QpStatus::InvalidData);
         }
-        // One branch-free scan of the bounds (it vectorises): invalid
-        // bounds, contradictory hard rows, crossed soft rows, and the
-        // scaled bounds.
+        // One branch-free scan of the bounds (it vectorises): the scaled
+        // bounds, and whether every row is valid and uncrossed, which is
+        // exactly `lo - hi <= 0` (`plain_row`). Only if a row is not are the
+        // invalid and the crossed rows told apart (rare).
         let bad_cost = f.iter().fold(false, |a, x| a | !x.is_finite());
-        let (mut bad, mut crossing) = (bad_cost, false);
+        let mut plain = true;
         let rows = lo
             .iter()
             .zip(hi)
             .zip(&self.inv_norm)
             .zip(self.lo_s.iter_mut().zip(self.hi_s.iter_mut()));
         for (((&l, &h), &inv), (ls, hs)) in rows {
-            // NaN, `lo = +inf` or `hi = -inf`.
-            bad |= l.is_nan() | h.is_nan() | (l == f64::INFINITY) | (h == f64::NEG_INFINITY);
-            crossing |= l > h;
+            plain &= plain_row(l, h);
             *ls = l * inv;
             *hs = h * inv;
+        }
+        let (mut bad, mut crossing) = (bad_cost, false);
+        if !plain {
+            for (&l, &h) in lo.iter().zip(hi) {
+                // NaN, `lo = +inf` or `hi = -inf`.
+                bad |= l.is_nan() | h.is_nan() | (l == f64::INFINITY) | (h == f64::NEG_INFINITY);
+                crossing |= l > h;
+            }
         }
         if bad {
             return Err(QpStatus::InvalidData);

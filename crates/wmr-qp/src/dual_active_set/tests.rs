@@ -421,3 +421,68 @@ fn shifted_warm_start_predicts_the_next_working_set() {
         close(qp.solution(), &[1.0, 0.0, 0.0, 0.0]);
     }
 }
+
+/// `plain_row` is its definition (no NaN, `lo < +inf`, `hi > -inf`,
+/// `lo <= hi`) on every pair of special and ordinary values: infinities,
+/// signed zeros, subnormals, neighbours and the largest floats, whose
+/// differences round to zero or overflow.
+#[test]
+fn a_plain_row_is_exactly_a_valid_uncrossed_one() {
+    let tiny = f64::from_bits(1); // the smallest subnormal
+    let values = [
+        f64::NAN,
+        -INF,
+        -f64::MAX,
+        -1.0 - f64::EPSILON,
+        -1.0,
+        -f64::MIN_POSITIVE,
+        -tiny,
+        -0.0,
+        0.0,
+        tiny,
+        2.0 * tiny,
+        f64::MIN_POSITIVE,
+        1.0,
+        1.0 + f64::EPSILON,
+        f64::MAX,
+        INF,
+    ];
+    for &lo in &values {
+        for &hi in &values {
+            let valid = !lo.is_nan() && !hi.is_nan() && lo < INF && hi > -INF && lo <= hi;
+            assert_eq!(super::plain_row(lo, hi), valid, "lo = {lo:e}, hi = {hi:e}");
+        }
+    }
+}
+
+/// Every kind of bad bound is still told apart after the one-test scan:
+/// NaN and impossible infinities are invalid data, a crossed hard row is
+/// infeasible, a crossed soft row is solved (module docs, special rows).
+#[test]
+fn bad_and_crossed_bounds_are_told_apart() {
+    let h = [2.0, 0.0, 0.0, 2.0];
+    let g = [1.0, 0.0, 0.0, 1.0];
+    let p = problem(&h, 2, &g, vec![None, soft(1.0, 1.0)]);
+    let mut qp = DualActiveSet::new(&p, DualActiveSetSettings::default()).unwrap();
+    let f = [0.0, 0.0];
+    for (lo, hi) in [
+        ([f64::NAN, -1.0], [1.0, 1.0]),
+        ([-1.0, -1.0], [1.0, f64::NAN]),
+        ([INF, -1.0], [INF, 1.0]),
+        ([-1.0, -INF], [1.0, -INF]),
+    ] {
+        assert_eq!(
+            qp.solve(&f, &lo, &hi).status,
+            QpStatus::InvalidData,
+            "{lo:?} {hi:?}"
+        );
+    }
+    assert_eq!(
+        qp.solve(&f, &[1.0, -1.0], &[0.0, 1.0]).status,
+        QpStatus::Infeasible
+    );
+    let crossed_soft = qp.solve(&f, &[-1.0, 1.0], &[1.0, 0.5]);
+    assert!(crossed_soft.status.is_solved(), "{crossed_soft:?}");
+    // Valid again: the scan forgets the bad rows.
+    assert!(qp.solve(&f, &[-1.0, -INF], &[1.0, INF]).status.is_solved());
+}
