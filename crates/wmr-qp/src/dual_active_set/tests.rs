@@ -486,3 +486,27 @@ fn bad_and_crossed_bounds_are_told_apart() {
     // Valid again: the scan forgets the bad rows.
     assert!(qp.solve(&f, &[-1.0, -INF], &[1.0, INF]).status.is_solved());
 }
+
+/// An unconstrained minimiser within the primal tolerance of a bound but
+/// outside it in the problem's units is accepted, and its row residual is
+/// reported (not zero): `(G u - hi) / (1 + |G|_1 max|u| + |hi|)`, formed
+/// here from the solution.
+#[test]
+fn the_unconstrained_point_reports_a_row_it_oversteps_by_rounding() {
+    // u0 = 2 (H = 1, f = -2); row u <= 2 - 4e-12, inside the tolerance
+    // 1e-10 (1 + |hi|).
+    let p = problem(&[1.0], 1, &[1.0], vec![None]);
+    let mut qp = DualActiveSet::new(&p, DualActiveSetSettings::default()).unwrap();
+    let hi = 2.0 - 4e-12;
+    let info = qp.solve(&[-2.0], &[-INF], &[hi]);
+    assert_eq!(info.status, QpStatus::Solved);
+    assert_eq!((info.iterations, info.active_rows), (0, 1));
+    let u = qp.solution()[0];
+    assert_eq!(u, 2.0, "the unconstrained minimiser itself");
+    let expected = (u - hi) / (1.0 + u.abs() + hi.abs());
+    let got = qp.last_residual();
+    assert!(
+        (got - expected).abs() <= 1e-3 * expected,
+        "{got:e} vs {expected:e}"
+    );
+}

@@ -427,10 +427,14 @@ impl DualActiveSet {
     pub(super) fn unconstrained_rows(&self, lo: &[f64], hi: &[f64]) -> (bool, u32, f64) {
         let ptol = self.settings.primal_tolerance;
         let umax = self.u0_max;
-        // Branch-free loops (they vectorise); the relative row residuals
-        // only if a row is outside its bounds at all (rare).
-        let (mut ok, mut active) = (true, 0u32);
-        for ((&w, &l), &h) in self.w0.iter().zip(&self.lo_s).zip(&self.hi_s) {
+        // One branch-free loop (it vectorises): the solver's test in
+        // scaled units, the active rows, and whether a row lies outside its
+        // bounds in the problem's units at all; the relative row residuals
+        // only then (rare).
+        let (mut ok, mut active, mut outside) = (true, 0u32, false);
+        let scaled = self.w0.iter().zip(&self.lo_s).zip(&self.hi_s);
+        let raw = self.norm.iter().zip(lo.iter().zip(hi));
+        for (((&w, &l), &h), (&nu, (&lo, &hi))) in scaled.zip(raw) {
             let (tl, th) = (ptol * (1.0 + l.abs()), ptol * (1.0 + h.abs()));
             // Distances to the bounds (infinite for an infinite bound).
             let (dl, dh) = (w - l, h - w);
@@ -439,16 +443,13 @@ impl DualActiveSet {
             let near_l = (dl <= tl) & (dl < f64::INFINITY);
             let near_h = (dh <= th) & (dh < f64::INFINITY);
             active += u32::from(near_l | near_h);
+            let gu = w * nu;
+            outside |= (lo > gu) | (gu > hi);
         }
         if !ok {
             return (false, active, f64::INFINITY);
         }
         let rows = self.w0.iter().zip(&self.norm).zip(lo.iter().zip(hi));
-        let mut outside = false;
-        for ((&w, &nu), (&lo, &hi)) in rows.clone() {
-            let gu = w * nu;
-            outside |= (lo > gu) | (gu > hi);
-        }
         let mut worst = Largest::default();
         if outside {
             for (((&w, &nu), (&lo, &hi)), &g_l1) in rows.zip(&self.check.g_l1) {
