@@ -40,8 +40,10 @@
 //! **Fixed variables.** At a fixed variable `c` (working row `i`,
 //! `a = G_ic`, bound `b`) the bounds path forms `u_c = fl(b fl(1/a))`, the
 //! multiplier `y_i = fl(-g_c fl(1/a))` from the formed gradient, and the
-//! row value `G_i u = fl(fl(fl(a u_c) fl(1/nu_i)) nu_i)` (or the same with
-//! `fl(a / nu_i)` from `Gh`). Each rounding is a factor `1 + d`,
+//! row value `G_i u = fl(a u_c)` when every row is a simple bound (then
+//! `b` itself when `a = +-1`: the row holds exactly), else
+//! `fl(fl(fl(a u_c) fl(1/nu_i)) nu_i)` from the normalised row values (or
+//! the same with `fl(a / nu_i)` from `Gh`). Each rounding is a factor `1 + d`,
 //! `|d| <= u` (the unit roundoff; Higham, *Accuracy and Stability of
 //! Numerical Algorithms*, 2nd ed., Section 2.2), so `a y_i = -g_c (1 + t)`
 //! with `|t| <= 2u + u^2`: the formed `|g_c + fl(a y_i)|` is at most
@@ -260,9 +262,23 @@ impl Gradient {
 }
 
 impl DualActiveSet {
+    /// `G_i u` in the problem's units at the bounds path's point: one
+    /// product `G_ic u_c` when every row is a simple bound (module docs),
+    /// else from the normalised row value, `w_i nu_i`.
+    #[inline]
+    pub(super) fn row_value(&self, i: usize) -> f64 {
+        let bp = &self.bounds;
+        if bp.all_simple() {
+            bp.coef[i] * self.u[bp.col[i]]
+        } else {
+            self.w[i] * self.norm[i]
+        }
+    }
+
     /// The largest relative KKT residual of the bounds path's point `u`,
-    /// `y` (zero slacks), whose gradient is in `bounds.gradient` and whose
-    /// row values are in `w` (module docs). O(n + m).
+    /// `y` (zero slacks), whose gradient is in `bounds.gradient`; the rows
+    /// are read as [`Self::row_value`] does (from `u` when every row is a
+    /// simple bound, else from `w`; module docs). O(n + m).
     pub(super) fn bounds_residual(&self, f: &[f64], lo: &[f64], hi: &[f64]) -> f64 {
         let bp = &self.bounds;
         let c = &self.check;
@@ -300,24 +316,33 @@ impl DualActiveSet {
                     Side::Upper => hi[i],
                     Side::Lower => lo[i],
                 };
-                let gu = self.w[i] * self.norm[i];
+                let gu = self.row_value(i);
                 let scale = 1.0 + g_l1[i] * umax + side.abs();
                 offer((gu - side).abs() / scale * (y.abs() / (1.0 + y.abs())));
             }
         }
         let m = self.m;
-        let rows = self.w[..m]
-            .iter()
-            .zip(&self.norm[..m])
-            .zip(&lo[..m])
-            .zip(&hi[..m])
-            .zip(&g_l1[..m]);
-        for ((((&w, &nu), &l), &h), &gl) in rows {
-            let gu = w * nu;
+        let mut row = |gu: f64, l: f64, h: f64, gl: f64| {
             let (below, above) = (l - gu, gu - h);
             if below > 0.0 || above > 0.0 {
                 let scale = 1.0 + gl * umax;
                 offer((below.max(0.0) / (scale + l.abs())).max(above.max(0.0) / (scale + h.abs())));
+            }
+        };
+        if bp.all_simple() {
+            let (u, col, coef) = (&self.u[..n], &bp.col[..m], &bp.coef[..m]);
+            for i in 0..m {
+                row(coef[i] * u[col[i]], lo[i], hi[i], g_l1[i]);
+            }
+        } else {
+            let rows = self.w[..m]
+                .iter()
+                .zip(&self.norm[..m])
+                .zip(&lo[..m])
+                .zip(&hi[..m])
+                .zip(&g_l1[..m]);
+            for ((((&w, &nu), &l), &h), &gl) in rows {
+                row(w * nu, l, h, gl);
             }
         }
         if nan {

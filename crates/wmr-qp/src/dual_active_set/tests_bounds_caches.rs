@@ -8,7 +8,7 @@
 use nalgebra::DMatrix;
 
 use super::reduced_factor::Source;
-use super::{DualActiveSet, DualActiveSetSettings, RowState};
+use super::{DualActiveSet, DualActiveSetSettings, RowState, Side};
 use crate::problem::{QpProblem, QpSolver, QpStatus};
 
 /// `H = B'B + t I` with `B` the lower triangle of ones (an integrator's
@@ -199,6 +199,17 @@ fn the_bounds_check_agrees_with_the_general_one_and_rejects_bad_points() {
             continue;
         }
         checked += 1;
+        // Every working bound holds exactly in the problem's units (unit
+        // coefficients: `G_i u = u_c = b`), as the check reads it.
+        for &c in &bp.fixed[..bp.n_fixed] {
+            let i = bp.var_row[c];
+            let b = if bp.var_side[c] == Side::Upper {
+                hi[i]
+            } else {
+                lo[i]
+            };
+            assert_eq!(qp.row_value(i), b, "row {i}");
+        }
         // The general check, with the gradient formed again.
         let general = qp.final_residual(&f, &lo, &hi, false);
         let own = qp.bounds_residual(&f, &lo, &hi);
@@ -243,7 +254,10 @@ fn the_bounds_check_agrees_with_the_general_one_and_rejects_bad_points() {
             bad.set_settings(s).unwrap();
             let c = bad.bounds.fixed[0];
             let i = bad.bounds.var_row[c];
-            bad.w[i] += off * bad.inv_norm[i];
+            // The point moved (`G_i u` by `off`): the check reads the rows
+            // of simple bounds from `u` itself, not from the normalised row
+            // values `w` (left as they were).
+            bad.u[c] += off / bad.bounds.coef[i];
             assert!(bad.bounds_residual(&f, &lo, &hi) > tol, "off {off}");
         }
         // A NaN: in a free variable's gradient, or a fixed one's multiplier
