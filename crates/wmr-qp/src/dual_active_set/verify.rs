@@ -282,6 +282,24 @@ impl Largest {
     }
 }
 
+/// Whether the normalised row value `w` lies within `lo_s`, `hi_s` up to
+/// the primal tolerance, `ptol (1 + |bound|)` (infinite for an infinite
+/// bound: `w - lo_s + tol` is then `+inf`).
+#[inline]
+fn unconstrained_row_holds(w: f64, lo_s: f64, hi_s: f64, ptol: f64) -> bool {
+    let (tl, th) = (ptol * (1.0 + lo_s.abs()), ptol * (1.0 + hi_s.abs()));
+    (w - lo_s >= -tl) & (hi_s - w >= -th)
+}
+
+/// Whether a row that holds (`unconstrained_row_holds`) is active: within
+/// the tolerance of a finite bound. `d - tol <= 0` is `d <= tol` for finite
+/// terms and false for an infinite bound (`inf - inf` is NaN).
+#[inline]
+fn unconstrained_row_active(w: f64, lo_s: f64, hi_s: f64, ptol: f64) -> bool {
+    let (tl, th) = (ptol * (1.0 + lo_s.abs()), ptol * (1.0 + hi_s.abs()));
+    ((w - lo_s) - tl <= 0.0) | ((hi_s - w) - th <= 0.0)
+}
+
 /// `max(lo - gu, gu - hi, 0)` relative to `scale + |bound|` (module docs),
 /// dividing only for a violated row (most rows hold: no division).
 #[inline]
@@ -428,27 +446,29 @@ impl DualActiveSet {
         let ptol = self.settings.primal_tolerance;
         let umax = self.u0_max;
         // One branch-free loop (it vectorises): the solver's test in
-        // scaled units, the active rows, and whether a row lies outside its
-        // bounds in the problem's units at all; the relative row residuals
-        // only then (rare).
-        let (mut ok, mut active, mut outside) = (true, 0u32, false);
+        // scaled units, whether a row is active (within the tolerance of a
+        // bound) and whether one lies outside its bounds in the problem's
+        // units at all; the active rows are counted and the relative row
+        // residuals formed only then (rare).
+        let (mut ok, mut near, mut outside) = (true, false, false);
         let scaled = self.w0.iter().zip(&self.lo_s).zip(&self.hi_s);
         let raw = self.norm.iter().zip(lo.iter().zip(hi));
-        for (((&w, &l), &h), (&nu, (&lo, &hi))) in scaled.zip(raw) {
-            let (tl, th) = (ptol * (1.0 + l.abs()), ptol * (1.0 + h.abs()));
-            // Distances to the bounds (infinite for an infinite bound).
-            let (dl, dh) = (w - l, h - w);
-            ok &= (dl >= -tl) & (dh >= -th);
-            // Given `ok`, `|dl| <= tl` is `dl <= tl`.
-            let near_l = (dl <= tl) & (dl < f64::INFINITY);
-            let near_h = (dh <= th) & (dh < f64::INFINITY);
-            active += u32::from(near_l | near_h);
+        for (((&w, &l), &h), (&nu, (&lo, &hi))) in scaled.clone().zip(raw) {
+            ok &= unconstrained_row_holds(w, l, h, ptol);
+            near |= unconstrained_row_active(w, l, h, ptol);
             let gu = w * nu;
             outside |= (lo > gu) | (gu > hi);
         }
         if !ok {
-            return (false, active, f64::INFINITY);
+            return (false, 0, f64::INFINITY);
         }
+        let active = if near {
+            let active_rows =
+                scaled.filter(|((&w, &l), &h)| unconstrained_row_active(w, l, h, ptol));
+            active_rows.count() as u32
+        } else {
+            0
+        };
         let rows = self.w0.iter().zip(&self.norm).zip(lo.iter().zip(hi));
         let mut worst = Largest::default();
         if outside {
@@ -751,6 +771,39 @@ mod tests {
                     r[i].abs(),
                     bound[i] * fmax
                 );
+            }
+        }
+    }
+
+    /// The unconstrained try's row tests against their definitions, on
+    /// rows with finite, infinite and huge bounds and values inside, at,
+    /// within and beyond the tolerance of a bound, and far outside.
+    #[test]
+    fn the_row_tests_are_their_definitions() {
+        let inf = f64::INFINITY;
+        let ptol = 1e-10;
+        let bounds = [-inf, -1e300, -2.0, -1.0, 0.0, 1.0, 3.0, 1e300, inf];
+        // Multiples of the tolerance at the anchor (away from its edge,
+        // where the two ways of rounding may differ).
+        let offsets = [-1e9, -2.0, -0.5, 0.0, 0.5, 2.0, 1e9].map(|k| k * ptol);
+        for &l in &bounds {
+            for &h in bounds.iter().filter(|&&h| h >= l && h > -inf && l < inf) {
+                let anchors = [l, h, 0.5 * (l + h), 0.0];
+                for w in anchors
+                    .iter()
+                    .filter(|a| a.is_finite())
+                    .flat_map(|&a| offsets.map(|o| a + o * (1.0 + a.abs())))
+                {
+                    let (tl, th) = (ptol * (1.0 + l.abs()), ptol * (1.0 + h.abs()));
+                    let holds = (l == -inf || w >= l - tl) && (h == inf || w <= h + th);
+                    let active =
+                        (l > -inf && (w - l).abs() <= tl) || (h < inf && (w - h).abs() <= th);
+                    let case = format!("w = {w:e}, lo = {l:e}, hi = {h:e}");
+                    assert_eq!(unconstrained_row_holds(w, l, h, ptol), holds, "{case}");
+                    if holds {
+                        assert_eq!(unconstrained_row_active(w, l, h, ptol), active, "{case}");
+                    }
+                }
             }
         }
     }
