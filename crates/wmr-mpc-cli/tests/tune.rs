@@ -239,3 +239,61 @@ fn a_killed_sweep_resumes_to_the_results_of_an_uninterrupted_one() {
     assert_eq!(o.status.code(), Some(2), "{}", text(&o));
     assert!(text(&o).contains("--keep"), "{}", text(&o));
 }
+
+/// A killed job whose journal the resume cannot read (a record cut in
+/// the middle, a journal of another version's columns): the resume is
+/// refused with exit code 2 and the killed job's folder, the only copy
+/// of its records, is left exactly as it was.
+#[test]
+fn a_resume_that_cannot_read_the_journal_loses_nothing() {
+    let dir = setup("unreadable");
+    std::fs::write(
+        dir.join("s.toml"),
+        "name = \"s\"\nduration = 1.0\n[uncertainty]\nm_c = { uniform = [0.7, 1.3] }\n\
+         [uncertainty.success]\nafter = 0.5\ntube = 1.0\n",
+    )
+    .unwrap();
+    let sweep = [
+        "sweep", "s.toml", "--runs", "8", "--jobs", "1", "--no-png", "--out", "sw",
+    ];
+    let tune = tune_args("tu", &["--jobs", "1"]);
+    for (args, out, journal, corrupt) in [
+        (&sweep[..], "sw", "runs.csv", "record"),
+        (&sweep[..], "sw", "runs.csv", "header"),
+        (&tune[..], "tu", "trials.csv", "record"),
+        (&tune[..], "tu", "trials.csv", "header"),
+    ] {
+        let mut child = paused(&dir, args, "record-3", None);
+        child.kill().unwrap();
+        child.wait().unwrap();
+        let left = temporaries(&dir);
+        assert_eq!(left.len(), 1, "{left:?}");
+        let path = dir.join(&left[0]).join(journal);
+        let journal_text = std::fs::read_to_string(&path).unwrap();
+        let mut lines: Vec<&str> = journal_text.lines().collect();
+        match corrupt {
+            "record" => lines[2] = "0,cut",
+            _ => lines[0] = "run,a_column_of_another_version",
+        }
+        std::fs::write(&path, lines.join("\n") + "\n").unwrap();
+        let before = snapshot(&dir);
+        let o = run(&dir, &[args[0], "--resume", out, "--no-png"]);
+        assert_eq!(o.status.code(), Some(2), "{corrupt}: {}", text(&o));
+        let msg = text(&o);
+        assert!(
+            msg.contains(&format!("{}/{journal}", left[0])),
+            "{corrupt}: {msg}"
+        );
+        assert!(
+            !msg.contains("no sweep to resume") && !msg.contains("no tune to resume"),
+            "{msg}"
+        );
+        assert!(!text(&o).contains("panicked"), "{}", text(&o));
+        assert_eq!(
+            snapshot(&dir),
+            before,
+            "{journal}, {corrupt}: the killed job changed"
+        );
+        std::fs::remove_dir_all(dir.join(&left[0])).unwrap();
+    }
+}

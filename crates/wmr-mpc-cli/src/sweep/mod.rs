@@ -159,25 +159,32 @@ pub fn sweep(args: SweepArgs) -> Result<Finished> {
             base.name
         );
     }
-    let staging = crate::out_dir::prepare_carrying(&out, "sweep", &carry)?;
     let header: Vec<String> = wmr_mpc::sweep::header(&base.uncertainty)
         .into_iter()
         .map(String::from)
         .collect();
     let drawn = base.uncertainty.names().len();
     let mut done: HashMap<u64, Row> = HashMap::new();
-    if carry.is_empty() {
-        journal::write_job(staging.path(), &job.to_toml())?;
-    } else {
-        for (i, rec) in journal::read(&staging.path().join(RUNS), &header)?
-            .iter()
-            .enumerate()
-        {
+    // The killed sweep's records are read where they are, before
+    // `prepare_carrying` cleans up its folder: a journal this sweep cannot
+    // read is refused with that folder left as it was.
+    if let Some(found) = carry.iter().find(|p| p.file_name() == Some(RUNS.as_ref())) {
+        for (i, rec) in journal::read(found, &header)?.iter().enumerate() {
             let row = resume::parse(rec, drawn)
                 .filter(|r| r.index < job.runs)
-                .ok_or_else(|| UserError(format!("runs.csv: record {} is malformed", i + 1)))?;
+                .ok_or_else(|| {
+                    UserError(format!(
+                        "{}: record {} is malformed",
+                        found.display(),
+                        i + 1
+                    ))
+                })?;
             done.insert(row.index, row);
         }
+    }
+    let staging = crate::out_dir::prepare_carrying(&out, "sweep", &carry)?;
+    if carry.is_empty() {
+        journal::write_job(staging.path(), &job.to_toml())?;
     }
     let journal = Journal::open(staging.path(), RUNS, &header)?;
     let pool = crate::pool::build(jobs)?;

@@ -137,15 +137,23 @@ pub fn tune(args: TuneArgs) -> Result<Finished> {
             .map_err(|e| UserError(format!("scenario {}: {e}", s.name)))?;
     }
     let threads = crate::pool::threads(args.jobs, job.budget)?;
+    let header = trials::header(&job);
+    // The killed tune's trials are read where they are, before
+    // `prepare_carrying` cleans up its folder: a journal this tune cannot
+    // read is refused with that folder left as it was.
+    let done = match carry
+        .iter()
+        .find(|p| p.file_name() == Some(TRIALS.as_ref()))
+    {
+        Some(found) => trials::from_journal(&job, &journal::read(found, &header)?)
+            .with_context(|| format!("resuming from {}", found.display()))?,
+        None => Vec::new(),
+    };
     let staging = crate::out_dir::prepare_carrying(&out, "tune", &carry)?;
     let dir = staging.path();
-    let header = trials::header(&job);
-    let done = if carry.is_empty() {
+    if carry.is_empty() {
         journal::write_job(dir, &job.to_toml())?;
-        Vec::new()
-    } else {
-        trials::from_journal(&job, &journal::read(&dir.join(TRIALS), &header)?)?
-    };
+    }
     let journal = Journal::open(dir, TRIALS, &header)?;
     let pool = crate::pool::build(threads)?;
     let bar = ProgressBar::new(job.budget as u64);
