@@ -67,11 +67,21 @@ impl SweepJob {
             )
             .into());
         }
+        // The limits of `--runs` hold for a job file too (it is a file
+        // like any other; an edited one must not start 10^8 runs).
+        let runs = int("runs")?;
+        if runs == 0 || runs > super::MAX_RUNS {
+            return Err(UserError(format!(
+                "job.toml: runs = {runs}: must be between 1 and {}",
+                super::MAX_RUNS
+            ))
+            .into());
+        }
         Ok(SweepJob {
             keep: false,
             base,
             kind,
-            runs: int("runs")?,
+            runs,
             seed: int("seed")?,
         })
     }
@@ -173,5 +183,25 @@ mod tests {
         let back = SweepJob::from_table(&t).unwrap();
         assert_eq!(back.base, job.base);
         assert_eq!((back.kind, back.runs, back.seed), (job.kind, 7, 3));
+    }
+
+    #[test]
+    fn a_job_file_with_runs_out_of_range_is_refused() {
+        let job = SweepJob {
+            base: base(),
+            kind: ControllerKind::FlPd,
+            runs: 7,
+            seed: 3,
+            keep: false,
+        };
+        for runs in [0, super::super::MAX_RUNS as i64 + 1] {
+            let mut t: toml::Table = job.to_toml().parse().unwrap();
+            t.insert("runs".into(), runs.into());
+            let e = SweepJob::from_table(&t).err().expect("refused").to_string();
+            assert!(
+                e.contains(&format!("runs = {runs}: must be between 1 and")),
+                "{e}"
+            );
+        }
     }
 }
