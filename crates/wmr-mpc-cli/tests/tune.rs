@@ -90,6 +90,10 @@ fn bad_input_is_refused_with_exit_code_2() {
         (vec!["--param", "k_x=2:2"], "empty"),
         (vec!["--param", "k_x=0:2:log"], "log scale"),
         (vec!["--param", "k_x"], "NAME=LOW:HIGH"),
+        (
+            vec!["--param", "k_x=1:2", "--param", "k_x=3:4"],
+            "--param k_x=3:4: the parameter is already given a range (--param k_x=1:2)",
+        ),
         (vec!["--budget", "0"], "--budget = 0"),
         (vec!["--scenarios", "nope.toml"], "nope.toml"),
     ];

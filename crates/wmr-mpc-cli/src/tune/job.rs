@@ -83,7 +83,19 @@ impl Job {
             }
         }
         let mut space = SearchSpace::of(kind);
-        for p in &params {
+        for (i, p) in params.iter().enumerate() {
+            // A second range for one parameter would silently replace the
+            // first.
+            let name = |p: &str| p.split_once('=').map(|(n, _)| n.trim().to_string());
+            if let Some(first) = params[..i]
+                .iter()
+                .find(|q| name(q).is_some() && name(q) == name(p))
+            {
+                return Err(UserError(format!(
+                    "--param {p}: the parameter is already given a range (--param {first})"
+                ))
+                .into());
+            }
             apply_param(&mut space, p)?;
         }
         space
