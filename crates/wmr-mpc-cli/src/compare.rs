@@ -162,7 +162,26 @@ pub fn compare(
         .iter()
         .map(|n| load_scenario(Some(n)))
         .collect::<Result<_>>()?;
+    // Each scenario's figures and MCAP files are named after its `name`,
+    // and each cell's after its controller: a name given twice would
+    // overwrite the first one's files (and two threads would write the
+    // same MCAP file).
+    for (i, s) in scenarios.iter().enumerate() {
+        if let Some(j) = scenarios[..i].iter().position(|t| t.name == s.name) {
+            return Err(UserError(format!(
+                "--scenarios: {} and {} are both named {:?} (the files of a scenario are named \
+                 after it): give each a distinct `name`",
+                names[j], names[i], s.name
+            ))
+            .into());
+        }
+    }
     let kinds = parse_controllers(controllers)?;
+    for (i, k) in kinds.iter().enumerate() {
+        if kinds[..i].contains(k) {
+            return Err(UserError(format!("--controllers: {k} is given twice")).into());
+        }
+    }
     let grid: Vec<(usize, ControllerKind)> = (0..scenarios.len())
         .flat_map(|s| kinds.iter().map(move |&k| (s, k)))
         .collect();

@@ -379,6 +379,12 @@ cases! {
     compare_unknown_scenario: "unknown scenario in `compare --scenarios`",
         Args(&["compare", "--scenarios", "tiny.toml,nope", "--out", "out"]),
         ["nope", "No such file"];
+    compare_same_scenario_name: "two scenarios of one name in `compare --scenarios`",
+        Args(&["compare", "--scenarios", "tiny.toml,./tiny.toml", "--controllers", "fl-pd", "--out", "out"]),
+        ["tiny.toml and ./tiny.toml", "both named \"tiny\""];
+    compare_controller_twice: "a controller twice in `compare --controllers`",
+        Args(&["compare", "--scenarios", "tiny.toml", "--controllers", "fl-pd,kanayama,fl-pd", "--out", "out"]),
+        ["--controllers: fl-pd is given twice"];
     compare_jobs_zero: "`compare --jobs 0`",
         Args(&["compare", "--scenarios", "tiny.toml", "--jobs", "0", "--out", "out"]),
         ["--jobs = 0"];
