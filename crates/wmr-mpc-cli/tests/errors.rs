@@ -367,6 +367,9 @@ cases! {
     bench_out_missing_folder: "`bench --out` in a folder that does not exist",
         Args(&["bench", "--quick", "--out", "nodir/bench.md"]),
         ["nodir/bench.md", "its folder nodir does not exist"];
+    bench_out_trailing_separator: "`bench --out` ending with `/`",
+        Args(&["bench", "--quick", "--out", "nodir/"]),
+        ["output file nodir/", "ends with a path separator"];
 
     // Command-line arguments.
     unknown_subcommand: "unknown subcommand",

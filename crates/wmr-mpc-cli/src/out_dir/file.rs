@@ -39,6 +39,17 @@ impl OutFile {
         let Some(name) = path.file_name().and_then(|n| n.to_str()) else {
             return Err(refuse("has no file name".into()));
         };
+        // `file_name` ignores a trailing separator, but the final rename
+        // does not: `nodir/` would fail only after the work.
+        if path
+            .as_os_str()
+            .to_string_lossy()
+            .ends_with(std::path::is_separator)
+        {
+            return Err(refuse(
+                "ends with a path separator, so it names a folder, not a file".into(),
+            ));
+        }
         let dir = match path.parent() {
             Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
             _ => PathBuf::from("."),
