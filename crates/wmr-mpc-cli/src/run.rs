@@ -22,16 +22,23 @@ pub fn load_scenario(arg: Option<&str>) -> Result<Scenario> {
     if !path.exists() && PRESETS.contains(&arg) {
         return Ok(Scenario::preset(arg)?);
     }
-    Scenario::load(path).map_err(|e| {
-        UserError(match e {
-            wmr_mpc::Error::Io { path, reason } => format!(
-                "cannot read scenario file {path}: {reason} (built-in scenarios: {})",
-                PRESETS.join(", ")
-            ),
-            e => format!("invalid scenario {}: {e}", path.display()),
-        })
-        .into()
-    })
+    let invalid = |e: wmr_mpc::Error| -> anyhow::Error {
+        UserError(format!("invalid scenario {}: {e}", path.display())).into()
+    };
+    let scenario = Scenario::load(path).map_err(|e| match e {
+        wmr_mpc::Error::Io { path, reason } => UserError(format!(
+            "cannot read scenario file {path}: {reason} (built-in scenarios: {})",
+            PRESETS.join(", ")
+        ))
+        .into(),
+        e => invalid(e),
+    })?;
+    // Points that pass validation can still be points no spline fits (a
+    // cusp, an overflow), found only when the path is built: built once
+    // here, so that every command refuses them as bad input naming the
+    // file, rather than `compare` and `sweep` reporting failed runs.
+    scenario.build_path().map_err(invalid)?;
+    Ok(scenario)
 }
 
 /// Runs the command.

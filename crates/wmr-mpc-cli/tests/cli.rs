@@ -318,3 +318,42 @@ fn a_path_run_draws_its_speed_profile() {
     }
     assert!(out.join("speed.png").exists());
 }
+
+/// Points that pass validation but that no spline fits (here a cusp) are
+/// bad input for every command: exit code 2 naming the scenario file, not
+/// a compare table or a sweep of failed runs with exit code 0.
+#[test]
+fn a_path_no_spline_fits_is_bad_input_for_every_command() {
+    let dir = temp("cusp");
+    let scenario = dir.join("cusp.toml");
+    std::fs::write(
+        &scenario,
+        "name = \"cusp\"\nduration = 1.0\n[reference]\nkind = \"path\"\n\
+         points = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n[uncertainty.success]\nafter = 0.5\n",
+    )
+    .unwrap();
+    let s = scenario.to_str().unwrap();
+    let out = dir.join("out");
+    let o = out.to_str().unwrap();
+    for args in [
+        vec!["run", s, "--out", o],
+        vec![
+            "compare",
+            "--scenarios",
+            s,
+            "--controllers",
+            "fl-pd",
+            "--out",
+            o,
+        ],
+        vec!["sweep", s, "--runs", "2", "--out", o],
+    ] {
+        let r = run(&args);
+        assert_eq!(r.status.code(), Some(2), "{args:?}: {}", text(&r));
+        let msg = text(&r);
+        assert!(msg.contains(&format!("invalid scenario {s}: ")), "{msg}");
+        assert!(msg.contains("a cusp"), "{msg}");
+        only_file_left(&dir, &scenario);
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
