@@ -35,7 +35,10 @@ fn check(base: &Scenario, runs: u64, seed: u64) -> PyResult<()> {
     base.uncertainty
         .success
         .check_duration("uncertainty.success", base.duration)
-        .map_err(to_py)
+        .map_err(to_py)?;
+    // Points that no spline fits (a cusp) pass validation and would fail
+    // every run: bad input, as `simulate` and `Controller` say.
+    base.build_path().map(|_| ()).map_err(to_py)
 }
 
 /// A row as a dict: the columns of `runs.csv`, numbers as `float` or `int`,

@@ -146,6 +146,17 @@ def test_bad_arguments():
         wmr_mpc.sweep(short, 2)
 
 
+def test_a_path_no_spline_fits_is_refused():
+    # Points that pass validation but no spline fits: a ValueError, not a
+    # sweep of failed runs (simulate and Controller refuse it too).
+    cusp = wmr_mpc.Scenario.from_toml(
+        SCENARIO + '[reference]\nkind = "path"\npoints = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n'
+    )
+    for executor in ("local", ThreadPoolExecutor(1)):
+        with pytest.raises(ValueError, match="a cusp"):
+            wmr_mpc.sweep(cusp, 2, executor=executor)
+
+
 def test_a_failed_run_is_a_row_with_its_reason(run_cli, tmp_path):
     # Every run on the fallback input (the CLI's test): failed rows.
     text = (
