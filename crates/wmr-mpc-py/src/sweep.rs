@@ -6,7 +6,7 @@
 
 use std::time::Instant;
 
-use pyo3::exceptions::{PyTypeError, PyValueError};
+use pyo3::exceptions::{PyOverflowError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyList};
 use rayon::prelude::*;
@@ -189,15 +189,29 @@ impl PySweepResult {
     /// The scenario of run `index` (default the worst run), named
     /// `<name>-run<index>`: `simulate` repeats the run.
     #[pyo3(signature = (index = None))]
-    fn run_scenario(&self, index: Option<u64>) -> PyResult<PyScenario> {
-        let index = match index.or(self.summary.worst_run) {
+    fn run_scenario(&self, index: Option<&Bound<'_, PyAny>>) -> PyResult<PyScenario> {
+        let out_of_range = |shown: &dyn std::fmt::Display| {
+            PyValueError::new_err(format!(
+                "index = {shown}: the sweep has runs 0 to {}",
+                self.rows.len().saturating_sub(1)
+            ))
+        };
+        let index = match index.filter(|i| !i.is_none()) {
+            // An int beyond 64 bits, or negative, is out of range too (pyo3
+            // would raise OverflowError).
+            Some(obj) => match obj.extract::<u64>() {
+                Ok(i) => Some(i),
+                Err(e) if e.is_instance_of::<PyOverflowError>(obj.py()) => {
+                    return Err(out_of_range(obj))
+                }
+                Err(e) => return Err(e),
+            },
+            None => self.summary.worst_run,
+        };
+        let index = match index {
             Some(i) if i < self.rows.len() as u64 => i,
-            _ => {
-                return Err(PyValueError::new_err(format!(
-                    "index = {index:?}: the sweep has runs 0 to {}",
-                    self.rows.len().saturating_sub(1)
-                )))
-            }
+            Some(i) => return Err(out_of_range(&i)),
+            None => return Err(out_of_range(&"None")),
         };
         Ok(PyScenario {
             inner: sweep::run_scenario(&self.base, self.summary.seed, index),

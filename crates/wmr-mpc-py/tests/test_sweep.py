@@ -134,6 +134,18 @@ def test_bad_arguments():
         wmr_mpc.sweep(s, 1, 2**63)
     with pytest.raises(TypeError, match="runs = 2.5: must be an integer"):
         wmr_mpc.sweep(s, 2.5)
+    # Ints beyond 64 bits: a ValueError naming the value, not an OverflowError.
+    with pytest.raises(ValueError, match="runs = 18446744073709551616: must be between 1 and 1000000"):
+        wmr_mpc.sweep(s, 2**64)
+    with pytest.raises(ValueError, match=r"seed = 18446744073709551616: must be at most 2\^63 - 1"):
+        wmr_mpc.sweep(s, 1, 2**64)
+    assert len(wmr_mpc.sweep(s, 2, workers=2**64)) == 2
+    result = wmr_mpc.sweep(s, 2)
+    for index in (-1, 2, 2**70):
+        with pytest.raises(ValueError, match=rf"index = {index}: the sweep has runs 0 to 1$"):
+            result.run_scenario(index)
+    with pytest.raises(TypeError):
+        result.run_scenario("0")
     with pytest.raises(ValueError, match="workers = 0"):
         wmr_mpc.sweep(s, 2, workers=0)
     with pytest.raises(ValueError, match='executor = .dask.: must be "local", "ray"'):

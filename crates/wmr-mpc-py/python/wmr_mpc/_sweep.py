@@ -82,12 +82,19 @@ def sweep(
     for name, value in (("runs", runs), ("seed", seed)):
         if isinstance(value, bool) or not isinstance(value, int):
             raise TypeError(f"{name} = {value!r}: must be an integer")
+    # The bounds are checked here, not only by the native functions: an int
+    # beyond 64 bits would reach them as an OverflowError.
     if seed < 0:
         raise ValueError(f"seed = {seed}: must be at least 0")
-    if runs < 1:
+    if seed > 2**63 - 1:
+        raise ValueError(f"seed = {seed}: must be at most 2^63 - 1")
+    if not 1 <= runs <= _native.MAX_RUNS:
         raise ValueError(f"runs = {runs}: must be between 1 and {_native.MAX_RUNS}")
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 1):
         raise ValueError(f"workers = {workers!r}: must be an integer >= 1")
+    if workers is not None:
+        # No more workers than runs are used (as for the CLI's --jobs).
+        workers = min(workers, runs)
     if executor == "local":
         return _native._sweep_local(scenario, runs, seed, controller, workers)
     _native._sweep_check(scenario, runs, seed, controller)
