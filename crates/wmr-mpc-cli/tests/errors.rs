@@ -177,6 +177,11 @@ cases! {
     too_many_steps: "`duration / dt` above 10^7 steps",
         Toml("duration = 1e6\n[controller.mpc]\ndt = 0.01\n"),
         ["duration, controller.mpc.dt", "100000000 control steps"];
+    tiny_period: "a control period of 1e-300 s",
+        Toml("[controller.mpc]\ndt = 1e-300\n"),
+        ["duration, controller.mpc.dt", "30 / 1e-300 = 3e301 control steps"];
+    tiny_duration: "a duration of 1e-300 s",
+        Toml("duration = 1e-300\n"), ["duration 1e-300 is shorter than one control period 0.05"];
     negative_mass: "negative platform mass",
         Toml("[robot]\nm_c = -30.0\n"), ["robot.m_c = -30"];
     nan_length: "NaN centre-of-mass offset",

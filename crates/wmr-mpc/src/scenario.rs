@@ -631,8 +631,10 @@ impl Scenario {
             return Err(Error::Inconsistent {
                 fields: "duration, controller.mpc.dt".into(),
                 reason: format!(
-                    "{} / {} = {steps} control steps, more than the limit {MAX_STEPS}",
-                    self.duration, self.controller.mpc.dt
+                    "{} / {} = {} control steps, more than the limit {MAX_STEPS}",
+                    number(self.duration),
+                    number(self.controller.mpc.dt),
+                    number(steps)
                 ),
             });
         }
@@ -641,7 +643,8 @@ impl Scenario {
                 fields: "duration, controller.mpc.dt".into(),
                 reason: format!(
                     "duration {} is shorter than one control period {}",
-                    self.duration, self.controller.mpc.dt
+                    number(self.duration),
+                    number(self.controller.mpc.dt)
                 ),
             });
         }
