@@ -12,12 +12,16 @@
 
 use std::fmt;
 use std::io::{ErrorKind, Write};
+use std::sync::atomic::{AtomicBool, Ordering};
+
+/// Whether a failed write to standard output was reported already.
+static REPORTED: AtomicBool = AtomicBool::new(false);
 
 /// Writes `args` to standard output (see the module docs).
 pub fn write(args: fmt::Arguments) {
     let mut out = std::io::stdout().lock();
     if let Err(e) = out.write_fmt(args).and_then(|()| out.flush()) {
-        if e.kind() != ErrorKind::BrokenPipe {
+        if e.kind() != ErrorKind::BrokenPipe && !REPORTED.swap(true, Ordering::Relaxed) {
             write_err(format_args!(
                 "warning: cannot write to standard output: {e}\n"
             ));

@@ -397,4 +397,23 @@ fn a_full_or_closed_standard_error_is_not_a_panic() {
         .unwrap();
     assert_eq!(o.status.code(), Some(0), "{line}");
     assert_eq!(complete_run(&dir.join("ok")), Ok(4));
+    // A full standard output alone: the failure is reported once, not once
+    // per line of the table.
+    let line = format!(
+        "exec {} run tiny.toml --no-png --out ok >/dev/full",
+        env!("CARGO_BIN_EXE_wmr-mpc")
+    );
+    let o = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(&line)
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{line}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(
+        err.matches("cannot write to standard output").count(),
+        1,
+        "{err}"
+    );
 }
