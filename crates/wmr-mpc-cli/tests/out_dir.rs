@@ -186,6 +186,50 @@ fn a_run_folder_is_replaced_and_nothing_is_left_behind() {
     );
 }
 
+/// A user's file put into a run folder (notes, an analysis script) would be
+/// deleted with the folder: such a folder is refused like any folder of
+/// the user's, for every command, and replaced again once the file is
+/// moved out.
+#[test]
+fn a_run_folder_holding_a_users_file_is_not_replaced() {
+    let dir = setup("user-file");
+    let tiny = ["run", "tiny.toml", "--no-png", "--out", "r"];
+    let o = run(&dir, &tiny);
+    assert!(o.status.success(), "{}", text(&o));
+    std::fs::write(dir.join("r/notes.txt"), "mine\n").unwrap();
+    refused(
+        &dir,
+        &dir,
+        &tiny,
+        2,
+        "output folder r holds a file that wmr-mpc did not write (notes.txt)",
+    );
+    let compare = [
+        "compare",
+        "--scenarios",
+        "tiny.toml",
+        "--controllers",
+        "fl-pd",
+        "--no-png",
+        "--out",
+        "r",
+    ];
+    refused(&dir, &dir, &compare, 2, "(notes.txt)");
+    std::fs::create_dir(dir.join("r/analysis")).unwrap();
+    refused(
+        &dir,
+        &dir,
+        &tiny,
+        2,
+        "files that wmr-mpc did not write (analysis, notes.txt)",
+    );
+    std::fs::remove_dir(dir.join("r/analysis")).unwrap();
+    std::fs::rename(dir.join("r/notes.txt"), dir.join("notes.txt")).unwrap();
+    let o = run(&dir, &tiny);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(complete_run(&dir.join("r")), Ok(4));
+}
+
 #[test]
 fn parents_made_for_a_command_that_fails_are_removed_again() {
     let dir = setup("parents");

@@ -56,6 +56,55 @@ pub(super) fn is_marked(dir: &Path) -> bool {
         && serde_json::from_str::<Marker>(&text).is_ok_and(|m| m.tool == "wmr-mpc" && m.format >= 1)
 }
 
+/// The list of the entries a command wrote into its folder, next to the
+/// marker: a later command replaces the folder only if it holds nothing
+/// else (a user's notes put there would be lost with it).
+pub const MANIFEST: &str = ".wmr-mpc-files";
+
+/// Writes the manifest of `dir` (a staging folder about to be committed):
+/// the names of its entries, one a line. Written to a temporary file and
+/// renamed, so that a manifest is never cut short.
+pub(super) fn write_manifest(dir: &Path) -> io::Result<()> {
+    let mut names: Vec<String> = Vec::new();
+    for entry in fs::read_dir(dir)? {
+        let name = entry?.file_name();
+        if name != MARKER && name != MANIFEST {
+            names.push(name.to_string_lossy().into_owned());
+        }
+    }
+    names.sort();
+    let temp = dir.join(format!("{MANIFEST}.tmp"));
+    let mut text = String::new();
+    for n in &names {
+        text.push_str(n);
+        text.push('\n');
+    }
+    fs::write(&temp, text)?;
+    fs::rename(&temp, dir.join(MANIFEST))
+}
+
+/// The entries of the marked folder `dir` that its manifest does not list
+/// (sorted): files a user put there. Empty for a folder without a manifest
+/// (written before manifests existed, or a staging folder).
+pub(super) fn unlisted(dir: &Path) -> io::Result<Vec<String>> {
+    let listed = match fs::read_to_string(dir.join(MANIFEST)) {
+        Ok(text) => text,
+        Err(e) if e.kind() == io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(e),
+    };
+    let listed: std::collections::HashSet<&str> = listed.lines().collect();
+    let mut extra = Vec::new();
+    for entry in fs::read_dir(dir)? {
+        let name = entry?.file_name();
+        let name = name.to_string_lossy();
+        if name != MARKER && name != MANIFEST && !listed.contains(name.as_ref()) {
+            extra.push(name.into_owned());
+        }
+    }
+    extra.sort();
+    Ok(extra)
+}
+
 /// Removes a marked folder, its marker last: a removal cut short leaves a
 /// folder that is still marked, so the next run finishes it.
 pub(super) fn remove_marked(dir: &Path) -> io::Result<()> {

@@ -30,9 +30,11 @@
 //!   folder or a folder holding it; never below a file.
 //! - The path may be missing, an empty folder, or a folder holding the
 //!   marker [`MARKER`] that only this tool writes (tool name and format
-//!   version, `{"tool":"wmr-mpc","format":1,...}`): any other existing path
-//!   (a file, a symbolic link, a folder of the user's) is refused. A
-//!   `summary.json` proves nothing.
+//!   version, `{"tool":"wmr-mpc","format":1,...}`) and nothing that its
+//!   manifest [`marker::MANIFEST`] (the names [`Staging::commit`] found in
+//!   it) does not list: any other existing path (a file, a symbolic link, a
+//!   folder of the user's, a run folder into which a user put a file) is
+//!   refused. A `summary.json` proves nothing.
 //! - Then the missing parents are created, the temporary folders of killed
 //!   runs next to the output are cleaned up ([`stale`]), and the staging
 //!   folder `.NAME.tmp-PID` is created, holding the marker.
@@ -131,7 +133,15 @@ fn state(path: &Path) -> State {
         return State::Foreign("exists and is not a folder".into());
     }
     if marker::is_marked(path) {
-        return State::Ours;
+        return match marker::unlisted(path) {
+            Ok(extra) if extra.is_empty() => State::Ours,
+            Ok(extra) => State::Foreign(format!(
+                "holds {} that wmr-mpc did not write ({}), which replacing it would delete",
+                if extra.len() == 1 { "a file" } else { "files" },
+                shorten(&extra)
+            )),
+            Err(e) => State::Foreign(format!("cannot be read: {e}")),
+        };
     }
     match fs::read_dir(path).map(|mut d| d.next().is_none()) {
         Ok(true) => State::Free,
@@ -140,6 +150,15 @@ fn state(path: &Path) -> State {
         )),
         Err(e) => State::Foreign(format!("cannot be read: {e}")),
     }
+}
+
+/// The first few of `names`, joined.
+fn shorten(names: &[String]) -> String {
+    let mut text = names.iter().take(5).cloned().collect::<Vec<_>>().join(", ");
+    if names.len() > 5 {
+        text.push_str(&format!(" and {} more", names.len() - 5));
+    }
+    text
 }
 
 /// The working directory and the home folder, physical.
@@ -257,6 +276,9 @@ impl Staging {
     /// Puts the staging folder in place of the output folder (module docs).
     pub fn commit(mut self) -> Result<()> {
         pause_point("written");
+        if let Err(e) = marker::write_manifest(&self.dir) {
+            return Err(self.keep(&format!("cannot be completed (its file list): {e}")));
+        }
         let out = self.resolved.path();
         let parent = &self.resolved.parent;
         if fs::canonicalize(parent).ok().as_ref() != Some(parent) {

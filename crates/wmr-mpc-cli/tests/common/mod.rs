@@ -84,6 +84,7 @@ pub fn scenario(name: &str, steps: usize) -> String {
 
 /// The files of a run folder written with `--no-png`.
 pub const RUN_FILES: &[&str] = &[
+    ".wmr-mpc-files",
     ".wmr-mpc.json",
     "config.toml",
     "error.svg",
