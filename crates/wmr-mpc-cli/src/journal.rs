@@ -13,7 +13,9 @@
 //!   finish, each written and flushed to the kernel at once. A kill (Ctrl-C,
 //!   SIGKILL) loses at most the runs that were under way; a record is one
 //!   `write` call, so at most the last line can be cut, and such a line is
-//!   dropped on resume.
+//!   dropped on resume. A job that ends with an error instead (a full disk
+//!   while its figures are written) leaves its staging folder in place too
+//!   ([`crate::out_dir::Staging::keep_if_dropped`]), with a note.
 //!
 //! At the end the journal is rewritten in run order, so the finished folder
 //! is the same whichever order the runs finished in.

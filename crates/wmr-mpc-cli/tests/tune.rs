@@ -301,3 +301,44 @@ fn a_resume_that_cannot_read_the_journal_loses_nothing() {
         std::fs::remove_dir_all(dir.join(&left[0])).unwrap();
     }
 }
+
+/// An error after the runs finished (here config.toml cannot be written at
+/// the end: a folder of that name appeared in the staging folder; a full
+/// disk would do the same) loses none of them: exit code 2, the staging
+/// folder is kept with every record, and `--resume` finishes the sweep
+/// with the results of an uninterrupted one.
+#[test]
+fn a_sweep_that_fails_at_the_end_keeps_its_runs_for_resume() {
+    let dir = setup("fail-at-end");
+    std::fs::write(
+        dir.join("s.toml"),
+        "name = \"s\"\nduration = 1.0\n[uncertainty]\nm_c = { uniform = [0.7, 1.3] }\n\
+         [uncertainty.success]\nafter = 0.5\ntube = 1.0\n",
+    )
+    .unwrap();
+    let args = |out: &'static str| {
+        vec![
+            "sweep", "s.toml", "--runs", "6", "--seed", "5", "--jobs", "1", "--no-png", "--out",
+            out,
+        ]
+    };
+    let o = run(&dir, &args("whole"));
+    assert!(o.status.success(), "{}", text(&o));
+    let go = dir.join("go");
+    let child = paused(&dir, &args("broken"), "record-6", Some(&go));
+    let staging = dir.join(format!(".broken.tmp-{}", child.id()));
+    std::fs::create_dir(staging.join("config.toml")).unwrap();
+    std::fs::write(&go, "").unwrap();
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(!dir.join("broken").exists());
+    assert_eq!(read(&staging, "runs.csv").lines().count(), 1 + 6);
+    std::fs::remove_dir(staging.join("config.toml")).unwrap();
+    let o = run(&dir, &["sweep", "--resume", "broken", "--no-png"]);
+    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(
+        read(&dir.join("broken"), "runs.csv"),
+        read(&dir.join("whole"), "runs.csv")
+    );
+    assert!(temporaries(&dir).is_empty(), "{:?}", temporaries(&dir));
+}

@@ -198,6 +198,7 @@ pub fn prepare_carrying(out: &Path, command: &'static str, carry: &[PathBuf]) ->
         resolved,
         created: Vec::new(),
         done: false,
+        resumable: None,
     };
     staging.create(command, carry)?;
     pause_point("staged");
@@ -225,9 +226,19 @@ pub struct Staging {
     created: Vec<PathBuf>,
     /// Committed or kept: not to be removed on drop.
     done: bool,
+    /// The command of a job with a journal ([`keep_if_dropped`](Self::keep_if_dropped)).
+    resumable: Option<&'static str>,
 }
 
 impl Staging {
+    /// For a job with a journal (`sweep`, `tune`): dropped uncommitted (an
+    /// error after runs finished, such as a full disk while the figures are
+    /// written), the staging folder is left in place as a killed job's is,
+    /// so that `wmr-mpc COMMAND --resume OUT` continues it; a note says so.
+    pub fn keep_if_dropped(&mut self, command: &'static str) {
+        self.resumable = Some(command);
+    }
+
     /// The staging folder: write the output's files here.
     pub fn path(&self) -> &Path {
         &self.dir
@@ -381,6 +392,17 @@ impl Drop for Staging {
     fn drop(&mut self) {
         if self.done {
             return;
+        }
+        if let Some(command) = self.resumable {
+            if self.dir.join(crate::journal::JOB_FILE).is_file() {
+                errln!(
+                    "note: what was finished is kept in {}; `wmr-mpc {command} --resume {}` \
+                     continues the job",
+                    self.dir.display(),
+                    self.shown.display()
+                );
+                return;
+            }
         }
         // Only what this process created: its staging folder, then the
         // parents it made, if they are still empty.

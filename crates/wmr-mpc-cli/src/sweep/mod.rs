@@ -182,7 +182,11 @@ pub fn sweep(args: SweepArgs) -> Result<Finished> {
             done.insert(row.index, row);
         }
     }
-    let staging = crate::out_dir::prepare_carrying(&out, "sweep", &carry)?;
+    let mut staging = crate::out_dir::prepare_carrying(&out, "sweep", &carry)?;
+    if !job.keep {
+        // An error from here on keeps the finished runs for --resume.
+        staging.keep_if_dropped("sweep");
+    }
     if carry.is_empty() {
         journal::write_job(staging.path(), &job.to_toml())?;
     }

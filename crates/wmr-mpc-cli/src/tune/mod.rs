@@ -149,7 +149,9 @@ pub fn tune(args: TuneArgs) -> Result<Finished> {
             .with_context(|| format!("resuming from {}", found.display()))?,
         None => Vec::new(),
     };
-    let staging = crate::out_dir::prepare_carrying(&out, "tune", &carry)?;
+    let mut staging = crate::out_dir::prepare_carrying(&out, "tune", &carry)?;
+    // An error from here on keeps the finished trials for --resume.
+    staging.keep_if_dropped("tune");
     let dir = staging.path();
     if carry.is_empty() {
         journal::write_job(dir, &job.to_toml())?;
