@@ -177,6 +177,11 @@ cases! {
     too_many_steps: "`duration / dt` above 10^7 steps",
         Toml("duration = 1e6\n[controller.mpc]\ndt = 0.01\n"),
         ["duration, controller.mpc.dt", "100000000 control steps"];
+    tiny_period: "a control period of 1e-300 s",
+        Toml("[controller.mpc]\ndt = 1e-300\n"),
+        ["duration, controller.mpc.dt", "30 / 1e-300 = 3e301 control steps"];
+    tiny_duration: "a duration of 1e-300 s",
+        Toml("duration = 1e-300\n"), ["duration 1e-300 is shorter than one control period 0.05"];
     negative_mass: "negative platform mass",
         Toml("[robot]\nm_c = -30.0\n"), ["robot.m_c = -30"];
     nan_length: "NaN centre-of-mass offset",
@@ -367,6 +372,9 @@ cases! {
     bench_out_missing_folder: "`bench --out` in a folder that does not exist",
         Args(&["bench", "--quick", "--out", "nodir/bench.md"]),
         ["nodir/bench.md", "its folder nodir does not exist"];
+    bench_out_trailing_separator: "`bench --out` ending with `/`",
+        Args(&["bench", "--quick", "--out", "nodir/"]),
+        ["output file nodir/", "ends with a path separator"];
 
     // Command-line arguments.
     unknown_subcommand: "unknown subcommand",
@@ -379,6 +387,12 @@ cases! {
     compare_unknown_scenario: "unknown scenario in `compare --scenarios`",
         Args(&["compare", "--scenarios", "tiny.toml,nope", "--out", "out"]),
         ["nope", "No such file"];
+    compare_same_scenario_name: "two scenarios of one name in `compare --scenarios`",
+        Args(&["compare", "--scenarios", "tiny.toml,./tiny.toml", "--controllers", "fl-pd", "--out", "out"]),
+        ["tiny.toml and ./tiny.toml", "both named \"tiny\""];
+    compare_controller_twice: "a controller twice in `compare --controllers`",
+        Args(&["compare", "--scenarios", "tiny.toml", "--controllers", "fl-pd,kanayama,fl-pd", "--out", "out"]),
+        ["--controllers: fl-pd is given twice"];
     compare_jobs_zero: "`compare --jobs 0`",
         Args(&["compare", "--scenarios", "tiny.toml", "--jobs", "0", "--out", "out"]),
         ["--jobs = 0"];
@@ -443,6 +457,8 @@ cases! {
         ["path.csv, row 3 (line 4), column 1 (t) = 0.5", "strictly increasing", "t = 1"];
     path_duplicate_point: "a point repeating the one before",
         Csv(b"x,y\n0,0\n1,1\n1,1\n2,0\n"), ["path.csv, row 3 (line 4) = (1, 1)", "repeats"];
+    path_cusp: "points no spline fits (a cusp)",
+        Csv(b"x,y\n0,0\n1,0\n0,0\n"), ["invalid scenario bad.toml", "a cusp", "between points 1 and 2"];
     path_unknown_column: "an unknown column",
         Csv(b"x,y,z\n0,0,0\n1,1,1\n"), ["path.csv, header, column 3 = \"z\"", "not a path column"];
     path_missing_column: "a header without `y`",

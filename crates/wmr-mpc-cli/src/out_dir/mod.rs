@@ -30,9 +30,11 @@
 //!   folder or a folder holding it; never below a file.
 //! - The path may be missing, an empty folder, or a folder holding the
 //!   marker [`MARKER`] that only this tool writes (tool name and format
-//!   version, `{"tool":"wmr-mpc","format":1,...}`): any other existing path
-//!   (a file, a symbolic link, a folder of the user's) is refused. A
-//!   `summary.json` proves nothing.
+//!   version, `{"tool":"wmr-mpc","format":1,...}`) and nothing that its
+//!   manifest [`marker::MANIFEST`] (the names [`Staging::commit`] found in
+//!   it) does not list: any other existing path (a file, a symbolic link, a
+//!   folder of the user's, a run folder into which a user put a file) is
+//!   refused. A `summary.json` proves nothing.
 //! - Then the missing parents are created, the temporary folders of killed
 //!   runs next to the output are cleaned up ([`stale`]), and the staging
 //!   folder `.NAME.tmp-PID` is created, holding the marker.
@@ -131,7 +133,15 @@ fn state(path: &Path) -> State {
         return State::Foreign("exists and is not a folder".into());
     }
     if marker::is_marked(path) {
-        return State::Ours;
+        return match marker::unlisted(path) {
+            Ok(extra) if extra.is_empty() => State::Ours,
+            Ok(extra) => State::Foreign(format!(
+                "holds {} that wmr-mpc did not write ({}), which replacing it would delete",
+                if extra.len() == 1 { "a file" } else { "files" },
+                shorten(&extra)
+            )),
+            Err(e) => State::Foreign(format!("cannot be read: {e}")),
+        };
     }
     match fs::read_dir(path).map(|mut d| d.next().is_none()) {
         Ok(true) => State::Free,
@@ -140,6 +150,15 @@ fn state(path: &Path) -> State {
         )),
         Err(e) => State::Foreign(format!("cannot be read: {e}")),
     }
+}
+
+/// The first few of `names`, joined.
+fn shorten(names: &[String]) -> String {
+    let mut text = names.iter().take(5).cloned().collect::<Vec<_>>().join(", ");
+    if names.len() > 5 {
+        text.push_str(&format!(" and {} more", names.len() - 5));
+    }
+    text
 }
 
 /// The working directory and the home folder, physical.
@@ -179,6 +198,7 @@ pub fn prepare_carrying(out: &Path, command: &'static str, carry: &[PathBuf]) ->
         resolved,
         created: Vec::new(),
         done: false,
+        resumable: None,
     };
     staging.create(command, carry)?;
     pause_point("staged");
@@ -206,9 +226,19 @@ pub struct Staging {
     created: Vec<PathBuf>,
     /// Committed or kept: not to be removed on drop.
     done: bool,
+    /// The command of a job with a journal ([`keep_if_dropped`](Self::keep_if_dropped)).
+    resumable: Option<&'static str>,
 }
 
 impl Staging {
+    /// For a job with a journal (`sweep`, `tune`): dropped uncommitted (an
+    /// error after runs finished, such as a full disk while the figures are
+    /// written), the staging folder is left in place as a killed job's is,
+    /// so that `wmr-mpc COMMAND --resume OUT` continues it; a note says so.
+    pub fn keep_if_dropped(&mut self, command: &'static str) {
+        self.resumable = Some(command);
+    }
+
     /// The staging folder: write the output's files here.
     pub fn path(&self) -> &Path {
         &self.dir
@@ -257,6 +287,9 @@ impl Staging {
     /// Puts the staging folder in place of the output folder (module docs).
     pub fn commit(mut self) -> Result<()> {
         pause_point("written");
+        if let Err(e) = marker::write_manifest(&self.dir) {
+            return Err(self.keep(&format!("cannot be completed (its file list): {e}")));
+        }
         let out = self.resolved.path();
         let parent = &self.resolved.parent;
         if fs::canonicalize(parent).ok().as_ref() != Some(parent) {
@@ -359,6 +392,17 @@ impl Drop for Staging {
     fn drop(&mut self) {
         if self.done {
             return;
+        }
+        if let Some(command) = self.resumable {
+            if self.dir.join(crate::journal::JOB_FILE).is_file() {
+                errln!(
+                    "note: what was finished is kept in {}; `wmr-mpc {command} --resume {}` \
+                     continues the job",
+                    self.dir.display(),
+                    self.shown.display()
+                );
+                return;
+            }
         }
         // Only what this process created: its staging folder, then the
         // parents it made, if they are still empty.
