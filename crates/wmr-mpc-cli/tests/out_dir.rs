@@ -408,51 +408,34 @@ fn bench_out_replaces_the_file_atomically_without_following_a_link() {
 #[test]
 fn a_full_or_closed_standard_error_is_not_a_panic() {
     let dir = setup("stderr");
+    // `wmr-mpc ARGS` with the shell's redirections `redirect`, in `dir`.
+    let sh = |args: &str, redirect: &str| {
+        let line = format!("exec {} {args} {redirect}", env!("CARGO_BIN_EXE_wmr-mpc"));
+        let o = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(&line)
+            .current_dir(&dir)
+            .output()
+            .unwrap();
+        (line, o)
+    };
     for (args, code) in [
-        (vec!["run", "tiny.toml", "--no-png", "--out", "ok"], 0),
-        (vec!["run", "nope.toml", "--out", "bad"], 2),
-        (vec!["run", "tiny.toml", "--out", "victim"], 2),
+        ("run tiny.toml --no-png --out ok", 0),
+        ("run nope.toml --out bad", 2),
+        ("run tiny.toml --out victim", 2),
     ] {
         for redirect in ["2>/dev/full", "2>&-"] {
-            let line = format!(
-                "exec {} {} {redirect}",
-                env!("CARGO_BIN_EXE_wmr-mpc"),
-                args.join(" ")
-            );
-            let o = std::process::Command::new("sh")
-                .arg("-c")
-                .arg(&line)
-                .current_dir(&dir)
-                .output()
-                .unwrap();
+            let (line, o) = sh(args, redirect);
             assert_eq!(o.status.code(), Some(code), "{line}: {}", text(&o));
         }
     }
     // And a full standard output with it.
-    let line = format!(
-        "exec {} run tiny.toml --no-png --out ok >/dev/full 2>/dev/full",
-        env!("CARGO_BIN_EXE_wmr-mpc")
-    );
-    let o = std::process::Command::new("sh")
-        .arg("-c")
-        .arg(&line)
-        .current_dir(&dir)
-        .output()
-        .unwrap();
+    let (line, o) = sh("run tiny.toml --no-png --out ok", ">/dev/full 2>/dev/full");
     assert_eq!(o.status.code(), Some(0), "{line}");
     assert_eq!(complete_run(&dir.join("ok")), Ok(4));
     // A full standard output alone: the failure is reported once, not once
     // per line of the table.
-    let line = format!(
-        "exec {} run tiny.toml --no-png --out ok >/dev/full",
-        env!("CARGO_BIN_EXE_wmr-mpc")
-    );
-    let o = std::process::Command::new("sh")
-        .arg("-c")
-        .arg(&line)
-        .current_dir(&dir)
-        .output()
-        .unwrap();
+    let (line, o) = sh("run tiny.toml --no-png --out ok", ">/dev/full");
     assert_eq!(o.status.code(), Some(0), "{line}");
     let err = String::from_utf8_lossy(&o.stderr);
     assert_eq!(

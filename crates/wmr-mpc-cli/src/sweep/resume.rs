@@ -148,6 +148,17 @@ mod tests {
         s
     }
 
+    /// A job of seven runs of `base()` with `fl-pd`.
+    fn job() -> SweepJob {
+        SweepJob {
+            base: base(),
+            kind: ControllerKind::FlPd,
+            runs: 7,
+            seed: 3,
+            keep: false,
+        }
+    }
+
     #[test]
     fn rows_survive_the_journal() {
         let base = base();
@@ -172,13 +183,7 @@ mod tests {
 
     #[test]
     fn the_job_round_trips() {
-        let job = SweepJob {
-            base: base(),
-            kind: ControllerKind::FlPd,
-            runs: 7,
-            seed: 3,
-            keep: false,
-        };
+        let job = job();
         let t: toml::Table = job.to_toml().parse().unwrap();
         let back = SweepJob::from_table(&t).unwrap();
         assert_eq!(back.base, job.base);
@@ -187,13 +192,7 @@ mod tests {
 
     #[test]
     fn a_job_file_with_runs_out_of_range_is_refused() {
-        let job = SweepJob {
-            base: base(),
-            kind: ControllerKind::FlPd,
-            runs: 7,
-            seed: 3,
-            keep: false,
-        };
+        let job = job();
         for runs in [0, super::super::MAX_RUNS as i64 + 1] {
             let mut t: toml::Table = job.to_toml().parse().unwrap();
             t.insert("runs".into(), runs.into());

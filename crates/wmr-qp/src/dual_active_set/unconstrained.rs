@@ -98,13 +98,11 @@ impl DualActiveSet {
     /// Whether the unconstrained minimiser satisfies every row.
     pub(super) fn unconstrained_is_feasible(&self) -> bool {
         let ptol = self.settings.primal_tolerance;
-        let mut ok = true;
-        // Branch-free (zero rows have w0 = 0 and bounds 0 here).
-        for i in 0..self.m {
-            let w = self.w0[i];
-            let (l, h) = (self.lo_s[i], self.hi_s[i]);
-            ok &= (w - h <= ptol * (1.0 + h.abs())) & (l - w <= ptol * (1.0 + l.abs()));
-        }
-        ok
+        // Branch-free (zero rows have w0 = 0 and bounds 0 here): the test
+        // of the unconstrained try's scan.
+        let rows = self.w0.iter().zip(&self.lo_s).zip(&self.hi_s);
+        rows.fold(true, |ok, ((&w, &l), &h)| {
+            ok & verify::unconstrained_row_holds(w, l, h, ptol)
+        })
     }
 }

@@ -283,10 +283,10 @@ impl Largest {
 }
 
 /// Whether the normalised row value `w` lies within `lo_s`, `hi_s` up to
-/// the primal tolerance, `ptol (1 + |bound|)` (infinite for an infinite
-/// bound: `w - lo_s + tol` is then `+inf`).
+/// the primal tolerance `ptol (1 + |bound|)` (an infinite bound holds: its
+/// tolerance is infinite too).
 #[inline]
-fn unconstrained_row_holds(w: f64, lo_s: f64, hi_s: f64, ptol: f64) -> bool {
+pub(super) fn unconstrained_row_holds(w: f64, lo_s: f64, hi_s: f64, ptol: f64) -> bool {
     let (tl, th) = (ptol * (1.0 + lo_s.abs()), ptol * (1.0 + hi_s.abs()));
     (w - lo_s >= -tl) & (hi_s - w >= -th)
 }
