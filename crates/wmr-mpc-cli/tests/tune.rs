@@ -244,6 +244,10 @@ fn a_killed_sweep_resumes_to_the_results_of_an_uninterrupted_one() {
     assert!(text(&o).contains("--keep"), "{}", text(&o));
 }
 
+/// A 1 s scenario with one uncertain mass: a sweep of a few runs.
+const SMALL_SWEEP: &str = "name = \"s\"\nduration = 1.0\n[uncertainty]\n\
+    m_c = { uniform = [0.7, 1.3] }\n[uncertainty.success]\nafter = 0.5\ntube = 1.0\n";
+
 /// A killed job whose journal the resume cannot read (a record cut in
 /// the middle, a journal of another version's columns): the resume is
 /// refused with exit code 2 and the killed job's folder, the only copy
@@ -251,12 +255,7 @@ fn a_killed_sweep_resumes_to_the_results_of_an_uninterrupted_one() {
 #[test]
 fn a_resume_that_cannot_read_the_journal_loses_nothing() {
     let dir = setup("unreadable");
-    std::fs::write(
-        dir.join("s.toml"),
-        "name = \"s\"\nduration = 1.0\n[uncertainty]\nm_c = { uniform = [0.7, 1.3] }\n\
-         [uncertainty.success]\nafter = 0.5\ntube = 1.0\n",
-    )
-    .unwrap();
+    std::fs::write(dir.join("s.toml"), SMALL_SWEEP).unwrap();
     let sweep = [
         "sweep", "s.toml", "--runs", "8", "--jobs", "1", "--no-png", "--out", "sw",
     ];
@@ -310,12 +309,7 @@ fn a_resume_that_cannot_read_the_journal_loses_nothing() {
 #[test]
 fn a_sweep_that_fails_at_the_end_keeps_its_runs_for_resume() {
     let dir = setup("fail-at-end");
-    std::fs::write(
-        dir.join("s.toml"),
-        "name = \"s\"\nduration = 1.0\n[uncertainty]\nm_c = { uniform = [0.7, 1.3] }\n\
-         [uncertainty.success]\nafter = 0.5\ntube = 1.0\n",
-    )
-    .unwrap();
+    std::fs::write(dir.join("s.toml"), SMALL_SWEEP).unwrap();
     let args = |out: &'static str| {
         vec![
             "sweep", "s.toml", "--runs", "6", "--seed", "5", "--jobs", "1", "--no-png", "--out",
