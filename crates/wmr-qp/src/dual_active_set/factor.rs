@@ -392,6 +392,32 @@ pub(super) fn max_abs(v: &[f64]) -> f64 {
     bigger(bigger(m[0], m[1]), bigger(m[2], m[3]))
 }
 
+/// `min_i |v_i|` (infinite for an empty `v`; NaN entries passed over), in
+/// four independent lanes.
+#[inline]
+pub(super) fn min_abs(v: &[f64]) -> f64 {
+    #[inline]
+    fn smaller(a: f64, b: f64) -> f64 {
+        if b < a {
+            b
+        } else {
+            a
+        }
+    }
+    let mut m = [f64::INFINITY; 4];
+    let chunks = v.chunks_exact(4);
+    let rest = chunks.remainder();
+    for c in chunks {
+        for k in 0..4 {
+            m[k] = smaller(m[k], c[k].abs());
+        }
+    }
+    for &x in rest {
+        m[0] = smaller(m[0], x.abs());
+    }
+    smaller(smaller(m[0], m[1]), smaller(m[2], m[3]))
+}
+
 /// [`max_abs`] and whether every entry is finite (`x * 0` is zero for a
 /// finite `x`, NaN otherwise; four independent sums of those).
 #[inline]
@@ -601,6 +627,23 @@ mod tests {
         }
         assert_eq!(max_abs(&[1.0, f64::NAN, -4.0, 2.0, 0.5]), 4.0);
         assert_eq!(max_abs(&[-f64::INFINITY, 1.0]), f64::INFINITY);
+    }
+
+    #[test]
+    fn min_abs_is_the_smallest_magnitude() {
+        assert_eq!(min_abs(&[]), f64::INFINITY);
+        for n in 1..11 {
+            let v: Vec<f64> = (0..n).map(|i| ((i * 5) as f64 * 0.7).cos() * 3.0).collect();
+            let want = v.iter().fold(f64::INFINITY, |a, x| a.min(x.abs()));
+            assert_eq!(min_abs(&v), want, "n = {n}");
+            // The smallest in every place (each lane and the remainder).
+            for at in 0..n {
+                let mut w = v.clone();
+                w[at] = -1e-300;
+                assert_eq!(min_abs(&w), 1e-300, "n = {n}, at {at}");
+            }
+        }
+        assert_eq!(min_abs(&[3.0, f64::NAN, -0.25, 2.0, 0.5]), 0.25);
     }
 
     #[test]

@@ -50,8 +50,9 @@ impl DualActiveSet {
 
     /// The unconstrained minimiser (formed, no special rows) as the
     /// solution if it satisfies every row: the final check (its
-    /// stationarity bounded in O(n), verify module docs) and the outputs
-    /// in one scan of the rows. `None` if a row is violated.
+    /// stationarity bounded in O(1) after one pass over `f`, verify module
+    /// docs) and the outputs in one scan of the rows. `None` if a row is
+    /// violated.
     pub(super) fn accept_unconstrained(
         &mut self,
         f: &[f64],

@@ -24,8 +24,18 @@
 //! `|H u0 + f|_i <= (sum_j |R_ij| + 2 gamma_n (|H| |X| 1)_i) max_j |f_j|`.
 //! Only if that bound exceeds the tolerance is `H u0 + f` formed. (For the
 //! unconstrained point of an empty prediction the relative bound is taken
-//! as `max_i bound_i / min_i scale_i`, one division, never below the
-//! largest `bound_i / scale_i`.)
+//! in O(1) from set-up extremes: with `rb_i = sum_j |R_ij| + ...` as above,
+//! `bound_i = rb_i f_scale + residual + |H_i|_1 u_error` and
+//! `scale_i = 1 + |f_i| + |H_i|_1 umax`,
+//! `max_i bound_i / scale_i <= (max_i rb_i f_scale + residual +
+//! max_i |H_i|_1 u_error) / (1 + min_i |f_i| + min_i |H_i|_1 umax)`.
+//! It is never below the per-row bound and at most
+//! `3 (1 + max_i |f_i| + max_i |H_i|_1 umax) / (1 + min_i |f_i| +
+//! min_i |H_i|_1 umax)` times it (about 1.2 times on rows of one size in
+//! the tests, 100 times where `|H_i|_1` spans a factor 100; a bound above
+//! the tolerance only means that the residual is formed). It needs no
+//! pass over the rows after `umax`, which keeps it off the solve's
+//! critical path.)
 //!
 //! **Dual path.** Its `u` is `fl(u0 - sum_j c_j zc_j)` with
 //! `zc_j = fl(H^{-1} G_j' / nu_j)` over the working and fixed rows (then
@@ -66,7 +76,7 @@
 
 use nalgebra::DMatrix;
 
-use super::factor::{axpy, max_abs};
+use super::factor::{axpy, max_abs, min_abs};
 use super::{DualActiveSet, Kind};
 use crate::problem::QpProblem;
 
@@ -91,6 +101,12 @@ pub(super) struct Check {
     /// Per row of `H`, the bound on `|H u0 + f|_i` per unit of `max |f|`
     /// ([`inverse_residual_bound`]); infinite after a new `H`.
     residual_bound: Vec<f64>,
+    /// The largest `residual_bound` entry (infinite if one is NaN), and
+    /// the largest and smallest `|H_i|_1`, for the unconstrained point's
+    /// O(1) bound (module docs).
+    residual_bound_max: f64,
+    h_l1_max: f64,
+    h_l1_min: f64,
     /// Per row `j` of `G`: `|H zc_j - gh_j'|_inf` (the residual of the
     /// computed `zc_j = H^{-1} gh_j'`), `|zc_j|_inf` and `|gh_j|_inf`, for
     /// the bound on the stationarity residual of the dual path (module
@@ -127,13 +143,30 @@ impl Check {
             ray: vec![0.0; m],
             grad: vec![0.0; n],
             residual_bound,
+            residual_bound_max: 0.0,
+            h_l1_max: 0.0,
+            h_l1_min: 0.0,
             zc_residual: vec![f64::INFINITY; m],
             zc_max: vec![0.0; m],
             gh_max: vec![0.0; m],
             generation: 1,
         };
         check.set_rows(&problem.g);
+        check.set_maxima();
         check
+    }
+
+    /// `residual_bound_max` and `h_l1_max` from the entries.
+    fn set_maxima(&mut self) {
+        let largest = |v: &[f64]| {
+            v.iter().fold(
+                0.0f64,
+                |m, &x| if x.is_nan() { f64::INFINITY } else { m.max(x) },
+            )
+        };
+        self.residual_bound_max = largest(&self.residual_bound);
+        self.h_l1_max = largest(&self.h_l1);
+        self.h_l1_min = self.h_l1.iter().fold(f64::INFINITY, |m, &x| m.min(x));
     }
 
     /// `H` (row-major).
@@ -181,6 +214,7 @@ impl Check {
             self.h_l1[r] = self.h[r * n..(r + 1) * n].iter().map(|x| x.abs()).sum();
         }
         self.residual_bound.fill(f64::INFINITY);
+        self.set_maxima();
         self.generation += 1;
     }
 
@@ -483,23 +517,19 @@ impl DualActiveSet {
     /// (module docs) and formed only if the bound exceeds the tolerance.
     /// O(n), or O(n^2) when formed.
     pub(super) fn unconstrained_stationarity(&mut self, f: &[f64]) -> f64 {
-        let umax = self.u0_max;
         let b = self.u0_bound;
         let c = &self.check;
-        // `max_i bound_i / scale_i <= max_i bound_i / min_i scale_i`: one
-        // division (the bound stands for the residual, so a larger one is
-        // as sound).
-        let (mut worst, mut least) = (Largest::default(), f64::INFINITY);
-        for ((&fi, &h_l1), &rb) in f.iter().zip(&c.h_l1).zip(&c.residual_bound) {
-            let scale = 1.0 + fi.abs() + h_l1 * umax;
-            least = if scale < least { scale } else { least };
-            worst.offer(rb * b.f_scale + b.residual + h_l1 * b.u_error);
-        }
-        let bound = worst.get() / least;
+        // `max_i bound_i / scale_i` is at most the largest numerator over
+        // the smallest scale, bounded by the set-up extremes of the rows:
+        // O(1) after one pass over `f`, and only one step after `u0_max`
+        // (module docs).
+        let numerator = c.residual_bound_max * b.f_scale + b.residual + c.h_l1_max * b.u_error;
+        let least = 1.0 + min_abs(f) + c.h_l1_min * self.u0_max;
+        let bound = numerator / least;
         if bound <= self.settings.check_tolerance {
             bound
         } else {
-            self.stationarity_residual(f, umax, false)
+            self.stationarity_residual(f, self.u0_max, false)
         }
     }
 
@@ -773,6 +803,162 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// Random QPs whose unconstrained minimiser is the solution (wide
+    /// unit bounds), `H` with condition numbers 1 to 1e10 and costs whose
+    /// entries range from 0 to 1e3: the reported residual (the O(1) bound
+    /// on the stationarity) covers the relative stationarity residual
+    /// formed in twice the working precision, and is never below the
+    /// per-row bound `max_i bound_i / scale_i` (module docs) written here.
+    #[test]
+    fn the_bound_on_the_unconstrained_points_stationarity_holds() {
+        let mut used = 0;
+        for (case, t) in [1.0, 1e-3, 1e-6, 1e-10].iter().enumerate() {
+            for seed in 0..6u64 {
+                let n = 10;
+                let v = |i: usize, j: usize| {
+                    (((i * 29 + j * 13) as u64 + seed * 5) as f64 * 0.53).sin()
+                };
+                let b = DMatrix::from_fn(n, n, v);
+                let h = &b * b.transpose() + DMatrix::identity(n, n) * *t;
+                // Odd seeds: rows of very different sizes (the extremes of
+                // |H_i|_1 are far apart).
+                let d = DMatrix::from_fn(n, n, |i, j| {
+                    let k = if seed % 2 == 1 { (i % 3) as i32 - 1 } else { 0 };
+                    if i == j {
+                        10f64.powi(k)
+                    } else {
+                        0.0
+                    }
+                });
+                let h = &d * h * &d;
+                let h = (&h + h.transpose()) * 0.5;
+                let p = QpProblem {
+                    h: h.clone(),
+                    g: DMatrix::identity(n, n),
+                    soft: vec![None; n],
+                };
+                let mut qp = DualActiveSet::new(&p, Default::default()).unwrap();
+                let (lo, hi) = (vec![-1e300; n], vec![1e300; n]);
+                // Entries of every size, one exactly zero: the smallest
+                // scale is not at the largest `|f_i|`.
+                let f: Vec<f64> = (0..n)
+                    .map(|i| [1e3, 0.0, 1e-8, 1.0, -30.0][i % 5] * (1.0 + v(i + 77, 1)))
+                    .collect();
+                let info = crate::QpSolver::solve(&mut qp, &f, &lo, &hi);
+                assert_eq!(
+                    info.status,
+                    crate::QpStatus::Solved,
+                    "case {case} seed {seed}"
+                );
+                assert_eq!((info.iterations, info.active_rows), (0, 0));
+                let reported = qp.last_residual();
+                let umax = qp.u.iter().fold(0.0f64, |a, x| a.max(x.abs()));
+                let (c, bd) = (&qp.check, qp.u0_bound);
+                let mut worst: f64 = 0.0;
+                let mut per_row: f64 = 0.0;
+                for i in 0..n {
+                    let mut a: Vec<f64> = (0..n).map(|j| h[(i, j)]).collect();
+                    a.push(1.0);
+                    let mut x = qp.u.clone();
+                    x.push(f[i]);
+                    let scale = 1.0 + f[i].abs() + c.h_l1[i] * umax;
+                    worst = worst.max(dot2(&a, &x).abs() / scale);
+                    let bound_i =
+                        c.residual_bound[i] * bd.f_scale + bd.residual + c.h_l1[i] * bd.u_error;
+                    per_row = per_row.max(bound_i / scale);
+                }
+                if !per_row.is_finite() || per_row > 1e-9 {
+                    continue;
+                }
+                used += 1;
+                assert!(
+                    worst <= reported && per_row <= reported,
+                    "case {case} seed {seed}: residual {worst:e}, per-row bound {per_row:e}, \
+                     reported {reported:e}"
+                );
+            }
+        }
+        assert!(used >= 12, "only {used} solves with a finite bound");
+    }
+
+    /// The O(1) bound of `unconstrained_stationarity` against the per-row
+    /// bound `max_i bound_i / scale_i` (module docs), on set-up data and
+    /// bound terms chosen so that each term decides in one of the cases:
+    /// the cost's entries, `|H_i|_1 umax`, and each term of the numerator.
+    #[test]
+    fn the_unconstrained_bound_is_never_below_the_per_row_bound() {
+        let n = 4;
+        let p = QpProblem {
+            h: DMatrix::from_diagonal(&nalgebra::DVector::from_vec(vec![1.0, 2.0, 5.0, 10.0])),
+            g: DMatrix::identity(n, n),
+            soft: vec![None; n],
+        };
+        let mut qp = DualActiveSet::new(&p, Default::default()).unwrap();
+        qp.check.residual_bound = vec![3e-16, 1e-16, 2e-16, 5e-17];
+        qp.check.set_maxima();
+        let t = 1e-12;
+        // (f, f_scale, residual, u_error, u0_max)
+        let cases = [
+            ([0.0f64, 1e3, 1e3, 1e3], t, 0.0, 0.0, 0.0),
+            ([0.0; 4], t, 0.0, 0.0, 1.0),
+            ([0.0; 4], 0.0, t, 0.0, 0.0),
+            ([0.0; 4], 0.0, 0.0, t, 0.0),
+            ([1.0, -2.0, 0.5, 3.0], t, t, t, 0.3),
+        ];
+        for (k, (f, f_scale, residual, u_error, umax)) in cases.into_iter().enumerate() {
+            qp.u0_bound = crate::dual_active_set::cost_basis::Bound {
+                f_scale,
+                residual,
+                u_error,
+            };
+            qp.u0_max = umax;
+            let c = &qp.check;
+            let per_row = (0..n)
+                .map(|i| {
+                    let bound = c.residual_bound[i] * f_scale + residual + c.h_l1[i] * u_error;
+                    bound / (1.0 + f[i].abs() + c.h_l1[i] * umax)
+                })
+                .fold(0.0f64, f64::max);
+            let got = qp.unconstrained_stationarity(&f);
+            assert!(
+                per_row > 0.0 && got <= 1e-9,
+                "case {k}: {per_row:e}, {got:e}"
+            );
+            assert!(
+                got >= per_row,
+                "case {k}: {got:e} below the per-row {per_row:e}"
+            );
+        }
+    }
+
+    /// The set-up extremes follow a new `H`: its rows' `|H_i|_1`, and no
+    /// a-priori bound (the residual is then formed).
+    #[test]
+    fn a_new_hessian_updates_the_extremes_of_the_bound() {
+        let h = |d: [f64; 3]| DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d.to_vec()));
+        let p = QpProblem {
+            h: h([1.0, 2.0, 4.0]),
+            g: DMatrix::identity(3, 3),
+            soft: vec![None; 3],
+        };
+        let mut qp = DualActiveSet::new(&p, Default::default()).unwrap();
+        let c = &qp.check;
+        assert_eq!((c.h_l1_min, c.h_l1_max), (1.0, 4.0));
+        assert!(c.residual_bound_max.is_finite() && c.residual_bound_max > 0.0);
+        qp.update_hessian(&h([3.0, 0.5, 8.0])).unwrap();
+        let c = &qp.check;
+        assert_eq!((c.h_l1_min, c.h_l1_max), (0.5, 8.0));
+        assert_eq!(c.residual_bound_max, f64::INFINITY);
+        let f = [1.0, -1.0, 2.0];
+        let info = crate::QpSolver::solve(&mut qp, &f, &[-1e9; 3], &[1e9; 3]);
+        assert_eq!((info.status, info.iterations), (crate::QpStatus::Solved, 0));
+        assert!(
+            qp.last_residual() <= 1e-15,
+            "formed: {:e}",
+            qp.last_residual()
+        );
     }
 
     /// The unconstrained try's row tests against their definitions, on
