@@ -5,7 +5,9 @@
 //! each cell is independent and deterministic, so the numbers do not depend
 //! on the thread count (only the compute times do). A controller that fails
 //! (construction error, NaN, divergence, even a panic) is reported as failed
-//! with its reason; the grid goes on.
+//! with its reason; the grid goes on, its results are written, and each
+//! failed cell is named on standard error with its reason; the command then
+//! ends with exit code 1 (every cell is a run the user asked for).
 
 use std::fmt::Write as _;
 use std::fs;
@@ -20,7 +22,7 @@ use wmr_mpc::metrics::Metrics;
 use wmr_mpc::scenario::{ControllerKind, Scenario};
 use wmr_mpc::sim::Simulation;
 
-use crate::console::{out, outln};
+use crate::console::{errln, out, outln};
 use crate::plot::{write_figure, Figure, LineKind, Series};
 use crate::run::load_scenario;
 use crate::UserError;
@@ -38,6 +40,14 @@ pub struct Cell {
     pub failure: Option<String>,
     #[serde(skip)]
     paths: Option<Paths>,
+}
+
+impl Cell {
+    /// Whether the run did not complete (the controller could not be
+    /// built, or the run failed); a completed run with a note did not fail.
+    pub fn failed(&self) -> bool {
+        !self.metrics.as_ref().is_some_and(|m| m.completed)
+    }
 }
 
 /// Decimated traces for the overlay figures.
@@ -222,7 +232,25 @@ pub fn compare(
     }
     staging.commit()?;
     outln!("wrote {}", out.display());
-    Ok(crate::Finished::Ok)
+    let failed: Vec<&Cell> = cells.iter().filter(|c| c.failed()).collect();
+    for c in &failed {
+        errln!(
+            "failed: {} on {}: {}",
+            c.controller,
+            c.scenario,
+            c.failure.as_deref().unwrap_or("")
+        );
+    }
+    if failed.is_empty() {
+        return Ok(crate::Finished::Ok);
+    }
+    errln!(
+        "{} of {} runs failed (see {})",
+        failed.len(),
+        cells.len(),
+        out.join("results.md").display()
+    );
+    Ok(crate::Finished::RunFailed)
 }
 
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {

@@ -2,8 +2,9 @@
 //! and write logs, figures and metrics.
 //!
 //! Exit codes: 0 success, 1 a run that failed (NaN or divergence, too many
-//! QP fallbacks; its log is kept), 2 bad input (scenario, arguments, output
-//! folder).
+//! QP fallbacks; its log is kept; for `compare` any run, for `sweep` every
+//! run, for `tune` no usable trial), 2 bad input (scenario, arguments,
+//! output folder).
 
 mod animation;
 mod bench;

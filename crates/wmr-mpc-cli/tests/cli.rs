@@ -1,6 +1,8 @@
 //! The command line end to end: the run folder, and clear errors with exit
 //! code 2 and no output folder for bad input.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -257,6 +259,48 @@ fn compare_is_deterministic_across_thread_counts() {
         tables.push(rows);
     }
     assert_eq!(tables[0], tables[1]);
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// A compare whose run fails (one of two: the 1 MN push of
+/// `common::BLOW_UP`): the results are written, stderr names the failed
+/// run and why, and the exit code is 1 (it used to be 0).
+#[test]
+fn a_compare_with_a_failed_run_names_it_and_exits_with_code_1() {
+    let dir = temp("compare-fail");
+    let (short, boom) = (dir.join("short.toml"), dir.join("boom.toml"));
+    std::fs::write(&short, "name = \"short\"\nduration = 2.0\n").unwrap();
+    std::fs::write(&boom, common::BLOW_UP).unwrap();
+    let list = format!("{},{}", short.display(), boom.display());
+    let out = dir.join("cmp");
+    let o = run(&[
+        "compare",
+        "--scenarios",
+        &list,
+        "--controllers",
+        "fl-pd",
+        "--no-png",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("failed: fl-pd on boom: state became NaN or infinite at step 22"),
+        "{err}"
+    );
+    assert!(!err.contains("on short"), "short completed: {err}");
+    assert!(err.contains("1 of 2 runs failed (see "), "{err}");
+    for f in [
+        "results.md",
+        "results.csv",
+        "results.json",
+        "short-paths.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("FAILED: state became NaN"), "{md}");
     std::fs::remove_dir_all(&dir).ok();
 }
 

@@ -214,7 +214,8 @@ fn a_run_on_the_fallback_input_fails() {
 }
 
 /// A sweep whose runs all fail: no run settles, so the statistics of the
-/// settling time are over an empty set: null in summary.json, "-" printed.
+/// settling time are over an empty set: null in summary.json, "-" printed;
+/// the folder is written, and with every run failed the exit code is 1.
 #[test]
 fn statistics_over_no_runs_are_null_and_printed_as_a_dash() {
     let dir = temp("empty-stats");
@@ -230,7 +231,13 @@ fn statistics_over_no_runs_are_null_and_printed_as_a_dash() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", text(&o));
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let line = format!(
+        "2 of 2 runs failed (see {})",
+        out.join("summary.json").display()
+    );
+    assert!(err.contains(&line), "{err}");
     assert!(
         text(&o).contains("| settling_time (s) | 0 | - | - | - |"),
         "{}",
@@ -249,5 +256,40 @@ fn statistics_over_no_runs_are_null_and_printed_as_a_dash() {
     for k in ["p50", "p95", "max"] {
         assert!(settling[k].is_null(), "{k}: {settling}");
     }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The push of `common::BLOW_UP` on a platform 1 to 1000 times as heavy:
+/// the light draws blow up, the heavy ones complete (3 of 8 with seed 0).
+/// Some failed runs are a result of a sweep: exit code 0, the count on
+/// stderr naming the summary, and the folder written.
+#[test]
+fn a_sweep_with_some_failed_runs_counts_them_and_succeeds() {
+    let dir = temp("some-fail");
+    let scenario = dir.join("heavy.toml");
+    let toml = format!(
+        "{}[uncertainty]\nm_c = {{ uniform = [1.0, 1e3] }}\n[uncertainty.success]\nafter = 0.5\n",
+        common::BLOW_UP
+    );
+    std::fs::write(&scenario, toml).unwrap();
+    let out = dir.join("sweep");
+    let o = run(&[
+        "sweep",
+        scenario.to_str().unwrap(),
+        "--runs",
+        "8",
+        "--no-png",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    let line = format!(
+        "3 of 8 runs failed (see {})",
+        out.join("summary.json").display()
+    );
+    assert!(err.contains(&line), "{err}");
+    let summary = summary(&out);
+    assert_eq!(summary["completed"], 5);
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -127,8 +127,9 @@ fn bad_input_is_refused_with_exit_code_2() {
 }
 
 /// A scenario that blows up whatever the gains (a 1 MN push): every trial
-/// fails on it, the report says which and why, the exit code is 2, the
-/// folder is written; the other scenario was still tuned.
+/// fails on it, so nothing usable was found: the report says which and
+/// why, the exit code is 1 (a failed run, not bad input), the folder is
+/// written; the other scenario never failed.
 #[test]
 fn a_scenario_failing_in_every_trial_is_reported() {
     let dir = setup("boom");
@@ -154,7 +155,12 @@ fn a_scenario_failing_in_every_trial_is_reported() {
         ],
     );
     let msg = text(&o);
-    assert_eq!(o.status.code(), Some(2), "{msg}");
+    assert_eq!(o.status.code(), Some(1), "{msg}");
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("error: no usable setting found in 6 trials: scenario boom"),
+        "{err}"
+    );
     assert!(msg.contains("boom: 6 of 6 trials failed"), "{msg}");
     assert!(msg.contains("NaN or infinite"), "{msg}");
     assert!(msg.contains("scenario boom"), "{msg}");

@@ -14,6 +14,10 @@
 //! Each finished run is appended to `runs.csv` at once (flushed), and
 //! `--resume DIR` continues a killed sweep from there ([`crate::journal`],
 //! [`resume`]); `runs.csv` is rewritten in run order at the end.
+//!
+//! Failed runs are results: the folder is written either way, the count
+//! of failed runs goes to stderr, and the exit code is 1 only when every
+//! run failed.
 
 mod resume;
 
@@ -224,7 +228,22 @@ pub fn sweep(args: SweepArgs) -> Result<Finished> {
     staging.commit()?;
     out!("{}", table(&summary, kind));
     outln!("wrote {}", out.display());
-    Ok(Finished::Ok)
+    // A sweep maps where a controller breaks: some failed runs are a
+    // result (exit 0, counted on stderr), none completed is a failure.
+    let failed = summary.runs - summary.completed as u64;
+    if failed == 0 {
+        return Ok(Finished::Ok);
+    }
+    errln!(
+        "{failed} of {} runs failed (see {})",
+        summary.runs,
+        out.join("summary.json").display()
+    );
+    Ok(if summary.completed == 0 {
+        Finished::RunFailed
+    } else {
+        Finished::Ok
+    })
 }
 
 fn write_folder(

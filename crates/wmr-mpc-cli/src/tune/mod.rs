@@ -13,8 +13,10 @@
 //! The trials and their order depend on the scores only, never on the
 //! thread count ([`wmr_mpc::tuning::search`]), so the folder is the same
 //! for any `--jobs`. A trial whose run fails or panics is a failed trial
-//! with its reason; a scenario that fails in every trial is reported and
-//! the command exits with code 2 (the folder is written).
+//! with its reason. When no trial completed every scenario (a scenario
+//! that fails in every trial, or each trial failing somewhere), nothing
+//! usable was found: the folder is written, the reason goes to stderr and
+//! the command exits with code 1.
 
 pub mod job;
 mod report;
@@ -28,7 +30,7 @@ use wmr_mpc::scenario::Scenario;
 use wmr_mpc::tuning::criterion::Criterion;
 use wmr_mpc::tuning::search;
 
-use crate::console::{out, outln};
+use crate::console::{errln, out, outln};
 use crate::journal::{self, Journal};
 use crate::run::load_scenario;
 use crate::{Finished, UserError};
@@ -191,8 +193,13 @@ pub fn tune(args: TuneArgs) -> Result<Finished> {
     staging.commit()?;
     out!("{}", report::table(&summary));
     outln!("wrote {}", out.display());
-    match report::always_failing(&summary) {
-        Some(why) => Err(UserError(why).into()),
+    // Every trial failed somewhere: the folder shows why, but nothing
+    // usable was found (a failed run, exit code 1, not bad input).
+    match report::nothing_usable(&summary) {
+        Some(why) => {
+            errln!("error: {why}");
+            Ok(Finished::RunFailed)
+        }
         None => Ok(Finished::Ok),
     }
 }

@@ -282,9 +282,25 @@ fn failures(s: &Summary) -> String {
     o
 }
 
-/// The error when a scenario failed in every trial.
-pub fn always_failing(s: &Summary) -> Option<String> {
-    let bad: Vec<String> = s
+/// The error when no trial is usable (each failed on some scenario):
+/// the scenarios that failed in every trial, or else where the chosen
+/// trial failed. `None` when a trial completed every scenario.
+pub fn nothing_usable(s: &Summary) -> Option<String> {
+    if s.trials
+        .iter()
+        .any(|t| t.runs.iter().all(|r| r.failure.is_none()))
+    {
+        return None;
+    }
+    let first_failure = |t: &Trial| {
+        s.job
+            .scenarios
+            .iter()
+            .zip(&t.runs)
+            .find_map(|(sc, r)| r.failure.as_ref().map(|f| format!("{} ({f})", sc.name)))
+            .unwrap_or_default()
+    };
+    let always: Vec<String> = s
         .job
         .scenarios
         .iter()
@@ -298,10 +314,21 @@ pub fn always_failing(s: &Summary) -> Option<String> {
             )
         })
         .collect();
-    (!bad.is_empty()).then(|| {
+    let why = if always.is_empty() {
+        let chosen = &s.trials[s.chosen];
+        format!(
+            "every trial failed on some scenario (the chosen trial {} on {})",
+            chosen.index,
+            first_failure(chosen)
+        )
+    } else {
         format!(
             "scenario {} failed in every trial: nothing was tuned on it",
-            bad.join(", ")
+            always.join(", ")
         )
-    })
+    };
+    Some(format!(
+        "no usable setting found in {} trials: {why}; best.toml is not a tuned setting",
+        s.trials.len()
+    ))
 }
