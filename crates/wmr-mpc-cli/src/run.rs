@@ -34,10 +34,11 @@ pub fn load_scenario(arg: Option<&str>) -> Result<Scenario> {
         e => invalid(e),
     })?;
     // Points that pass validation can still be points no spline fits (a
-    // cusp, an overflow), found only when the path is built: built once
-    // here, so that every command refuses them as bad input naming the
-    // file, rather than `compare` and `sweep` reporting failed runs.
-    scenario.build_path().map_err(invalid)?;
+    // cusp, an overflow), found only when the path is built: the path and
+    // every replan's are built once here, so that every command refuses
+    // them as bad input naming the file, before any output is written,
+    // rather than failing runs (a replan's in the middle of the run).
+    scenario.check_paths().map_err(invalid)?;
     Ok(scenario)
 }
 

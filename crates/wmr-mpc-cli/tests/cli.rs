@@ -369,13 +369,44 @@ fn a_path_run_draws_its_speed_profile() {
 #[test]
 fn a_path_no_spline_fits_is_bad_input_for_every_command() {
     let dir = temp("cusp");
+    no_spline_fits(
+        &dir,
+        "[reference]\nkind = \"path\"\npoints = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n",
+        "",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The same for a replan's path read from a file: refused before any
+/// output is written (it used to fail the run at the replan, exit code 1,
+/// and compare and sweep reported failed runs).
+#[test]
+fn a_replan_path_no_spline_fits_is_bad_input_for_every_command() {
+    let dir = temp("replan-cusp");
+    std::fs::write(dir.join("cusp.csv"), "x,y\n0,0\n1,0\n0,0\n").unwrap();
+    no_spline_fits(
+        &dir,
+        "[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 0.5\nkind = \"path\"\n\
+         file = \"cusp.csv\"\n",
+        "reference.replan[0]: path points",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Runs `run`, `compare` and `sweep` on a 1 s scenario with `reference`
+/// in `dir`: each exits with code 2 naming the file, the cusp and
+/// `field`, and leaves nothing but the scenario (and its path files).
+fn no_spline_fits(dir: &Path, reference: &str, field: &str) {
     let scenario = dir.join("cusp.toml");
     std::fs::write(
         &scenario,
-        "name = \"cusp\"\nduration = 1.0\n[reference]\nkind = \"path\"\n\
-         points = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n[uncertainty.success]\nafter = 0.5\n",
+        format!("name = \"cusp\"\nduration = 1.0\n{reference}[uncertainty.success]\nafter = 0.5\n"),
     )
     .unwrap();
+    let before: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     let s = scenario.to_str().unwrap();
     let out = dir.join("out");
     let o = out.to_str().unwrap();
@@ -395,9 +426,18 @@ fn a_path_no_spline_fits_is_bad_input_for_every_command() {
         let r = run(&args);
         assert_eq!(r.status.code(), Some(2), "{args:?}: {}", text(&r));
         let msg = text(&r);
-        assert!(msg.contains(&format!("invalid scenario {s}: ")), "{msg}");
+        assert!(
+            msg.contains(&format!("invalid scenario {s}: {field}")),
+            "{msg}"
+        );
         assert!(msg.contains("a cusp"), "{msg}");
-        only_file_left(&dir, &scenario);
+        let mut left: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        left.sort();
+        let mut want = before.clone();
+        want.sort();
+        assert_eq!(left, want, "{args:?}: left behind");
     }
-    std::fs::remove_dir_all(&dir).ok();
 }

@@ -513,6 +513,9 @@ cases! {
     replan_bad_point: "an infinite point in a replan's path",
         Toml("[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 5.0\nkind = \"path\"\npoints = [[0.0, 0.0], [inf, 1.0]]\n"),
         ["reference.replan[0].points[1][0] = inf", "finite"];
+    replan_cusp: "a replan's path no spline fits (a cusp)",
+        Toml("duration = 2.0\n[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 1.0\nkind = \"path\"\npoints = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n"),
+        ["invalid scenario bad.toml: reference.replan[0]: path points", "a cusp", "between points 1 and 2"];
     replan_at_in_reference: "`at` in `[reference]` itself",
         Toml("[reference]\nkind = \"circle\"\nat = 3.0\n"),
         ["`at` belongs to a `[[reference.replan]]` entry"];

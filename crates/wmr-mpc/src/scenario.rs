@@ -827,6 +827,18 @@ impl Scenario {
         }
     }
 
+    /// Builds the reference and every replan's
+    /// ([`ReferenceSettings::check_replans`]) once: points that pass
+    /// validation but that no spline fits (a cusp, an overflow) are found
+    /// here, before a run starts, rather than when the run reaches them.
+    ///
+    /// [`ReferenceSettings::check_replans`]: crate::reference::ReferenceSettings::check_replans
+    pub fn check_paths(&self) -> Result<()> {
+        self.build_path()?;
+        self.reference
+            .check_replans(&self.robot, self.controller.output_point)
+    }
+
     /// The robot's control loop for the scenario's controller: controller,
     /// its model, the reference and the output mode ([`Tracker`]).
     pub fn tracker(&self) -> Result<Tracker> {

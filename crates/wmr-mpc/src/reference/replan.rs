@@ -153,6 +153,28 @@ impl ReferenceSettings {
     }
 }
 
+impl ReferenceSettings {
+    /// Builds every replan's reference as it would take over at its `at`
+    /// from rest, for `robot` controlled at `point`: what cannot be built
+    /// then (a path no spline fits: a cusp, an overflow) cannot be built
+    /// during the run either (a path that takes a start speed takes a
+    /// start at rest), so a run can refuse it before it starts. The error
+    /// names the entry (`reference.replan[1]: path points: ...`).
+    pub fn check_replans(&self, robot: &RobotParams, point: OutputPoint) -> Result<()> {
+        for (i, r) in self.replan.iter().enumerate() {
+            let start = Start {
+                time: r.at,
+                speed: 0.0,
+                heading: None,
+            };
+            r.spec
+                .build_from(robot, point, start)
+                .map_err(|e| in_entry(i, e))?;
+        }
+        Ok(())
+    }
+}
+
 impl Replan {
     /// The new reference, taking over at time `t` (the step at or after
     /// [`at`](Self::at)) from a reference whose sample then is `old`, for
