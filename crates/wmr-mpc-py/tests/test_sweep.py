@@ -176,7 +176,8 @@ def test_a_failed_run_is_a_row_with_its_reason(run_cli, tmp_path):
         "[uncertainty.success]\nafter = 1.0\ntube = 10.0\n"
     )
     (tmp_path / "f.toml").write_text(text)
-    run_cli("sweep", "f.toml", "--runs", "2", "--no-png", "--out", "sw")
+    # Every run failed: the CLI writes its folder and exits with code 1.
+    assert run_cli("sweep", "f.toml", "--runs", "2", "--no-png", "--out", "sw", check=False).returncode == 1
     result = wmr_mpc.sweep(wmr_mpc.Scenario.from_toml(text), 2)
     header, rows = read_csv(tmp_path / "sw" / "runs.csv")
     for ours, theirs in zip(result.rows, rows):
