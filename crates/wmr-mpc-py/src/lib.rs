@@ -45,6 +45,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(errors::_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(bench::_bench_compute, m)?)?;
     m.add("InternalError", py.get_type::<errors::InternalError>())?;
+    m.add("SettingError", errors::setting_error_type(py)?)?;
     m.add("PRESETS", scenario::presets())?;
     m.add(
         "CONTROLLERS",

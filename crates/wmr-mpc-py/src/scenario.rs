@@ -11,13 +11,13 @@
 //! are unset options (`plant.motor_lag`, `uncertainty.m_c`, ...) read as
 //! `None`; writing `None` unsets a setting (back to its default).
 
-use pyo3::exceptions::{PyAttributeError, PyKeyError, PyOSError, PyTypeError, PyValueError};
+use pyo3::exceptions::{PyAttributeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyDict, PyTuple, PyType};
 use wmr_mpc::scenario::{Scenario, PRESETS};
 
 use crate::convert::{py_to_toml, toml_to_py};
-use crate::errors::{exception, guard, to_py};
+use crate::errors::{exception, guard, os_error, to_py, unknown_setting};
 
 /// A complete, reproducible description of one closed-loop run (module
 /// docs of the Rust crate's `scenario`): `Scenario()` is the built-in
@@ -83,9 +83,10 @@ impl PyScenario {
         Ok(Some(toml::Value::Table(table)))
     }
 
-    /// [`get_value`](Self::get_value) with a `KeyError`.
+    /// [`get_value`](Self::get_value) with a `wmr_mpc.SettingError` (a
+    /// `ValueError` and a `KeyError`).
     fn lookup(&self, key: &str) -> PyResult<Option<toml::Value>> {
-        self.get_value(key).map_err(PyKeyError::new_err)
+        self.get_value(key).map_err(unknown_setting)
     }
 
     /// Applies `changes` (dotted key, value or `None` to unset) all at
@@ -102,7 +103,7 @@ impl PyScenario {
                     .entry(part.to_string())
                     .or_insert_with(|| toml::Value::Table(toml::Table::new()));
                 at = entry.as_table_mut().ok_or_else(|| {
-                    PyKeyError::new_err(format!(
+                    unknown_setting(format!(
                         "{key}: {} is a value, not a table of settings",
                         parts[..=i].join(".")
                     ))
@@ -227,15 +228,20 @@ fn setting_error(text: &str) -> PyErr {
 
 /// Reads a scenario file as the CLI does (with the path file it names,
 /// relative to it); errors are those of the CLI.
+///
+/// A file that is missing or cannot be read raises the `OSError` of its
+/// cause (`FileNotFoundError`, `PermissionError`, `IsADirectoryError`); a
+/// file that reads but is not UTF-8 text is bad input, a `ValueError`.
 pub fn load_file(path: &str) -> PyResult<Scenario> {
-    let missing = !std::path::Path::new(path).exists();
     Scenario::load(path).map_err(|e| match e {
-        wmr_mpc::Error::Io { path, reason } => {
-            let message = format!("cannot read scenario file {path}: {reason}");
-            if missing {
-                pyo3::exceptions::PyFileNotFoundError::new_err(message)
-            } else {
-                PyOSError::new_err(message)
+        wmr_mpc::Error::Io {
+            path: shown,
+            reason,
+        } => {
+            let message = format!("cannot read scenario file {shown}: {reason}");
+            match std::fs::read(path) {
+                Ok(_) => PyValueError::new_err(message),
+                Err(io) => os_error(io.kind(), message),
             }
         }
         e => {

@@ -15,7 +15,7 @@ use wmr_mpc::sim::{Outcome, Simulation};
 
 use crate::controller::kind_of;
 use crate::convert::json_to_py;
-use crate::errors::{guard, to_py};
+use crate::errors::{guard, to_py, write_error};
 use crate::scenario::PyScenario;
 
 /// The result of `simulate`.
@@ -33,6 +33,12 @@ pub struct PyRunResult {
 /// the wall-clock time of the closed loop (building the controller
 /// excluded, as the CLI's `wall_time_s`).
 fn run(scenario: &Scenario, kind: ControllerKind) -> PyResult<(Simulation, f64)> {
+    // A replan's path no spline fits would fail the run when it takes
+    // over: bad input, refused before the run (as the CLI does).
+    scenario
+        .reference
+        .check_replans(&scenario.robot, scenario.controller.output_point)
+        .map_err(to_py)?;
     let mut tracker = scenario.tracker_for(kind).map_err(to_py)?;
     let closed_loop = scenario.closed_loop().map_err(to_py)?;
     let start = Instant::now();
@@ -173,9 +179,7 @@ impl PyRunResult {
     fn to_csv(&self, py: Python<'_>, path: std::path::PathBuf) -> PyResult<()> {
         guard(|| {
             py.detach(|| {
-                let io = |e: &dyn std::fmt::Display| {
-                    pyo3::exceptions::PyOSError::new_err(format!("writing {}: {e}", path.display()))
-                };
+                let io = |e: &csv::Error| write_error(&path, e);
                 let mut w = csv::Writer::from_path(&path).map_err(|e| io(&e))?;
                 w.write_record(log::COLUMNS).map_err(|e| io(&e))?;
                 let mut row: Vec<String> = Vec::with_capacity(log::COLUMNS.len());
@@ -184,7 +188,7 @@ impl PyRunResult {
                     row.extend(log::row(r).iter().map(|c| c.to_string()));
                     w.write_record(&row).map_err(|e| io(&e))?;
                 }
-                w.flush().map_err(|e| io(&e))
+                w.flush().map_err(|e| io(&csv::Error::from(e)))
             })
         })
     }

@@ -17,7 +17,7 @@ use wmr_mpc::uncertainty::Verdict;
 
 use crate::controller::kind_of;
 use crate::convert::json_to_py;
-use crate::errors::{guard, to_py};
+use crate::errors::{guard, to_py, write_error};
 use crate::scenario::PyScenario;
 
 /// Checks the arguments of a sweep as `wmr-mpc sweep` does.
@@ -36,9 +36,10 @@ fn check(base: &Scenario, runs: u64, seed: u64) -> PyResult<()> {
         .success
         .check_duration("uncertainty.success", base.duration)
         .map_err(to_py)?;
-    // Points that no spline fits (a cusp) pass validation and would fail
-    // every run: bad input, as `simulate` and `Controller` say.
-    base.build_path().map(|_| ()).map_err(to_py)
+    // Points that no spline fits (a cusp), of the path or of a replan's,
+    // pass validation and would fail every run: bad input, as `simulate`
+    // and `Controller` say.
+    base.check_paths().map_err(to_py)
 }
 
 /// A row as a dict: the columns of `runs.csv`, numbers as `float` or `int`,
@@ -220,9 +221,7 @@ impl PySweepResult {
 
     /// Writes the rows as CSV: the file `wmr-mpc sweep` writes as `runs.csv`.
     fn to_csv(&self, path: std::path::PathBuf) -> PyResult<()> {
-        let io = |e: &dyn std::fmt::Display| {
-            pyo3::exceptions::PyOSError::new_err(format!("writing {}: {e}", path.display()))
-        };
+        let io = |e: &csv::Error| write_error(&path, e);
         let mut w = csv::Writer::from_path(&path).map_err(|e| io(&e))?;
         w.write_record(sweep::header(&self.base.uncertainty))
             .map_err(|e| io(&e))?;
@@ -230,7 +229,7 @@ impl PySweepResult {
             w.write_record(r.cells().iter().map(|c| c.to_string()))
                 .map_err(|e| io(&e))?;
         }
-        w.flush().map_err(|e| io(&e))
+        w.flush().map_err(|e| io(&csv::Error::from(e)))
     }
 
     /// The controller's name.

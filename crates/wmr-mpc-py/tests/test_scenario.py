@@ -89,6 +89,22 @@ def test_options_read_as_none_and_none_unsets():
         s["nope"]
 
 
+def test_bad_setting_names_are_value_errors():
+    # A bad name is bad input (ValueError) however it is used; a lookup
+    # with [] is a KeyError as well, so mapping-style code still works.
+    s = wmr_mpc.Scenario()
+    for read in (lambda: s["nope"], lambda: s.get("robot.mc"), lambda: s.robot["mc"]):
+        with pytest.raises(wmr_mpc.SettingError, match=r"^\w+\.?\w*: no such setting") as e:
+            read()
+        assert isinstance(e.value, ValueError) and isinstance(e.value, KeyError)
+    # A value used as a table of settings, read or written.
+    for bad in (lambda: s.get("duration.x"), lambda: s.set("duration.x", 1.0),
+                lambda: s.update({"duration.x": 1.0})):
+        with pytest.raises(ValueError, match="duration is a value, not a table of settings"):
+            bad()
+    assert s == wmr_mpc.Scenario()
+
+
 def test_numpy_values_are_accepted():
     np = pytest.importorskip("numpy")
     s = wmr_mpc.Scenario()
@@ -154,3 +170,14 @@ def test_missing_file_and_unknown_preset():
         wmr_mpc.Scenario.load("nope.toml")
     with pytest.raises(ValueError, match="scenario = nope: is not a built-in scenario"):
         wmr_mpc.Scenario.preset("nope")
+
+
+def test_a_file_that_is_not_text_is_a_value_error(tmp_path):
+    # It reads: the problem is its content (bad input), not the file system.
+    path = tmp_path / "binary.toml"
+    path.write_bytes(b"\xff\xfe duration = 1.0\n")
+    with pytest.raises(ValueError, match="binary.toml: stream did not contain valid UTF-8"):
+        wmr_mpc.Scenario.load(path)
+    # A folder is a file-system problem: the OSError of its cause.
+    with pytest.raises(IsADirectoryError, match="cannot read scenario file"):
+        wmr_mpc.Scenario.load(tmp_path)

@@ -32,6 +32,7 @@ __all__ = [
     "SWEEP_METRICS",
     "Scenario",
     "Section",
+    "SettingError",
     "SweepResult",
     "__version__",
     "_bench_compute",
@@ -53,6 +54,9 @@ SWEEP_METRICS: list[tuple[str, str]]
 MAX_RUNS: int
 
 class InternalError(RuntimeError): ...
+
+class SettingError(ValueError, KeyError):
+    """An unknown setting name, or a value used as a table of settings."""
 
 @final
 class Section:
