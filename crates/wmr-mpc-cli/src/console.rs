@@ -3,7 +3,7 @@
 //!
 //! `print!` and `eprint!` panic when a write fails: standard output a pipe
 //! whose reader has exited (`wmr-mpc run | head`), standard error a full
-//! device (`2>/dev/full`). Output here goes through [`write`] and
+//! device (`2>/dev/full`). Output here goes through [`write()`] and
 //! [`write_err`] instead: a write to standard output that fails ends
 //! quietly on a closed pipe (the output folder is written either way) and
 //! is reported once on standard error otherwise; a write to standard
@@ -35,14 +35,14 @@ pub fn write_err(args: fmt::Arguments) {
     let _ = err.write_fmt(args).and_then(|()| err.flush());
 }
 
-/// `print!` through [`write`].
+/// `print!` through [`write()`].
 macro_rules! out {
     ($($arg:tt)*) => {
         $crate::console::write(format_args!($($arg)*))
     };
 }
 
-/// `println!` through [`write`].
+/// `println!` through [`write()`].
 macro_rules! outln {
     ($($arg:tt)*) => {
         $crate::console::write(format_args!("{}\n", format_args!($($arg)*)))

@@ -79,11 +79,11 @@ enum Command {
         /// Also write one MCAP file per run, `<scenario>-<controller>.mcap`.
         #[arg(long)]
         mcap: bool,
-        /// Also write <scenario>-animation.gif: every controller's robot.
+        /// Also write `<scenario>-animation.gif`: every controller's robot.
         #[arg(long)]
         animate: bool,
     },
-    /// Monte Carlo over the scenario's [uncertainty]: runs.csv, summary.json,
+    /// Monte Carlo over the scenario's `[uncertainty]`: runs.csv, summary.json,
     /// histograms.
     Sweep {
         /// Scenario file (TOML) or the name of a built-in scenario.

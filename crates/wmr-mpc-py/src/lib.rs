@@ -3,7 +3,7 @@
 //! The classes wrap the library's API ([`wmr_mpc`]): [`scenario`] the
 //! scenario files, [`simulate`] closed-loop runs and their logs,
 //! [`controller`] the robot-facing control loop, [`plant`] the simulated
-//! robot, [`reference`] reference trajectories, [`sweep`] Monte-Carlo
+//! robot, [`reference`](mod@reference) reference trajectories, [`sweep`] Monte-Carlo
 //! sweeps. Python code in
 //! `python/wmr_mpc/` adds the sweep executors and the gymnasium
 //! environment. Bad input raises `ValueError` or `TypeError` naming the

@@ -4,7 +4,7 @@
 //! omega_l)` (centre of mass, heading, wheel angles, wheel speeds). One
 //! `step(command)` does what the simulator does with a controller's
 //! command over one control period: the torque drive saturates the
-//! torques ([`Plant::applied_torque`]); the velocity drive tracks the
+//! torques ([`Plant::applied_torque`](wmr_mpc::sim::Plant::applied_torque)); the velocity drive tracks the
 //! wheel-speed set-points (a twist converted with the plant's own
 //! geometry); RK4 with the plant's substeps, motor lag and disturbances.
 //! `measure()` is the sensor of the scenario (noise, delay), so the loop
