@@ -373,6 +373,7 @@ fn a_path_no_spline_fits_is_bad_input_for_every_command() {
         &dir,
         "[reference]\nkind = \"path\"\npoints = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n",
         "",
+        "between points 1 and 2: space the points more evenly\n",
     );
     std::fs::remove_dir_all(&dir).ok();
 }
@@ -389,14 +390,19 @@ fn a_replan_path_no_spline_fits_is_bad_input_for_every_command() {
         "[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 0.5\nkind = \"path\"\n\
          file = \"cusp.csv\"\n",
         "reference.replan[0]: path points",
+        &format!(
+            "(path file {}, its points counted from 0)",
+            dir.join("cusp.csv").display()
+        ),
     );
     std::fs::remove_dir_all(&dir).ok();
 }
 
 /// Runs `run`, `compare` and `sweep` on a 1 s scenario with `reference`
-/// in `dir`: each exits with code 2 naming the file, the cusp and
-/// `field`, and leaves nothing but the scenario (and its path files).
-fn no_spline_fits(dir: &Path, reference: &str, field: &str) {
+/// in `dir`: each exits with code 2 naming the file, the cusp, `field`
+/// and `ending` (the path file, if any), and leaves nothing but the
+/// scenario (and its path files).
+fn no_spline_fits(dir: &Path, reference: &str, field: &str, ending: &str) {
     let scenario = dir.join("cusp.toml");
     std::fs::write(
         &scenario,
@@ -431,6 +437,7 @@ fn no_spline_fits(dir: &Path, reference: &str, field: &str) {
             "{msg}"
         );
         assert!(msg.contains("a cusp"), "{msg}");
+        assert!(msg.contains(ending), "{msg}");
         let mut left: Vec<_> = std::fs::read_dir(dir)
             .unwrap()
             .map(|e| e.unwrap().path())

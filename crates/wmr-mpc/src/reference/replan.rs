@@ -162,20 +162,28 @@ impl ReferenceSettings {
     /// names the entry (`reference.replan[1]: path points: ...`).
     pub fn check_replans(&self, robot: &RobotParams, point: OutputPoint) -> Result<()> {
         for (i, r) in self.replan.iter().enumerate() {
-            let start = Start {
-                time: r.at,
-                speed: 0.0,
-                heading: None,
-            };
-            r.spec
-                .build_from(robot, point, start)
-                .map_err(|e| in_entry(i, e))?;
+            r.check(i, robot, point)?;
         }
         Ok(())
     }
 }
 
 impl Replan {
+    /// Builds the plan as it would take over at its `at` from rest (see
+    /// [`ReferenceSettings::check_replans`]); the error names it as entry
+    /// `index` (`reference.replan[index]: path points: ...`).
+    pub fn check(&self, index: usize, robot: &RobotParams, point: OutputPoint) -> Result<()> {
+        let start = Start {
+            time: self.at,
+            speed: 0.0,
+            heading: None,
+        };
+        self.spec
+            .build_from(robot, point, start)
+            .map(|_| ())
+            .map_err(|e| in_entry(index, e))
+    }
+
     /// The new reference, taking over at time `t` (the step at or after
     /// [`at`](Self::at)) from a reference whose sample then is `old`, for
     /// `robot` controlled at `point` (module docs for the start speed).
