@@ -2,8 +2,9 @@
 //! and write logs, figures and metrics.
 //!
 //! Exit codes: 0 success, 1 a run that failed (NaN or divergence, too many
-//! QP fallbacks; its log is kept), 2 bad input (scenario, arguments, output
-//! folder).
+//! QP fallbacks; its log is kept; for `compare` any run, for `sweep` every
+//! run, for `tune` no usable trial), 2 bad input (scenario, arguments,
+//! output folder).
 
 mod animation;
 mod bench;
@@ -78,11 +79,11 @@ enum Command {
         /// Also write one MCAP file per run, `<scenario>-<controller>.mcap`.
         #[arg(long)]
         mcap: bool,
-        /// Also write <scenario>-animation.gif: every controller's robot.
+        /// Also write `<scenario>-animation.gif`: every controller's robot.
         #[arg(long)]
         animate: bool,
     },
-    /// Monte Carlo over the scenario's [uncertainty]: runs.csv, summary.json,
+    /// Monte Carlo over the scenario's `[uncertainty]`: runs.csv, summary.json,
     /// histograms.
     Sweep {
         /// Scenario file (TOML) or the name of a built-in scenario.

@@ -1,6 +1,8 @@
 //! The command line end to end: the run folder, and clear errors with exit
 //! code 2 and no output folder for bad input.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -260,6 +262,48 @@ fn compare_is_deterministic_across_thread_counts() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A compare whose run fails (one of two: the 1 MN push of
+/// `common::BLOW_UP`): the results are written, stderr names the failed
+/// run and why, and the exit code is 1 (it used to be 0).
+#[test]
+fn a_compare_with_a_failed_run_names_it_and_exits_with_code_1() {
+    let dir = temp("compare-fail");
+    let (short, boom) = (dir.join("short.toml"), dir.join("boom.toml"));
+    std::fs::write(&short, "name = \"short\"\nduration = 2.0\n").unwrap();
+    std::fs::write(&boom, common::BLOW_UP).unwrap();
+    let list = format!("{},{}", short.display(), boom.display());
+    let out = dir.join("cmp");
+    let o = run(&[
+        "compare",
+        "--scenarios",
+        &list,
+        "--controllers",
+        "fl-pd",
+        "--no-png",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", text(&o));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("failed: fl-pd on boom: state became NaN or infinite at step 22"),
+        "{err}"
+    );
+    assert!(!err.contains("on short"), "short completed: {err}");
+    assert!(err.contains("1 of 2 runs failed (see "), "{err}");
+    for f in [
+        "results.md",
+        "results.csv",
+        "results.json",
+        "short-paths.svg",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(md.contains("FAILED: state became NaN"), "{md}");
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 #[test]
 fn a_closed_pipe_on_standard_output_is_not_a_panic() {
     // `wmr-mpc run | head -0`: the reader is gone before anything is written.
@@ -325,13 +369,50 @@ fn a_path_run_draws_its_speed_profile() {
 #[test]
 fn a_path_no_spline_fits_is_bad_input_for_every_command() {
     let dir = temp("cusp");
+    no_spline_fits(
+        &dir,
+        "[reference]\nkind = \"path\"\npoints = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n",
+        "",
+        "between points 1 and 2: space the points more evenly\n",
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// The same for a replan's path read from a file: refused before any
+/// output is written (it used to fail the run at the replan, exit code 1,
+/// and compare and sweep reported failed runs).
+#[test]
+fn a_replan_path_no_spline_fits_is_bad_input_for_every_command() {
+    let dir = temp("replan-cusp");
+    std::fs::write(dir.join("cusp.csv"), "x,y\n0,0\n1,0\n0,0\n").unwrap();
+    no_spline_fits(
+        &dir,
+        "[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 0.5\nkind = \"path\"\n\
+         file = \"cusp.csv\"\n",
+        "reference.replan[0]: path points",
+        &format!(
+            "(path file {}, its points counted from 0)",
+            dir.join("cusp.csv").display()
+        ),
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+/// Runs `run`, `compare` and `sweep` on a 1 s scenario with `reference`
+/// in `dir`: each exits with code 2 naming the file, the cusp, `field`
+/// and `ending` (the path file, if any), and leaves nothing but the
+/// scenario (and its path files).
+fn no_spline_fits(dir: &Path, reference: &str, field: &str, ending: &str) {
     let scenario = dir.join("cusp.toml");
     std::fs::write(
         &scenario,
-        "name = \"cusp\"\nduration = 1.0\n[reference]\nkind = \"path\"\n\
-         points = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n[uncertainty.success]\nafter = 0.5\n",
+        format!("name = \"cusp\"\nduration = 1.0\n{reference}[uncertainty.success]\nafter = 0.5\n"),
     )
     .unwrap();
+    let before: Vec<_> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
     let s = scenario.to_str().unwrap();
     let out = dir.join("out");
     let o = out.to_str().unwrap();
@@ -351,9 +432,19 @@ fn a_path_no_spline_fits_is_bad_input_for_every_command() {
         let r = run(&args);
         assert_eq!(r.status.code(), Some(2), "{args:?}: {}", text(&r));
         let msg = text(&r);
-        assert!(msg.contains(&format!("invalid scenario {s}: ")), "{msg}");
+        assert!(
+            msg.contains(&format!("invalid scenario {s}: {field}")),
+            "{msg}"
+        );
         assert!(msg.contains("a cusp"), "{msg}");
-        only_file_left(&dir, &scenario);
+        assert!(msg.contains(ending), "{msg}");
+        let mut left: Vec<_> = std::fs::read_dir(dir)
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        left.sort();
+        let mut want = before.clone();
+        want.sort();
+        assert_eq!(left, want, "{args:?}: left behind");
     }
-    std::fs::remove_dir_all(&dir).ok();
 }

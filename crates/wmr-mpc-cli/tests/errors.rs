@@ -458,7 +458,7 @@ cases! {
     path_duplicate_point: "a point repeating the one before",
         Csv(b"x,y\n0,0\n1,1\n1,1\n2,0\n"), ["path.csv, row 3 (line 4) = (1, 1)", "repeats"];
     path_cusp: "points no spline fits (a cusp)",
-        Csv(b"x,y\n0,0\n1,0\n0,0\n"), ["invalid scenario bad.toml", "a cusp", "between points 1 and 2"];
+        Csv(b"x,y\n0,0\n1,0\n0,0\n"), ["invalid scenario bad.toml", "a cusp", "between points 1 and 2", "(path file path.csv, its points counted from 0)"];
     path_unknown_column: "an unknown column",
         Csv(b"x,y,z\n0,0,0\n1,1,1\n"), ["path.csv, header, column 3 = \"z\"", "not a path column"];
     path_missing_column: "a header without `y`",
@@ -513,6 +513,9 @@ cases! {
     replan_bad_point: "an infinite point in a replan's path",
         Toml("[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 5.0\nkind = \"path\"\npoints = [[0.0, 0.0], [inf, 1.0]]\n"),
         ["reference.replan[0].points[1][0] = inf", "finite"];
+    replan_cusp: "a replan's path no spline fits (a cusp)",
+        Toml("duration = 2.0\n[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 1.0\nkind = \"path\"\npoints = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n"),
+        ["invalid scenario bad.toml: reference.replan[0]: path points", "a cusp", "between points 1 and 2"];
     replan_at_in_reference: "`at` in `[reference]` itself",
         Toml("[reference]\nkind = \"circle\"\nat = 3.0\n"),
         ["`at` belongs to a `[[reference.replan]]` entry"];

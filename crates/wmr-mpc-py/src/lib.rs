@@ -3,7 +3,7 @@
 //! The classes wrap the library's API ([`wmr_mpc`]): [`scenario`] the
 //! scenario files, [`simulate`] closed-loop runs and their logs,
 //! [`controller`] the robot-facing control loop, [`plant`] the simulated
-//! robot, [`reference`] reference trajectories, [`sweep`] Monte-Carlo
+//! robot, [`reference`](mod@reference) reference trajectories, [`sweep`] Monte-Carlo
 //! sweeps. Python code in
 //! `python/wmr_mpc/` adds the sweep executors and the gymnasium
 //! environment. Bad input raises `ValueError` or `TypeError` naming the
@@ -45,6 +45,7 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(errors::_panic_for_tests, m)?)?;
     m.add_function(wrap_pyfunction!(bench::_bench_compute, m)?)?;
     m.add("InternalError", py.get_type::<errors::InternalError>())?;
+    m.add("SettingError", errors::setting_error_type(py)?)?;
     m.add("PRESETS", scenario::presets())?;
     m.add(
         "CONTROLLERS",
