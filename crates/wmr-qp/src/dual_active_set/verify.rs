@@ -334,6 +334,23 @@ fn unconstrained_row_active(w: f64, lo_s: f64, hi_s: f64, ptol: f64) -> bool {
     ((w - lo_s) - tl <= 0.0) | ((hi_s - w) - th <= 0.0)
 }
 
+/// Whether a row clears both bounds by more than their tolerances
+/// (scaled units): `d - tol > 0` on each side, false for an infinite
+/// scaled bound (`inf - inf` is NaN). A clear row holds in the problem's
+/// units too, `lo <= fl(w nu) <= hi`, when `ptol >= CLEAR_ROW_TOLERANCE`
+/// (`unconstrained_rows`).
+#[inline]
+fn unconstrained_row_clear(w: f64, lo_s: f64, hi_s: f64, ptol: f64) -> bool {
+    let (tl, th) = (ptol * (1.0 + lo_s.abs()), ptol * (1.0 + hi_s.abs()));
+    ((w - lo_s) - tl > 0.0) & ((hi_s - w) - th > 0.0)
+}
+
+/// The smallest primal tolerance at which a clear row
+/// (`unconstrained_row_clear`) is known to hold in the problem's units:
+/// `16 u`, with `u = 2^-53` the unit roundoff (the proof needs about
+/// `3.2 u`; `unconstrained_rows`).
+const CLEAR_ROW_TOLERANCE: f64 = 8.0 * f64::EPSILON;
+
 /// `max(lo - gu, gu - hi, 0)` relative to `scale + |bound|` (module docs),
 /// dividing only for a violated row (most rows hold: no division).
 #[inline]
@@ -479,30 +496,36 @@ impl DualActiveSet {
     pub(super) fn unconstrained_rows(&self, lo: &[f64], hi: &[f64]) -> (bool, u32, f64) {
         let ptol = self.settings.primal_tolerance;
         let umax = self.u0_max;
-        // One branch-free loop (it vectorises): the solver's test in
-        // scaled units, whether a row is active (within the tolerance of a
-        // bound) and whether one lies outside its bounds in the problem's
-        // units at all; the active rows are counted and the relative row
-        // residuals formed only then (rare).
-        let (mut ok, mut near, mut outside) = (true, false, false);
+        // One branch-free loop (it vectorises) in scaled units: the
+        // solver's test, and whether every row clears both bounds by more
+        // than their tolerances. A clear row also holds in the problem's
+        // units: with `l_s = fl(lo fl(1/nu))` within `2u` of `lo / nu` and
+        // `w > l_s + ptol (1 + |l_s|)` (to the rounding of the test),
+        // `fl(w nu) >= lo` as soon as `ptol >= 3.2 u`, up to underflow
+        // (likewise for `hi`; a finite bound whose scaled value overflowed
+        // is not clear). So only if a row is not clear (rare: active, near
+        // a bound, or an infinite bound), or the tolerance is below
+        // `CLEAR_ROW_TOLERANCE`, are the active rows counted and the rows
+        // tested in the problem's units, and the relative row residuals
+        // formed only if one lies outside its bounds there.
+        let (mut ok, mut clear) = (true, true);
         let scaled = self.w0.iter().zip(&self.lo_s).zip(&self.hi_s);
-        let raw = self.norm.iter().zip(lo.iter().zip(hi));
-        for (((&w, &l), &h), (&nu, (&lo, &hi))) in scaled.clone().zip(raw) {
+        for ((&w, &l), &h) in scaled.clone() {
             ok &= unconstrained_row_holds(w, l, h, ptol);
-            near |= unconstrained_row_active(w, l, h, ptol);
-            let gu = w * nu;
-            outside |= (lo > gu) | (gu > hi);
+            clear &= unconstrained_row_clear(w, l, h, ptol);
         }
         if !ok {
             return (false, 0, f64::INFINITY);
         }
-        let active = if near {
-            let active_rows =
-                scaled.filter(|((&w, &l), &h)| unconstrained_row_active(w, l, h, ptol));
-            active_rows.count() as u32
-        } else {
-            0
-        };
+        let (mut active, mut outside) = (0, false);
+        if !clear || ptol < CLEAR_ROW_TOLERANCE {
+            let raw = self.norm.iter().zip(lo.iter().zip(hi));
+            for (((&w, &l), &h), (&nu, (&lo, &hi))) in scaled.zip(raw) {
+                active += u32::from(unconstrained_row_active(w, l, h, ptol));
+                let gu = w * nu;
+                outside |= (lo > gu) | (gu > hi);
+            }
+        }
         let rows = self.w0.iter().zip(&self.norm).zip(lo.iter().zip(hi));
         let mut worst = Largest::default();
         if outside {
@@ -989,8 +1012,78 @@ mod tests {
                     if holds {
                         assert_eq!(unconstrained_row_active(w, l, h, ptol), active, "{case}");
                     }
+                    // Clear: finite bounds, each cleared by more than its
+                    // tolerance.
+                    let clear = l > -inf && h < inf && w - l > tl && h - w > th;
+                    assert_eq!(unconstrained_row_clear(w, l, h, ptol), clear, "{case}");
                 }
             }
+        }
+    }
+
+    /// A clear row holds in the problem's units (the proof in
+    /// `unconstrained_rows`), checked at the tightest tolerance it is
+    /// used with, on rows of many norms and bounds, at the first values
+    /// that clear a bound and a few steps on.
+    #[test]
+    fn a_clear_row_holds_in_the_problems_units() {
+        let ptol = CLEAR_ROW_TOLERANCE;
+        let mut tried = 0;
+        for k in 0..400 {
+            let nu = 10f64.powf(-3.0 + 6.0 * (k as f64 * 0.618).fract()) * (1.0 + 0.01 * k as f64);
+            for lo in [-7.7e6f64, -3.3, -1.0, -1e-9, 0.0, 1e-12, 0.3, 2.5, 9.9e5] {
+                let hi = lo + 1.0 + lo.abs();
+                let inv = 1.0 / nu;
+                let (ls, hs) = (lo * inv, hi * inv);
+                // The first values past each bound's tolerance, then on.
+                let tl = ptol * (1.0 + ls.abs());
+                let th = ptol * (1.0 + hs.abs());
+                let mut w = ls + tl;
+                let mut v = hs - th;
+                for _ in 0..8 {
+                    for x in [w, v] {
+                        if unconstrained_row_clear(x, ls, hs, ptol) {
+                            tried += 1;
+                            let gu = x * nu;
+                            assert!(lo <= gu && gu <= hi, "nu {nu:e}, lo {lo:e}: {gu:e}");
+                        }
+                    }
+                    w = w.next_up();
+                    v = v.next_down();
+                }
+            }
+        }
+        assert!(tried > 20_000, "{tried}");
+    }
+
+    /// Below `CLEAR_ROW_TOLERANCE` the rows are always tested in the
+    /// problem's units; at or above it a clear row is not (here the
+    /// scaled bounds are set inconsistent with the problem's on purpose,
+    /// so that only the test in the problem's units sees the violation).
+    #[test]
+    fn below_the_clear_row_tolerance_every_row_is_tested_in_the_problems_units() {
+        let p = QpProblem {
+            h: DMatrix::from_element(1, 1, 1.0),
+            g: DMatrix::from_element(1, 1, 2.0),
+            soft: vec![None],
+        };
+        for (ptol, tested) in [
+            (1e-300, true),
+            (0.5 * CLEAR_ROW_TOLERANCE, true),
+            (1e-10, false),
+        ] {
+            let settings = crate::DualActiveSetSettings {
+                primal_tolerance: ptol,
+                ..Default::default()
+            };
+            let mut qp = DualActiveSet::new(&p, settings).unwrap();
+            // u0 = 1: w0 = 1, G u = 2; scaled bounds [0, 2] clear it,
+            // the problem's [2.5, 3] do not.
+            crate::QpSolver::solve(&mut qp, &[-1.0], &[0.0], &[4.0]);
+            (qp.w0[0], qp.lo_s[0], qp.hi_s[0], qp.u0_max) = (1.0, 0.0, 2.0, 1.0);
+            let (ok, active, rows) = qp.unconstrained_rows(&[2.5], &[3.0]);
+            assert!(ok && active == 0, "ptol {ptol:e}");
+            assert_eq!(rows > 0.0, tested, "ptol {ptol:e}: residual {rows:e}");
         }
     }
 }
