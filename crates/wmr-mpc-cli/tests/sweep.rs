@@ -2,7 +2,7 @@
 
 mod common;
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn run(args: &[&str]) -> Output {
@@ -23,6 +23,19 @@ fn text(o: &Output) -> String {
 /// The `summary.json` of the folder `dir`.
 fn summary(dir: &std::path::Path) -> serde_json::Value {
     serde_json::from_str(&std::fs::read_to_string(dir.join("summary.json")).unwrap()).unwrap()
+}
+
+/// `wmr-mpc sweep SCENARIO --runs RUNS --no-png --out OUT`, and the
+/// stderr line a sweep with failed runs ends with.
+fn sweep_into(scenario: &Path, runs: u32, out: &Path) -> Output {
+    let runs = runs.to_string();
+    let (scenario, out) = (scenario.to_str().unwrap(), out.to_str().unwrap());
+    run(&["sweep", scenario, "--runs", &runs, "--no-png", "--out", out])
+}
+
+fn failed_runs_line(failed: u32, runs: u32, out: &Path) -> String {
+    let summary = out.join("summary.json");
+    format!("{failed} of {runs} runs failed (see {})", summary.display())
 }
 
 fn temp(name: &str) -> PathBuf {
@@ -222,22 +235,10 @@ fn statistics_over_no_runs_are_null_and_printed_as_a_dash() {
     let scenario = dir.join("fallback.toml");
     std::fs::write(&scenario, ON_FALLBACK).unwrap();
     let out = dir.join("sweep");
-    let o = run(&[
-        "sweep",
-        scenario.to_str().unwrap(),
-        "--runs",
-        "2",
-        "--no-png",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = sweep_into(&scenario, 2, &out);
     assert_eq!(o.status.code(), Some(1), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
-    let line = format!(
-        "2 of 2 runs failed (see {})",
-        out.join("summary.json").display()
-    );
-    assert!(err.contains(&line), "{err}");
+    assert!(err.contains(&failed_runs_line(2, 2, &out)), "{err}");
     assert!(
         text(&o).contains("| settling_time (s) | 0 | - | - | - |"),
         "{}",
@@ -273,22 +274,10 @@ fn a_sweep_with_some_failed_runs_counts_them_and_succeeds() {
     );
     std::fs::write(&scenario, toml).unwrap();
     let out = dir.join("sweep");
-    let o = run(&[
-        "sweep",
-        scenario.to_str().unwrap(),
-        "--runs",
-        "8",
-        "--no-png",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = sweep_into(&scenario, 8, &out);
     assert!(o.status.success(), "{}", text(&o));
     let err = String::from_utf8_lossy(&o.stderr);
-    let line = format!(
-        "3 of 8 runs failed (see {})",
-        out.join("summary.json").display()
-    );
-    assert!(err.contains(&line), "{err}");
+    assert!(err.contains(&failed_runs_line(3, 8, &out)), "{err}");
     let summary = summary(&out);
     assert_eq!(summary["completed"], 5);
     std::fs::remove_dir_all(&dir).ok();
