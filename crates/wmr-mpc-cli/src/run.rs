@@ -38,8 +38,14 @@ pub fn load_scenario(arg: Option<&str>) -> Result<Scenario> {
     // every replan's are built once here, so that every command refuses
     // them as bad input naming the file, before any output is written,
     // rather than failing runs (a replan's in the middle of the run).
-    let files = PathFiles::of(path);
-    let in_file = |file: Option<&String>, e: wmr_mpc::Error| -> anyhow::Error {
+    // The path file, for the message only: the scenario file is read for
+    // it again only when there is an error to report.
+    let in_file = |replan: Option<usize>, e: wmr_mpc::Error| -> anyhow::Error {
+        let files = PathFiles::of(path);
+        let file = match replan {
+            None => files.reference,
+            Some(i) => files.replan.into_iter().nth(i).flatten(),
+        };
         match file {
             Some(f) => UserError(format!(
                 "invalid scenario {}: {e} (path file {f}, its points counted from 0)",
@@ -49,13 +55,11 @@ pub fn load_scenario(arg: Option<&str>) -> Result<Scenario> {
             None => invalid(e),
         }
     };
-    scenario
-        .build_path()
-        .map_err(|e| in_file(files.reference.as_ref(), e))?;
+    scenario.build_path().map_err(|e| in_file(None, e))?;
     let point = scenario.controller.output_point;
     for (i, plan) in scenario.reference.replan.iter().enumerate() {
         plan.check(i, &scenario.robot, point)
-            .map_err(|e| in_file(files.replan.get(i).and_then(Option::as_ref), e))?;
+            .map_err(|e| in_file(Some(i), e))?;
     }
     Ok(scenario)
 }

@@ -156,7 +156,7 @@ impl Check {
         check
     }
 
-    /// `residual_bound_max` and `h_l1_max` from the entries.
+    /// `residual_bound_max`, `h_l1_max` and `h_l1_min` from the entries.
     fn set_maxima(&mut self) {
         let largest = |v: &[f64]| {
             v.iter().fold(
@@ -487,12 +487,13 @@ impl DualActiveSet {
     }
 
     /// The rows at the unconstrained minimiser (`u0`, `w0` of this solve,
-    /// no special rows), in one branch-free scan: whether every row holds
-    /// within the primal tolerance (normalised units, the solver's test),
-    /// the active rows (within the primal tolerance of a bound), and the
-    /// final check's largest row residual (problem units, module docs; a
-    /// point with `y = 0`, `s = 0` has no complementarity or slack
-    /// residual). O(m).
+    /// no special rows): whether every row holds within the primal
+    /// tolerance (normalised units, the solver's test), the active rows
+    /// (within the primal tolerance of a bound), and the final check's
+    /// largest row residual (problem units, module docs; a point with
+    /// `y = 0`, `s = 0` has no complementarity or slack residual). One
+    /// branch-free scan, a second only when a row is not clear of its
+    /// bounds (below). O(m).
     pub(super) fn unconstrained_rows(&self, lo: &[f64], hi: &[f64]) -> (bool, u32, f64) {
         let ptol = self.settings.primal_tolerance;
         let umax = self.u0_max;
