@@ -170,6 +170,14 @@ impl<'a> Spec<'a> {
         }
     }
 
+    /// Whether the data have a finite coordinate and every finite one is a
+    /// whole number.
+    fn whole(&self, coord: impl Fn(&P) -> f64) -> bool {
+        let all = self.runs.iter().flatten().chain(&self.bounds).flatten();
+        let mut finite = all.map(coord).filter(|v| v.is_finite()).peekable();
+        finite.peek().is_some() && finite.all(|v| v.fract() == 0.0)
+    }
+
     pub(super) fn x_extent(&self) -> Option<(f64, f64)> {
         extent(
             self.runs
@@ -239,6 +247,7 @@ fn fit(spec: &Spec, (w, h): (u32, u32), pen: &Pen, headroom: f64) -> Layout {
     let all = spec.runs.iter().flatten().chain(&spec.bounds).flatten();
     let yr = padded(extent(all.map(|p| &p.1)));
     let yr = (yr.0, yr.0 + (yr.1 - yr.0) / (1.0 - headroom));
+    let whole = (spec.whole(|p| p.0), spec.whole(|p| p.1));
     let mut left =
         f64::from(spec.min_left).max(y_desc + 2.0 * TICK * s + pen.width("0.0", TICK_LABEL));
     let mut right = 2.0 * MARGIN * s;
@@ -261,6 +270,12 @@ fn fit(spec: &Spec, (w, h): (u32, u32), pen: &Pen, headroom: f64) -> Layout {
             x = Axis::new(xr, n);
         }
         let mut y = Axis::new(yr, (ph / (75.0 * s)).clamp(2.0, 10.0) as usize);
+        // Whole numbers only (counts, indices): no ticks between them.
+        for (a, r, whole) in [(&mut x, xr, whole.0), (&mut y, yr, whole.1)] {
+            if whole && a.step < 1.0 {
+                *a = Axis::with_step(r, 1.0).unwrap_or(a.clone());
+            }
+        }
         if fig.equal_aspect && x.step != y.step {
             // Square grid cells.
             let step = x.step.max(y.step);

@@ -280,6 +280,27 @@ fn tick_labels() {
 }
 
 #[test]
+fn whole_numbers_get_whole_ticks() {
+    // Counts 0..2 (a histogram of few runs): ticks 0, 1, 2 only; the same
+    // span of measured values keeps plotters' finer ticks.
+    let ticks = |x: &[f64], y: &[f64]| {
+        let f = fig(vec![Series::solid("s", x, y)], false);
+        let lay = plan(
+            &Spec::new(&f, TITLE),
+            (1000, 750),
+            &Pen { svg: false, s: 1.0 },
+        );
+        (lay.x.ticks, lay.y.ticks)
+    };
+    let (x, y) = ticks(&[0.25, 0.5, 0.75], &[0.0, 2.0, 1.0]);
+    assert_eq!(y, [0.0, 1.0, 2.0]);
+    assert!(x.iter().any(|t| t.fract() != 0.0), "{x:?}");
+    let (x, y) = ticks(&[3.0, 5.0, 4.0], &[0.0, 2.0, 1.5]);
+    assert!(y.iter().any(|t| t.fract() != 0.0), "{y:?}");
+    assert_eq!(x, [3.0, 4.0, 5.0]);
+}
+
+#[test]
 fn reports_unwritable_directory() {
     let dir = temp_dir("unwritable");
     let file = dir.join("not-a-dir");
