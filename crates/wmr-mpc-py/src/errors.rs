@@ -69,7 +69,10 @@ pub fn unknown_setting(message: String) -> PyErr {
 }
 
 /// The library's error as a Python exception: a wrong type in a scenario
-/// (`invalid type: ...`) is a `TypeError`, every other error a `ValueError`.
+/// (`invalid type: ...`) is a `TypeError`, a file a scenario names that
+/// cannot be read (a path file) the `OSError` of its cause
+/// (`FileNotFoundError`, ...; one that reads but is not UTF-8 text is bad
+/// input, a `ValueError`), every other error a `ValueError`.
 pub fn to_py(e: wmr_mpc::Error) -> PyErr {
     let text = e.to_string();
     exception(&e, text)
@@ -81,6 +84,9 @@ pub fn exception(e: &wmr_mpc::Error, message: String) -> PyErr {
     match e {
         wmr_mpc::Error::Parse(text) if text.contains("invalid type") => {
             PyTypeError::new_err(message)
+        }
+        wmr_mpc::Error::FileUnreadable { kind, .. } if *kind != std::io::ErrorKind::InvalidData => {
+            os_error(*kind, message)
         }
         _ => PyValueError::new_err(message),
     }

@@ -229,9 +229,11 @@ fn setting_error(text: &str) -> PyErr {
 /// Reads a scenario file as the CLI does (with the path file it names,
 /// relative to it); errors are those of the CLI.
 ///
-/// A file that is missing or cannot be read raises the `OSError` of its
-/// cause (`FileNotFoundError`, `PermissionError`, `IsADirectoryError`); a
-/// file that reads but is not UTF-8 text is bad input, a `ValueError`.
+/// A file that is missing or cannot be read, the scenario file or a path
+/// file it names (`reference.file`, `reference.replan[i].file`), raises the
+/// `OSError` of its cause (`FileNotFoundError`, `PermissionError`,
+/// `IsADirectoryError`); a file that reads but is not UTF-8 text is bad
+/// input, a `ValueError`.
 pub fn load_file(path: &str) -> PyResult<Scenario> {
     Scenario::load(path).map_err(|e| match e {
         wmr_mpc::Error::Io {

@@ -172,6 +172,35 @@ def test_missing_file_and_unknown_preset():
         wmr_mpc.Scenario.preset("nope")
 
 
+def test_a_missing_path_file_is_a_file_not_found_error(tmp_path, run_cli):
+    # The path file of the reference and of a replan: the OSError of its
+    # cause, with the CLI's message (which names the setting and the file).
+    cases = {
+        "reference": '[reference]\nkind = "path"\nfile = "nope.csv"\n',
+        "replan": 'duration = 2.0\n[reference]\nkind = "circle"\n[[reference.replan]]\n'
+        'at = 1.0\nkind = "path"\nfile = "nope.csv"\n',
+    }
+    for name, text in cases.items():
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        p = run_cli("run", path.name, "--out", "out", check=False)
+        assert p.returncode == 2
+        with pytest.raises(FileNotFoundError) as e:
+            wmr_mpc.Scenario.load(path)
+        assert str(e.value).replace(str(tmp_path) + "/", "") == p.stderr.strip().removeprefix("error: ")
+        assert "nope.csv: No such file" in str(e.value)
+    (tmp_path / "reference.toml").write_text(cases["reference"].replace("nope.csv", "adir"))
+    (tmp_path / "adir").mkdir()
+    with pytest.raises(IsADirectoryError, match='reference.file = "adir": cannot read .*adir'):
+        wmr_mpc.Scenario.load(tmp_path / "reference.toml")
+    # A path file that reads but is not UTF-8 is bad input, as a scenario file.
+    (tmp_path / "reference.toml").write_text(cases["reference"].replace("nope.csv", "bin.csv"))
+    (tmp_path / "bin.csv").write_bytes(b"x,y\n\xff,1\n")
+    with pytest.raises(ValueError, match="bin.csv: stream did not contain valid UTF-8") as e:
+        wmr_mpc.Scenario.load(tmp_path / "reference.toml")
+    assert e.type is ValueError
+
+
 def test_a_file_that_is_not_text_is_a_value_error(tmp_path):
     # It reads: the problem is its content (bad input), not the file system.
     path = tmp_path / "binary.toml"

@@ -60,6 +60,23 @@ pub enum Error {
         /// What went wrong (the system's message).
         reason: String,
     },
+    /// A file that a setting names (a scenario's path file, `reference.file`)
+    /// could not be read. The message is that of [`Error::InvalidValue`]
+    /// for the setting, with the file and the system's message.
+    #[error("{field} = {value}: cannot read {path}: {reason}")]
+    FileUnreadable {
+        /// Dotted path of the setting (`reference.file`, `reference.replan[1].file`).
+        field: String,
+        /// The setting's value as written (quoted).
+        value: String,
+        /// The file as shown to the user (relative to the scenario file's folder).
+        path: String,
+        /// The kind of the I/O error, for callers that tell causes apart
+        /// (a missing file, a folder, a file that is not UTF-8 text).
+        kind: std::io::ErrorKind,
+        /// What went wrong (the system's message).
+        reason: String,
+    },
     /// A QP backend refused its set-up data.
     #[error("QP set-up failed: {0}")]
     Qp(#[from] QpError),

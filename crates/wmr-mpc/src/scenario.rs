@@ -478,12 +478,12 @@ impl Scenario {
             let label = full.display().to_string();
             std::fs::read_to_string(&full)
                 .map(|text| (label.clone(), text))
-                .map_err(|e| {
-                    Error::invalid(
-                        "reference.file",
-                        format!("{file:?}"),
-                        format!("cannot read {label}: {e}"),
-                    )
+                .map_err(|e| Error::FileUnreadable {
+                    field: "reference.file".into(),
+                    value: format!("{file:?}"),
+                    path: label.clone(),
+                    kind: e.kind(),
+                    reason: e.to_string(),
                 })
         };
         Scenario::parse(&text, Some(&read))

@@ -148,6 +148,61 @@ fn file_resolves_relative_to_the_scenario_and_inlines() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A path file that cannot be read: the error names the setting and the
+/// file, and keeps the I/O error's kind (the Python package raises the
+/// `OSError` of it), for the reference's file and for a replan's.
+#[test]
+fn an_unreadable_path_file_keeps_its_kind() {
+    let dir = folder("unreadable");
+    std::fs::create_dir_all(dir.join("adir")).unwrap();
+    let replan = "duration = 2.0\n[reference]\nkind = \"circle\"\n[[reference.replan]]\n\
+                  at = 1.0\nkind = \"path\"\n";
+    for (text, field, file, want) in [
+        (
+            "[reference]\nkind = \"path\"\n".to_string(),
+            "reference.file",
+            "nope.csv",
+            std::io::ErrorKind::NotFound,
+        ),
+        (
+            replan.to_string(),
+            "reference.replan[0].file",
+            "nope.csv",
+            std::io::ErrorKind::NotFound,
+        ),
+        (
+            replan.to_string(),
+            "reference.replan[0].file",
+            "adir",
+            std::io::ErrorKind::IsADirectory,
+        ),
+    ] {
+        std::fs::write(dir.join("s.toml"), format!("{text}file = \"{file}\"\n")).unwrap();
+        let e = Scenario::load(dir.join("s.toml")).unwrap_err();
+        let wmr_mpc::Error::FileUnreadable {
+            field: f,
+            value,
+            path,
+            kind,
+            ..
+        } = &e
+        else {
+            panic!("{e:?}")
+        };
+        assert_eq!(
+            (f.as_str(), value.as_str(), *kind),
+            (field, format!("{file:?}").as_str(), want)
+        );
+        assert_eq!(path, &dir.join(file).display().to_string());
+        let shown = format!(
+            "{field} = \"{file}\": cannot read {}: ",
+            dir.join(file).display()
+        );
+        assert!(e.to_string().starts_with(&shown), "{e}");
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// The speed profile a figure draws: the shipped path's, under its limits
 /// (speed 1 m/s, wheels 8 rad/s), from rest to rest along the whole path.
 #[test]

@@ -102,6 +102,19 @@ fn in_entry(i: usize, error: Error) -> Error {
             value,
             reason,
         },
+        Error::FileUnreadable {
+            field,
+            value,
+            path,
+            kind,
+            reason,
+        } => Error::FileUnreadable {
+            field: rename(field),
+            value,
+            path,
+            kind,
+            reason,
+        },
         Error::Inconsistent { fields, reason } => Error::Inconsistent {
             fields: fields
                 .split(", ")
