@@ -7,7 +7,9 @@
 //! [`Scenario::from_toml`], so the scenario only ever holds what the
 //! library accepts: a write that the library refuses raises (`TypeError`
 //! for a wrong type, `ValueError` for an unknown key or a value out of
-//! range, with the library's message) and changes nothing. Settings that
+//! range, with the library's message) and changes nothing. A scenario is
+//! checked for paths no spline fits (a cusp) wherever it is built: by
+//! `load`, `from_toml`, `from_dict` and every write. Settings that
 //! are unset options (`plant.motor_lag`, `uncertainty.m_c`, ...) read as
 //! `None`; writing `None` unsets a setting (back to its default).
 
@@ -29,12 +31,23 @@ pub struct PyScenario {
     pub inner: Scenario,
 }
 
+/// `scenario` with its paths checked ([`Scenario::check_paths`]): points
+/// that pass validation but that no spline fits (a cusp, an overflow), of
+/// the reference or of a replan, are refused where a scenario is built, as
+/// the CLI refuses them when it loads a scenario, not when a run or a
+/// sweep starts.
+fn checked(scenario: Scenario) -> PyResult<Scenario> {
+    scenario.check_paths().map_err(to_py)?;
+    Ok(scenario)
+}
+
 impl PyScenario {
     /// A scenario from TOML text, the library's error as an exception.
     pub fn from_toml_text(text: &str) -> PyResult<Self> {
         Scenario::from_toml(text)
-            .map(|inner| PyScenario { inner })
             .map_err(to_py)
+            .and_then(checked)
+            .map(|inner| PyScenario { inner })
     }
 
     /// The resolved settings as a TOML table (what reads show).
@@ -121,7 +134,15 @@ impl PyScenario {
             return Err(setting_error(&e.to_string()));
         }
         let text = toml::to_string(&table).map_err(|e| PyValueError::new_err(e.to_string()))?;
-        self.inner = Scenario::from_toml(&text).map_err(to_py)?;
+        let new = Scenario::from_toml(&text).map_err(to_py)?;
+        // The paths are built from the reference, the robot and the output
+        // point only (`Scenario::check_paths`): a write that keeps them
+        // needs no new check (building a path costs milliseconds, a write
+        // a tenth of one).
+        let same_paths = new.reference == self.inner.reference
+            && new.robot == self.inner.robot
+            && new.controller.output_point == self.inner.controller.output_point;
+        self.inner = if same_paths { new } else { checked(new)? };
         Ok(())
     }
 
@@ -234,8 +255,14 @@ fn setting_error(text: &str) -> PyErr {
 /// `OSError` of its cause (`FileNotFoundError`, `PermissionError`,
 /// `IsADirectoryError`); a file that reads but is not UTF-8 text is bad
 /// input, a `ValueError`.
+///
+/// Its paths are checked ([`Scenario::check_paths`]), with the CLI's message.
 pub fn load_file(path: &str) -> PyResult<Scenario> {
-    Scenario::load(path).map_err(|e| match e {
+    let invalid = |e: wmr_mpc::Error| {
+        let message = format!("invalid scenario {path}: {e}");
+        exception(&e, message)
+    };
+    let scenario = Scenario::load(path).map_err(|e| match e {
         wmr_mpc::Error::Io {
             path: shown,
             reason,
@@ -246,11 +273,10 @@ pub fn load_file(path: &str) -> PyResult<Scenario> {
                 Err(io) => os_error(io.kind(), message),
             }
         }
-        e => {
-            let message = format!("invalid scenario {path}: {e}");
-            exception(&e, message)
-        }
-    })
+        e => invalid(e),
+    })?;
+    scenario.check_paths().map_err(invalid)?;
+    Ok(scenario)
 }
 
 /// A view of one table of a scenario (`s.controller.mpc`): reads and
@@ -360,19 +386,16 @@ impl PyScenario {
     fn preset(name: &str) -> PyResult<Self> {
         guard(|| {
             Scenario::preset(name)
-                .map(|inner| PyScenario { inner })
                 .map_err(to_py)
+                .and_then(checked)
+                .map(|inner| PyScenario { inner })
         })
     }
 
     /// A scenario from TOML text (as in a scenario file), validated.
     #[staticmethod]
     fn from_toml(text: &str) -> PyResult<Self> {
-        guard(|| {
-            Scenario::from_toml(text)
-                .map(|inner| PyScenario { inner })
-                .map_err(to_py)
-        })
+        guard(|| PyScenario::from_toml_text(text))
     }
 
     /// A scenario file (`wmr-mpc run FILE` reads the same file the same way).
@@ -395,9 +418,7 @@ impl PyScenario {
                 return Err(setting_error(&e.to_string()));
             }
             let text = toml::to_string(&table).map_err(|e| PyValueError::new_err(e.to_string()))?;
-            Scenario::from_toml(&text)
-                .map(|inner| PyScenario { inner })
-                .map_err(to_py)
+            PyScenario::from_toml_text(&text)
         })
     }
 

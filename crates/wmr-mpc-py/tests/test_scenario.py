@@ -201,6 +201,55 @@ def test_a_missing_path_file_is_a_file_not_found_error(tmp_path, run_cli):
     assert e.type is ValueError
 
 
+CUSP_POINTS = "[[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]"
+REPLAN = 'duration = 2.0\n[reference]\nkind = "circle"\n[[reference.replan]]\nat = 1.0\nkind = "path"\n'
+
+
+def test_a_path_no_spline_fits_is_refused_where_the_scenario_is_built(run_cli, tmp_path):
+    # Points that pass validation but that no spline fits (a cusp), of the
+    # reference or of a replan, inline or from a file: refused by load,
+    # from_toml, from_dict and a write, as the CLI refuses the file (they
+    # were refused only when simulate or sweep started).
+    (tmp_path / "cusp.csv").write_text("x,y\n0,0\n1,0\n0,0\n")
+    files = {
+        "reference": '[reference]\nkind = "path"\nfile = "cusp.csv"\n',
+        "replan": REPLAN + 'file = "cusp.csv"\n',
+    }
+    for name, text in files.items():
+        path = tmp_path / f"{name}.toml"
+        path.write_text(text)
+        p = run_cli("run", path.name, "--out", "out", check=False)
+        assert p.returncode == 2 and "a cusp" in p.stderr
+        with pytest.raises(ValueError, match=f"invalid scenario {path}: .*a cusp") as e:
+            wmr_mpc.Scenario.load(path)
+        assert e.type is ValueError
+    inline = '[reference]\nkind = "path"\npoints = ' + CUSP_POINTS + "\n"
+    replan = REPLAN + "points = " + CUSP_POINTS + "\n"
+    with pytest.raises(ValueError, match=r"^path points: .*\(a cusp\) between points 1 and 2"):
+        wmr_mpc.Scenario.from_toml(inline)
+    with pytest.raises(ValueError, match=r"^reference.replan\[0\]: path points: .*a cusp"):
+        wmr_mpc.Scenario.from_toml(replan)
+    for text in (inline, replan):
+        with pytest.raises(ValueError, match="a cusp"):
+            wmr_mpc.Scenario.from_dict(tomllib.loads(text))
+    # A write is refused and changes nothing.
+    s = wmr_mpc.Scenario()
+    before = s.to_toml()
+    points = tomllib.loads(inline)["reference"]["points"]
+    writes = [
+        lambda: setattr(s, "reference", {"kind": "path", "points": points}),
+        lambda: s.set("reference", {"kind": "path", "points": points}),
+        lambda: s.update({"reference": {"kind": "path", "points": points}}),
+        lambda: s.update(
+            {"duration": 2.0, "reference.replan": [{"at": 1.0, "kind": "path", "points": points}]}
+        ),
+    ]
+    for write in writes:
+        with pytest.raises(ValueError, match="a cusp"):
+            write()
+        assert s.to_toml() == before
+
+
 def test_a_file_that_is_not_text_is_a_value_error(tmp_path):
     # It reads: the problem is its content (bad input), not the file system.
     path = tmp_path / "binary.toml"

@@ -204,12 +204,11 @@ def test_to_csv_into_a_missing_folder_raises_its_os_error(tmp_path):
 
 def test_a_replan_path_no_spline_fits_is_a_value_error():
     # It used to fail the run when the plan took over (a failed Result);
-    # the CLI refuses it as bad input, and so do simulate and sweep.
-    s = wmr_mpc.Scenario.from_toml(
-        'duration = 2.0\n[reference]\nkind = "circle"\n[[reference.replan]]\n'
-        'at = 1.0\nkind = "path"\npoints = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n'
-        "[uncertainty.success]\nafter = 0.5\n"
-    )
-    for call in (lambda: wmr_mpc.simulate(s), lambda: wmr_mpc.sweep(s, runs=1)):
-        with pytest.raises(ValueError, match=r"reference.replan\[0\]: path points: .*a cusp"):
-            call()
+    # the CLI refuses it as bad input, and so does the scenario, before any
+    # simulate or sweep (test_scenario.py checks every way to build one).
+    with pytest.raises(ValueError, match=r"reference.replan\[0\]: path points: .*a cusp"):
+        wmr_mpc.Scenario.from_toml(
+            'duration = 2.0\n[reference]\nkind = "circle"\n[[reference.replan]]\n'
+            'at = 1.0\nkind = "path"\npoints = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n'
+            "[uncertainty.success]\nafter = 0.5\n"
+        )

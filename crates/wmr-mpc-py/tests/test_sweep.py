@@ -160,13 +160,12 @@ def test_bad_arguments():
 
 def test_a_path_no_spline_fits_is_refused():
     # Points that pass validation but no spline fits: a ValueError, not a
-    # sweep of failed runs (simulate and Controller refuse it too).
-    cusp = wmr_mpc.Scenario.from_toml(
-        SCENARIO + '[reference]\nkind = "path"\npoints = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n'
-    )
-    for executor in ("local", ThreadPoolExecutor(1)):
-        with pytest.raises(ValueError, match="a cusp"):
-            wmr_mpc.sweep(cusp, 2, executor=executor)
+    # sweep of failed runs; the scenario refuses them, so that no sweep (on
+    # any executor) or run starts with them.
+    with pytest.raises(ValueError, match="a cusp"):
+        wmr_mpc.Scenario.from_toml(
+            SCENARIO + '[reference]\nkind = "path"\npoints = [[0.0, 0.0], [1.0, 0.0], [0.0, 0.0]]\n'
+        )
 
 
 def test_a_failed_run_is_a_row_with_its_reason(run_cli, tmp_path):
