@@ -36,67 +36,11 @@ pub fn load_scenario(arg: Option<&str>) -> Result<Scenario> {
     // Points that pass validation can still be points no spline fits (a
     // cusp, an overflow), found only when the path is built: the path and
     // every replan's are built once here, so that every command refuses
-    // them as bad input naming the file, before any output is written,
-    // rather than failing runs (a replan's in the middle of the run).
-    // The path file, for the message only: the scenario file is read for
-    // it again only when there is an error to report.
-    let in_file = |replan: Option<usize>, e: wmr_mpc::Error| -> anyhow::Error {
-        let files = PathFiles::of(path);
-        let file = match replan {
-            None => files.reference,
-            Some(i) => files.replan.into_iter().nth(i).flatten(),
-        };
-        match file {
-            Some(f) => UserError(format!(
-                "invalid scenario {}: {e} (path file {f}, its points counted from 0)",
-                path.display()
-            ))
-            .into(),
-            None => invalid(e),
-        }
-    };
-    scenario.build_path().map_err(|e| in_file(None, e))?;
-    let point = scenario.controller.output_point;
-    for (i, plan) in scenario.reference.replan.iter().enumerate() {
-        plan.check(i, &scenario.robot, point)
-            .map_err(|e| in_file(Some(i), e))?;
-    }
+    // them as bad input, before any output is written, rather than failing
+    // runs (a replan's in the middle of the run). A path file's are found
+    // when the library reads it, with the file's rows in the message.
+    scenario.check_paths().map_err(invalid)?;
     Ok(scenario)
-}
-
-/// The path files a scenario file names (`file = "..."` of `[reference]`
-/// and of each `[[reference.replan]]`), as the library reads them: relative
-/// to the scenario file. For messages only: the library has read them.
-#[derive(Default)]
-struct PathFiles {
-    reference: Option<String>,
-    replan: Vec<Option<String>>,
-}
-
-impl PathFiles {
-    fn of(scenario: &Path) -> Self {
-        let Some(table) = std::fs::read_to_string(scenario)
-            .ok()
-            .and_then(|text| text.parse::<toml::Table>().ok())
-        else {
-            return PathFiles::default();
-        };
-        let folder = scenario.parent().unwrap_or(Path::new(""));
-        let file = |t: &toml::Value| {
-            t.get("file")
-                .and_then(toml::Value::as_str)
-                .map(|f| folder.join(f).display().to_string())
-        };
-        let reference = table.get("reference");
-        PathFiles {
-            reference: reference.and_then(file),
-            replan: reference
-                .and_then(|r| r.get("replan"))
-                .and_then(toml::Value::as_array)
-                .map(|entries| entries.iter().map(file).collect())
-                .unwrap_or_default(),
-        }
-    }
 }
 
 /// Runs the command.

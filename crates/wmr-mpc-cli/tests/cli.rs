@@ -380,7 +380,7 @@ fn a_path_no_spline_fits_is_bad_input_for_every_command() {
 
 /// The same for a replan's path read from a file: refused before any
 /// output is written (it used to fail the run at the replan, exit code 1,
-/// and compare and sweep reported failed runs).
+/// and compare and sweep reported failed runs), naming the file's rows.
 #[test]
 fn a_replan_path_no_spline_fits_is_bad_input_for_every_command() {
     let dir = temp("replan-cusp");
@@ -389,11 +389,11 @@ fn a_replan_path_no_spline_fits_is_bad_input_for_every_command() {
         &dir,
         "[reference]\nkind = \"circle\"\n[[reference.replan]]\nat = 0.5\nkind = \"path\"\n\
          file = \"cusp.csv\"\n",
-        "reference.replan[0]: path points",
         &format!(
-            "(path file {}, its points counted from 0)",
+            "reference.replan[0]: {}, rows 2 and 3 (lines 3 and 4) = (1, 0) and (0, 0)",
             dir.join("cusp.csv").display()
         ),
+        "between these rows: space the points more evenly\n",
     );
     std::fs::remove_dir_all(&dir).ok();
 }

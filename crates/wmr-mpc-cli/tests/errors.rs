@@ -458,7 +458,7 @@ cases! {
     path_duplicate_point: "a point repeating the one before",
         Csv(b"x,y\n0,0\n1,1\n1,1\n2,0\n"), ["path.csv, row 3 (line 4) = (1, 1)", "repeats"];
     path_cusp: "points no spline fits (a cusp)",
-        Csv(b"x,y\n0,0\n1,0\n0,0\n"), ["invalid scenario bad.toml", "a cusp", "between points 1 and 2", "(path file path.csv, its points counted from 0)"];
+        Csv(b"x,y\n0,0\n1,0\n0,0\n"), ["invalid scenario bad.toml: path.csv, rows 2 and 3 (lines 3 and 4) = (1, 0) and (0, 0)", "a cusp"];
     path_unknown_column: "an unknown column",
         Csv(b"x,y,z\n0,0,0\n1,1,1\n"), ["path.csv, header, column 3 = \"z\"", "not a path column"];
     path_missing_column: "a header without `y`",

@@ -223,6 +223,10 @@ def test_a_path_no_spline_fits_is_refused_where_the_scenario_is_built(run_cli, t
         with pytest.raises(ValueError, match=f"invalid scenario {path}: .*a cusp") as e:
             wmr_mpc.Scenario.load(path)
         assert e.type is ValueError
+        # The CLI's message, which names the file and its rows as its other
+        # CSV errors do (from 1 after the header, and the lines).
+        assert str(e.value).replace(str(tmp_path) + "/", "") == p.stderr.strip().removeprefix("error: ")
+        assert "cusp.csv, rows 2 and 3 (lines 3 and 4) = (1, 0) and (0, 0)" in str(e.value)
     inline = '[reference]\nkind = "path"\npoints = ' + CUSP_POINTS + "\n"
     replan = REPLAN + "points = " + CUSP_POINTS + "\n"
     with pytest.raises(ValueError, match=r"^path points: .*\(a cusp\) between points 1 and 2"):

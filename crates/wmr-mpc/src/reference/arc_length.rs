@@ -22,7 +22,18 @@ use nalgebra::Vector2;
 use super::lookup::IntervalIndex;
 use super::piecewise::{quintic_hermite, CurvePoint};
 use super::spline::Spline;
-use crate::error::{Error, Result};
+
+/// Why no curve fits the points ([`ArcLengthCurve::new`]): the caller,
+/// which knows where the points came from (a file's rows, slices), says
+/// where in its message.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum NoCurve {
+    /// The spline or its length is not finite (the chord length, m).
+    Overflow(f64),
+    /// The spline turns back on itself (a cusp) between points `i` and
+    /// `i + 1` (0-based).
+    Cusp(usize),
+}
 
 /// About this many grid cells over the whole curve (and at least
 /// [`MIN_CELLS_PER_INTERVAL`] per spline interval).
@@ -70,8 +81,9 @@ pub(crate) struct ArcLengthCurve {
 
 impl ArcLengthCurve {
     /// The curve through `points` (at least two, consecutive ones distinct,
-    /// finite: checked by the caller). Fails when the spline has a cusp.
-    pub fn new(points: &[Vector2<f64>]) -> Result<ArcLengthCurve> {
+    /// finite: checked by the caller). Fails when the spline overflows or
+    /// has a cusp.
+    pub fn new(points: &[Vector2<f64>]) -> Result<ArcLengthCurve, NoCurve> {
         let mut knots = Vec::with_capacity(points.len());
         knots.push(0.0);
         for w in points.windows(2) {
@@ -80,13 +92,7 @@ impl ArcLengthCurve {
         let spline = Spline::not_a_knot(&knots, points);
         let total = knots[knots.len() - 1];
         if !spline.is_finite() || !total.is_finite() {
-            return Err(Error::Inconsistent {
-                fields: "path points".into(),
-                reason: format!(
-                    "the spline through them overflows: consecutive points too close for their \
-                     turns, or coordinates too large (chord length {total:e} m)"
-                ),
-            });
+            return Err(NoCurve::Overflow(total));
         }
         // Nodes uniform in lambda within each interval.
         let mut lambdas = Vec::new();
@@ -113,15 +119,7 @@ impl ArcLengthCurve {
                 .iter()
                 .position(|p| p.d1.norm() == min_speed)
                 .unwrap_or(0);
-            let point = intervals[worst];
-            return Err(Error::Inconsistent {
-                fields: "path points".into(),
-                reason: format!(
-                    "the spline through them turns back on itself (a cusp) between points {point} \
-                     and {}: space the points more evenly",
-                    point + 1
-                ),
-            });
+            return Err(NoCurve::Cusp(intervals[worst]));
         }
         let mut nodes = Vec::with_capacity(lambdas.len());
         let mut s = 0.0;
@@ -313,7 +311,6 @@ mod tests {
             Vector2::new(1.0, 0.0),
             Vector2::new(0.0, 0.0),
         ];
-        let e = ArcLengthCurve::new(&pts).unwrap_err();
-        assert!(e.to_string().contains("cusp"), "{e}");
+        assert_eq!(ArcLengthCurve::new(&pts), Err(NoCurve::Cusp(1)));
     }
 }

@@ -176,7 +176,8 @@ impl Path {
         };
         check_values(columns, &get, Locator::Slices)?;
         limits.validate("limits")?;
-        let curve = ArcLengthCurve::new(&points(x, y))?;
+        let curve = ArcLengthCurve::new(&points(x, y))
+            .map_err(|why| Locator::Slices.no_curve(why, x, y))?;
         let profile = Box::new(SpeedProfile::new(&curve, speed, limits, start)?);
         Ok(Path {
             shape: Shape::Untimed { curve, profile },
@@ -222,7 +223,7 @@ impl Path {
     }
 }
 
-fn points(x: &[f64], y: &[f64]) -> Vec<Vector2<f64>> {
+pub(crate) fn points(x: &[f64], y: &[f64]) -> Vec<Vector2<f64>> {
     x.iter().zip(y).map(|(&x, &y)| Vector2::new(x, y)).collect()
 }
 

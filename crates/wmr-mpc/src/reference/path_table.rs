@@ -10,6 +10,7 @@
 // locators and checks are unused.
 #![cfg_attr(not(feature = "scenario"), allow(dead_code))]
 
+use super::arc_length::NoCurve;
 use super::path::Path;
 use super::time_law::{SpeedLimits, Start};
 use crate::error::{number, position, Error, Result};
@@ -94,6 +95,46 @@ impl Locator<'_> {
             Locator::Slices => format!("{}[{i}]", c.name()),
             Locator::Inline => format!("reference.points[{i}][{j}]"),
             Locator::Csv { .. } => format!("{}, column {} ({})", self.row(i), j + 1, c.name()),
+        }
+    }
+
+    /// The error of points no curve fits (`why`), `x` and `y` their
+    /// coordinates: a file names its rows (counted as its other errors
+    /// count them) and their values; slices and scenario keys keep the
+    /// 0-based point indices of the Rust API.
+    pub(crate) fn no_curve(&self, why: NoCurve, x: &[f64], y: &[f64]) -> Error {
+        let at = |i: usize| format!("({}, {})", number(x[i]), number(y[i]));
+        match (self, why) {
+            (Locator::Csv { file, lines }, NoCurve::Cusp(i)) => Error::invalid(
+                format!(
+                    "{file}, rows {} and {} (lines {} and {})",
+                    i + 1,
+                    i + 2,
+                    lines[i],
+                    lines[i + 1]
+                ),
+                format!("{} and {}", at(i), at(i + 1)),
+                "the spline through the points turns back on itself (a cusp) between these \
+                 rows: space the points more evenly",
+            ),
+            (_, NoCurve::Cusp(i)) => Error::Inconsistent {
+                fields: "path points".into(),
+                reason: format!(
+                    "the spline through them turns back on itself (a cusp) between points {i} \
+                     and {}: space the points more evenly",
+                    i + 1
+                ),
+            },
+            (_, NoCurve::Overflow(total)) => Error::Inconsistent {
+                fields: match self {
+                    Locator::Csv { file, .. } => (*file).into(),
+                    _ => "path points".into(),
+                },
+                reason: format!(
+                    "the spline through them overflows: consecutive points too close for their \
+                     turns, or coordinates too large (chord length {total:e} m)"
+                ),
+            },
         }
     }
 
@@ -283,7 +324,8 @@ impl PathTable {
     /// with an optional `speed`, in any order), then one point per row;
     /// blank lines and lines starting with `#` are skipped, fields are
     /// trimmed. `file` names the file in errors, which give the row, the
-    /// line and the column of a bad value.
+    /// line and the column of a bad value. An untimed table whose points no
+    /// spline fits (a cusp) is refused here, the error naming the two rows.
     #[cfg(feature = "scenario")]
     pub fn from_csv(text: &str, file: &str) -> Result<PathTable> {
         let mut reader = csv::ReaderBuilder::new()
@@ -361,10 +403,19 @@ impl PathTable {
             rows.push(row);
         }
         let table = PathTable { columns, rows };
-        table.check(Locator::Csv {
+        let at = Locator::Csv {
             file,
             lines: &lines,
-        })?;
+        };
+        table.check(at)?;
+        // Points no spline fits (a cusp) are refused here, where the rows
+        // are known; the path, built later, would say "points 1 and 2".
+        if !table.is_timed() {
+            let (x, y) = (table.column(Column::X), table.column(Column::Y));
+            let (x, y) = (x.unwrap_or_default(), y.unwrap_or_default());
+            super::arc_length::ArcLengthCurve::new(&super::path::points(&x, &y))
+                .map_err(|why| at.no_curve(why, &x, &y))?;
+        }
         Ok(table)
     }
 
@@ -425,6 +476,14 @@ mod tests {
         assert!(
             e.contains(
                 "p.csv, row 3 (line 4), column 1 (t) = 1: times must be strictly increasing"
+            ),
+            "{e}"
+        );
+        let e = err("# a cusp\nx,y\n0,0\n1,0\n\n0,0\n");
+        assert!(
+            e.contains(
+                "p.csv, rows 2 and 3 (lines 4 and 6) = (1, 0) and (0, 0): the spline through the \
+                 points turns back on itself (a cusp)"
             ),
             "{e}"
         );
