@@ -191,19 +191,33 @@ fn write_png(layout: &Layout, path: &Path) -> Result<()> {
     file.present().map_err(|e| anyhow!("{e}"))
 }
 
-/// Box-filters an RGB image `w` pixels wide down by `k` in each direction.
-fn downsample(src: &[u8], w: usize, k: usize) -> Vec<u8> {
-    let (sw, sh, n) = (w / k, src.len() / 3 / w / k, (k * k) as u32);
-    let mut out = vec![0u8; 3 * sw * sh];
-    for (i, px) in out.chunks_exact_mut(3).enumerate() {
-        let (x, y) = (i % sw, i / sw);
-        let mut acc = [n / 2; 3];
-        for dy in 0..k {
-            let row = &src[3 * ((y * k + dy) * w + x * k)..][..3 * k];
-            row.chunks_exact(3)
-                .for_each(|p| (0..3).for_each(|c| acc[c] += u32::from(p[c])));
+/// Box-filters an RGB image `w` pixels wide down by `k` in each direction
+/// (`k` up to 257: the column sums are `u16`): each output value the
+/// rounded mean of its `k × k` inputs; a partial band or column at the end
+/// is left out. The rows of a band are summed first (a loop the compiler
+/// vectorizes), then the columns, and the mean is read from a table: with
+/// a division per value this was half of `--animate`'s time.
+pub(super) fn downsample(src: &[u8], w: usize, k: usize) -> Vec<u8> {
+    let (n, sw) = (k * k, w / k);
+    let mean: Vec<u8> = (0..=255 * n + n / 2).map(|v| (v / n) as u8).collect();
+    let mut out = vec![0u8; 3 * sw * (src.len() / (3 * w * k))];
+    let mut columns = vec![0u16; 3 * w];
+    for (band, line) in src
+        .chunks_exact(3 * w * k)
+        .zip(out.chunks_exact_mut(3 * sw))
+    {
+        columns.fill(0);
+        for row in band.chunks_exact(3 * w) {
+            let sums = columns.iter_mut().zip(row);
+            sums.for_each(|(sum, &v)| *sum += u16::from(v));
         }
-        (0..3).for_each(|c| px[c] = (acc[c] / n) as u8);
+        for (px, rgb) in columns.chunks_exact(3 * k).zip(line.chunks_exact_mut(3)) {
+            let mut sum = [n / 2; 3];
+            for p in px.chunks_exact(3) {
+                (0..3).for_each(|c| sum[c] += usize::from(p[c]));
+            }
+            (0..3).for_each(|c| rgb[c] = mean[sum[c]]);
+        }
     }
     out
 }

@@ -301,6 +301,29 @@ fn whole_numbers_get_whole_ticks() {
 }
 
 #[test]
+fn downsampling_is_the_rounded_mean_of_each_block() {
+    // An image of 7 x 5 pixels whose values use the whole byte range, by
+    // k = 1, 2 and 3 (the last column and row of a partial block left out).
+    let (w, h) = (7, 5);
+    let src: Vec<u8> = (0..3 * w * h).map(|i| (i * 97 % 256) as u8).collect();
+    for k in 1..=3 {
+        let (sw, sh) = (w / k, h / k);
+        let mut want = Vec::new();
+        for (y, x, c) in
+            (0..sh).flat_map(|y| (0..sw).flat_map(move |x| (0..3).map(move |c| (y, x, c))))
+        {
+            let block = (0..k).flat_map(|dy| (0..k).map(move |dx| (y * k + dy, x * k + dx)));
+            let sum: usize = block
+                .map(|(r, q)| usize::from(src[3 * (r * w + q) + c]))
+                .sum();
+            want.push(((sum as f64 / (k * k) as f64) + 0.5).floor() as u8);
+        }
+        assert_eq!(super::render::downsample(&src, w, k), want, "k = {k}");
+    }
+    assert_eq!(super::render::downsample(&[255; 3 * 4], 2, 2), [255; 3]);
+}
+
+#[test]
 fn reports_unwritable_directory() {
     let dir = temp_dir("unwritable");
     let file = dir.join("not-a-dir");
