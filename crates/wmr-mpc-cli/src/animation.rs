@@ -433,28 +433,32 @@ impl<W: Write> Gif<W> {
             .collect();
         let clear = (COLOURS - 1) as u8;
         let (mut x0, mut y0, mut x1, mut y1) = (0, 0, w, h);
-        let mut buffer = indices.clone();
-        if let Some(prev) = &self.previous {
-            let changed = |i: usize| indices[i] != prev[i];
-            let rows: Vec<usize> = (0..h)
-                .filter(|&y| (0..w).any(|x| changed(y * w + x)))
-                .collect();
-            let cols: Vec<usize> = (0..w)
-                .filter(|&x| rows.iter().any(|&y| changed(y * w + x)))
-                .collect();
-            (y0, y1) = (
-                rows.first().copied().unwrap_or(0),
-                rows.last().map_or(1, |y| y + 1),
-            );
-            (x0, x1) = (
-                cols.first().copied().unwrap_or(0),
-                cols.last().map_or(1, |x| x + 1),
-            );
-            buffer = (y0..y1)
-                .flat_map(|y| (x0..x1).map(move |x| y * w + x))
-                .map(|i| if changed(i) { indices[i] } else { clear })
-                .collect();
-        }
+        let buffer = match &self.previous {
+            None => indices.clone(),
+            Some(prev) => {
+                // The rectangle of changed pixels, found row by row (1 x 1
+                // at the corner if none changed).
+                let mut seen: Option<(usize, usize, usize, usize)> = None;
+                let rows = indices.chunks_exact(w).zip(prev.chunks_exact(w));
+                for (y, (now, before)) in rows.enumerate() {
+                    let differs = |(a, b): (&u8, &u8)| a != b;
+                    let Some(first) = now.iter().zip(before).position(differs) else {
+                        continue;
+                    };
+                    let last = now.iter().zip(before).rposition(differs);
+                    let end = last.unwrap_or(first) + 1;
+                    let (a, b, top) =
+                        seen.map_or((first, end, y), |s| (s.0.min(first), s.1.max(end), s.2));
+                    seen = Some((a, b, top, y + 1));
+                }
+                (x0, x1, y0, y1) = seen.unwrap_or((0, 1, 0, 1));
+                let changed = |i: usize| indices[i] != prev[i];
+                (y0..y1)
+                    .flat_map(|y| (x0..x1).map(move |x| y * w + x))
+                    .map(|i| if changed(i) { indices[i] } else { clear })
+                    .collect()
+            }
+        };
         let frame = gif::Frame {
             delay,
             dispose: gif::DisposalMethod::Keep,
